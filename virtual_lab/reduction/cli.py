@@ -66,6 +66,12 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--shunt", choices=("check", "rescale", "ignore"), help="shunt-calibration handling (default check)")
     p.add_argument("--galvanometer-delay", choices=("ignore", "correct"),
                    help="correct each trace for its galvanometer's delay 2ζ/ω_n (default ignore)")
+    p.add_argument("--reading-resolution", metavar="LENGTH",
+                   help="step the traces were read to, with its unit, e.g. '0.01 in' or '0.25 mm' of paper "
+                        "(default: found from each trace, 0 for a continuous trace)")
+    p.add_argument("--resolution-tolerance", metavar="FRACTION", type=float,
+                   help="flag low_resolution when the reading resolution alone can move the resilient modulus by "
+                        "more than this fraction (default 0.05)")
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -91,7 +97,23 @@ def build_config(args) -> ReductionConfig:
         changes["shunt"] = args.shunt
     if args.galvanometer_delay:
         changes["galvanometer_delay"] = args.galvanometer_delay
+    if args.reading_resolution is not None:
+        changes["reading_resolution"] = parse_length(args.reading_resolution, "--reading-resolution")
+    if args.resolution_tolerance is not None:
+        changes["resolution_tolerance"] = args.resolution_tolerance
     return cfg.replace(**changes) if changes else cfg
+
+
+def parse_length(text: str, field: str) -> float:
+    """``"0.01 in"`` -> 0.000254 [m]; a unit is required (the CLI never guesses units)."""
+    parts = str(text).strip().split()
+    if len(parts) != 2:
+        raise InputError(field, text, "a number and a length unit, e.g. '0.01 in' or '0.25 mm'")
+    try:
+        value = float(parts[0])
+    except ValueError:
+        raise InputError(field, text, "a number and a length unit, e.g. '0.01 in' or '0.25 mm'") from None
+    return value * U.factor(parts[1], "length", field)
 
 
 # --------------------------------------------------------------------------- output

@@ -127,6 +127,24 @@ class CellCompliance:
         out = np.where(F < Ft[0], dt[0] + lo_slope * (F - Ft[0]), out)
         return np.where(F > Ft[-1], dt[-1] + hi_slope * (F - Ft[-1]), out)
 
+    def slope_at(self, force) -> np.ndarray:
+        """dδ_c/dF [m/N] at deviator forces F [N] (array): what an error in the force does to
+        the corrected deflection (Eq C1)."""
+        F = np.asarray(force, dtype=float)
+        if self.model == "none":
+            return np.zeros_like(F)
+        if self.model == "linear":
+            return np.full_like(F, self.compliance)
+        if self.model == "seating":
+            Fp = np.maximum(F, 0.0)
+            return self.compliance + np.where(F > 0, self.seating * self.seating_force / (Fp + self.seating_force) ** 2,
+                                              0.0)
+        Ft = np.asarray(self.force)
+        dt = np.asarray(self.deflection)
+        slopes = np.diff(dt) / np.diff(Ft)
+        i = np.clip(np.searchsorted(Ft, F, side="right") - 1, 0, slopes.size - 1)
+        return slopes[i]
+
     def correction(self, force, rest_force: float) -> np.ndarray:
         """δ_c(F) − δ_c(F_rest) [m]: the cell's share of the head movement from rest (Eq C1)."""
         return self.deflection_at(force) - float(self.deflection_at(np.asarray(rest_force)))

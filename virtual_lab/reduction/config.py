@@ -53,6 +53,7 @@ WATER_DENSITY = 1000.0
 #: Reference pressure of the universal model [Pa] (one atmosphere, NCHRP 1-28A).
 PA = 101_325.0
 
+MAX_RESOLUTION = 0.01  # [m] nobody reads an oscillograph to coarser than a centimetre of paper
 SHUNT_MODES = ("check", "rescale", "ignore")
 ZERO_MODES = ("calibration", "rest")
 DELAY_MODES = ("ignore", "correct")
@@ -201,6 +202,11 @@ class ReductionConfig:
     sigma3_tolerance   : relative difference under which two σ3 are one level         [0.01]
     eq11_modulus       : modulus the Eq 1.1 fit uses, "secant" or "resilient"         ["secant"]
     paper_width        : paper width [m]: samples on or outside [0, W] count as off the paper (None: only < 0)
+    reading_resolution : the step the traces were read to [m of paper]: None (found from each trace:
+                         the grid its readings lie on, 0 for a continuous trace), a number for both
+                         channels, or {channel: number}                                 [None]
+    resolution_tolerance : flag ``low_resolution`` when the reading resolution alone can move the
+                         resilient modulus by more than this fraction                    [0.05]
     """
 
     cell: CellCalibration | None = None
@@ -227,6 +233,8 @@ class ReductionConfig:
     sigma3_tolerance: float = 0.01
     eq11_modulus: str = "secant"
     paper_width: float | None = None
+    reading_resolution: float | Mapping[str, float] | None = None
+    resolution_tolerance: float = 0.05
 
     def __post_init__(self):
         choices = {"shunt": SHUNT_MODES, "load_zero": ZERO_MODES, "deflection_zero": ZERO_MODES,
@@ -258,6 +266,22 @@ class ReductionConfig:
                 object.__setattr__(self, name, (float(w[0]), float(w[1])))
         if self.paper_width is not None:
             _nonneg("config.paper_width", self.paper_width, positive=True)
+        _nonneg("config.resolution_tolerance", self.resolution_tolerance, positive=True)
+        rr = self.reading_resolution
+        if isinstance(rr, Mapping):
+            for ch, v in rr.items():
+                if not isinstance(ch, str):
+                    raise InputError("config.reading_resolution", ch, "channel names (text) as keys")
+                _nonneg(f"config.reading_resolution.{ch}", v)
+                if v > MAX_RESOLUTION:
+                    raise InputError(f"config.reading_resolution.{ch}", v, f"0 to {MAX_RESOLUTION:g} m of paper")
+            object.__setattr__(self, "reading_resolution", {k: float(v) for k, v in rr.items()})
+        elif rr is not None:
+            _nonneg("config.reading_resolution", rr)
+            if rr > MAX_RESOLUTION:
+                raise InputError("config.reading_resolution", rr, f"0 to {MAX_RESOLUTION:g} m of paper "
+                                                                  "(inches read as metres?)")
+            object.__setattr__(self, "reading_resolution", float(rr))
         if self.channels is not None:
             if not isinstance(self.channels, Mapping) or set(self.channels) - {"load", "deflection"}:
                 raise InputError("config.channels", self.channels, "a mapping with the keys 'load' and/or 'deflection'")
@@ -303,12 +327,13 @@ class ReductionConfig:
                 v = k.text(name.replace("_", " "))
                 if v is not None:
                     kwargs[name] = v
-            for name, dim in (("settle", "time"), ("paper_width", "length"), ("rest_ram_force", "force")):
+            for name, dim in (("settle", "time"), ("paper_width", "length"), ("rest_ram_force", "force"),
+                              ("reading_resolution", "length")):
                 v = k.quantity(name.replace("_", " "), dim)
                 if v is not None:
                     kwargs[name] = v
             for name in ("shunt_tolerance", "min_pulse_fraction", "noise_factor", "failure_strain",
-                         "sigma3_tolerance"):
+                         "sigma3_tolerance", "resolution_tolerance"):
                 v = k.raw(name.replace("_", " "))
                 if v is not None:
                     kwargs[name] = number(v, f"{where}.options.{name}")
@@ -337,6 +362,8 @@ class ReductionConfig:
         """JSON-ready summary of the options (the resolved cell and compliance are reported apart)."""
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
                if f.name not in ("cell", "compliance", "material", "sigma3", "channels")}
+        if isinstance(out["reading_resolution"], Mapping):
+            out["reading_resolution"] = dict(out["reading_resolution"])
         for k in ("pulse_window", "shunt_window"):
             if out[k] is not None:
                 out[k] = list(out[k])

@@ -27,7 +27,9 @@ fatal      ``not_reduced`` (the record flags the channel missing, off the paper,
            ``no_pulse``, ``no_rest``, ``no_confining_pressure``
 warning    ``ambiguous_pulse`` (every excursion looks like the shunt step), ``no_shunt_step``,
            ``shunt_mismatch`` (|r − 1| > tolerance), ``bad_shunt`` (a negative
-           step), ``no_resilient_strain`` (ε_r <= 0: moduli not computed)
+           step), ``no_resilient_strain`` (ε_r <= 0: moduli not computed), ``low_resolution``
+           (the reading resolution alone can move M_r by more than ``resolution_tolerance``:
+           the pulse spans too few reading steps; :func:`resolution_bound`)
 
 References
 ----------
@@ -60,13 +62,15 @@ MAX_DURATION = 600.0  # [s] a recorded cycle lasts seconds
 @dataclass(frozen=True)
 class ChannelCal:
     """What the reduction uses of a channel: name, sensitivity [m per unit], zero offset [m],
-    shunt step [m] (or None), galvanometer delay [s]."""
+    shunt step [m] (or None), galvanometer delay [s], reading step [m] (None: found from the
+    cycle's trace; the pipeline finds it from all the channel's traces of the record)."""
 
     name: str
     sensitivity: float
     zero: float
     shunt_step: float | None
     delay: float = 0.0
+    resolution: float | None = None
 
 
 @dataclass
@@ -107,13 +111,13 @@ def branch_quantities(q: np.ndarray, eps: np.ndarray, sigma3: float, wq: Windows
     of q, ``we`` those of ε (default ``wq``); both share the pulse (foot, end, settle)."""
     we = wq if we is None else we
     n = q.size
-    e0 = S.median(eps[we.rest_before])
+    e0 = S.rest_level(eps[we.rest_before])
     e = eps - e0
     i_pk = wq.foot + int(np.argmax(q[wq.foot:wq.end + 1]))
     q_peak = float(q[i_pk])
-    q_rest = S.median(q[wq.rest_before])
+    q_rest = S.rest_level(q[wq.rest_before])
     e_peak = float(np.max(e[we.foot:min(we.end + we.settle, n)]))
-    e_after = S.median(e[we.rest_after])
+    e_after = S.rest_level(e[we.rest_after])
     e_r = e_peak - e_after
     q_cyc = q_peak - q_rest
     s1 = sigma3 + q_peak
@@ -135,6 +139,88 @@ def branch_quantities(q: np.ndarray, eps: np.ndarray, sigma3: float, wq: Windows
         "_peak": i_pk,
         "_e": e,
     }
+
+
+def configured_resolution(cfg: ReductionConfig, channel: str) -> float | None:
+    """The reading step the config declares for a channel [m of paper], or None."""
+    rr = cfg.reading_resolution
+    if isinstance(rr, dict):
+        return rr.get(channel)
+    return rr
+
+
+def _resolution(cfg: ReductionConfig, ch: ChannelCal, trace) -> float:
+    """The reading step of a channel's trace [m of paper]: configured, the channel's, or found
+    from this trace alone."""
+    r = configured_resolution(cfg, ch.name)
+    if r is None:
+        r = ch.resolution
+    return S.reading_step(trace) if r is None else r
+
+
+@dataclass(frozen=True)
+class ResolutionBound:
+    """Worst-case effect of the reading resolution on one cycle (relative, first order in the
+    steps; see :func:`resolution_bound`)."""
+
+    load_step: float
+    deflection_step: float
+    force: float
+    stress: float
+    strain: float
+    modulus: float
+
+    def values(self, load_excursion: float, deflection_excursion: float) -> dict:
+        """Cycle columns; the pulse heights [m of paper] give the pulse in reading steps."""
+        steps = (lambda h, q: h / q if q > 0 else math.inf)
+        return {"load reading step [m]": self.load_step, "deflection reading step [m]": self.deflection_step,
+                "load pulse steps [-]": steps(load_excursion, self.load_step),
+                "deflection pulse steps [-]": steps(deflection_excursion, self.deflection_step),
+                "deviator cyclic resolution [-]": self.stress, "resilient strain resolution [-]": self.strain,
+                "resilient modulus resolution [-]": self.modulus}
+
+
+def resolution_bound(*, load_step: float, deflection_step: float, load_sensitivity: float,
+                     deflection_sensitivity: float, force_peak: float, force_rest: float, compliance: CellCompliance,
+                     strain_height: float, resilient_strain: float, friction: float = 0.0,
+                     friction_band: float = 1.0, dt: float = 0.0) -> ResolutionBound:
+    """How far the reading resolution alone can move a cycle's cyclic deviator, resilient strain
+    and resilient modulus (relative, worst case).
+
+    A reading is within ±q/2 of the trace (q the step; uniform quantisation, Doebelin 1990 ch. 3);
+    a difference of two readings (peak minus rest) within ±q.  With s_L, s_D the sensitivities
+    [m of paper per N, per m]:
+
+        δF   = q_L/s_L + F_c min(1, δv/v_b)        force difference; the second term is the
+                                                  velocity friction model (Eq S1) fed a head
+                                                  velocity read to δv = q_D/(s_D Δt)
+        δq/q = δF / (F_peak − F_rest)
+        δε/ε = [q_D/s_D + (δ_c'(F_peak) + δ_c'(F_rest)) δF/2] / (H ε_r)    (Eq C1 through δ_c')
+        δM/M = (δq/q + δε/ε) / (1 − δε/ε)        (M = q/ε, exact worst case of the two; inf
+                                                  when δε/ε >= 1)
+
+    The compliance slope δ_c' amplifies the force reading into the strain: where the cell takes
+    most of the head movement (low stresses on a seating cell) a one-step load error becomes a
+    large strain error.  Zero steps (continuous traces) give zero bounds.
+    """
+    dF_read = load_step / load_sensitivity if load_step > 0 else 0.0
+    dF_fric = 0.0
+    if friction and deflection_step > 0 and dt > 0:
+        dv = deflection_step / deflection_sensitivity / dt
+        dF_fric = abs(friction) * min(1.0, dv / friction_band)
+    dF = dF_read + dF_fric
+    dq = force_peak - force_rest
+    stress = dF / dq if dq > 0 else math.inf
+    slope = float(compliance.slope_at(np.asarray(force_peak)) + compliance.slope_at(np.asarray(force_rest)))
+    d_head = deflection_step / deflection_sensitivity if deflection_step > 0 else 0.0
+    d_eps = (d_head + slope * dF / 2.0) / strain_height
+    strain = d_eps / resilient_strain if resilient_strain > 0 else (0.0 if d_eps == 0 else math.inf)
+    if not math.isfinite(stress) or not math.isfinite(strain) or strain >= 1.0:
+        modulus = math.inf if (stress or strain) else 0.0
+    else:
+        modulus = (stress + strain) / (1.0 - strain)
+    return ResolutionBound(float(load_step), float(deflection_step), float(dF), float(stress), float(strain),
+                           float(modulus))
 
 
 def _flag(out: CycleOutcome, kind: str, channel: str, where: str, detail: str) -> None:
@@ -259,8 +345,8 @@ def reduce_cycle(time, load_trace, deflection_trace, *, load: ChannelCal, deflec
             sL *= ratios[load.name]
         if math.isfinite(ratios[deflection.name]):
             sD *= ratios[deflection.name]
-    rest_L = S.median(xL[rb_L])
-    rest_D = S.median(xD[rb_D])
+    rest_L = S.rest_level(xL[rb_L])
+    rest_D = S.rest_level(xD[rb_D])
     if cfg.load_zero == "calibration":
         F_ram = K.trace_to_quantity(xL, sL, load.zero)
     else:
@@ -276,7 +362,7 @@ def reduce_cycle(time, load_trace, deflection_trace, *, load: ChannelCal, deflec
         code[pulse.peak + 1:pulse.end] = -1.0
         friction = ST.friction_force(cell, sigma3, branch=code)
     F_dev = ST.deviator_force(F_ram, sigma3, cell, friction)
-    F_rest = S.median(F_dev[rb_L])
+    F_rest = S.rest_level(F_dev[rb_L])
     u_c = compliance.correction(F_dev, F_rest)
     eps = ST.axial_strain(head, u_c, strain_height)
     q = ST.deviator_stress(F_dev, area)
@@ -289,11 +375,26 @@ def reduce_cycle(time, load_trace, deflection_trace, *, load: ChannelCal, deflec
         _flag(out, "no_resilient_strain", deflection.name, where,
               f"resilient strain {e_r:.4g} <= 0: moduli not computed")
     i_pk = vals.pop("_peak")
-    head0 = head - S.median(head[rb_D])
+    bound = resolution_bound(
+        load_step=_resolution(cfg, load, load_trace), deflection_step=_resolution(cfg, deflection, deflection_trace),
+        load_sensitivity=sL, deflection_sensitivity=sD, force_peak=float(F_dev[i_pk]), force_rest=F_rest,
+        compliance=compliance, strain_height=strain_height, resilient_strain=e_r,
+        friction=(cell.friction + cell.friction_per_pressure * max(sigma3, 0.0)) if cfg.friction_model == "velocity"
+        else 0.0,
+        friction_band=cell.friction_velocity_band, dt=dt)
+    vals.update(bound.values(xL[i_pk] - rest_L, float(np.max(xD[pulse.foot:min(pulse.end + settle, n)])) - rest_D))
+    if bound.modulus > cfg.resolution_tolerance:
+        worst = load.name if bound.stress >= bound.strain else deflection.name
+        _flag(out, "low_resolution", worst, where,
+              f"read to {bound.load_step * 1e3:.3g} mm (load) and {bound.deflection_step * 1e3:.3g} mm "
+              f"(deflection), the pulse spans {vals['load pulse steps [-]']:.3g} and "
+              f"{vals['deflection pulse steps [-]']:.3g} reading steps; the reading resolution alone can move "
+              f"the resilient modulus by ±{100 * bound.modulus:.3g} % (tolerance {100 * cfg.resolution_tolerance:g} %)")
+    head0 = head - S.rest_level(head[rb_D])
     vals.update({
         "deviator force peak [N]": float(F_dev[i_pk]),
         "deviator force rest [N]": F_rest,
-        "ram force rest [N]": S.median(F_ram[rb_L]),
+        "ram force rest [N]": S.rest_level(F_ram[rb_L]),
         "head movement peak [m]": float(np.max(head0[pulse.foot:min(pulse.end + settle, n)])),
         "load shunt ratio [-]": ratios[load.name],
         "deflection shunt ratio [-]": ratios[deflection.name],

@@ -228,9 +228,11 @@ def fit_universal(cycles: pd.DataFrame) -> UniversalFit:
 
 
 def t307_summary(cycles: pd.DataFrame, last: int = 5) -> pd.DataFrame:
-    """AASHTO T 307: per labelled sequence, the means of its last ``last`` reduced cycles."""
+    """AASHTO T 307: per labelled sequence, the means of its last ``last`` reduced cycles (and
+    the mean of their reading-resolution bounds on M_r)."""
     cols = ["sequence", "label", "cycles", "sigma3 [Pa]", "deviator cyclic [Pa]", "deviator rest [Pa]",
-            "deviator peak [Pa]", "resilient strain [-]", "resilient modulus [Pa]", "resilient modulus std [Pa]"]
+            "deviator peak [Pa]", "resilient strain [-]", "resilient modulus [Pa]", "resilient modulus std [Pa]",
+            "resilient modulus resolution [-]"]
     if cycles.empty:
         return pd.DataFrame({c: pd.Series(dtype=float) for c in cols})
     seq = cycles["label"].map(lambda s: int(m[1]) if (m := SEQUENCE.match(s or "")) else -1)
@@ -245,5 +247,10 @@ def t307_summary(cycles: pd.DataFrame, last: int = 5) -> pd.DataFrame:
         v = g["resilient modulus [Pa]"].to_numpy(dtype=float) if len(g) else np.zeros(0)
         v = v[np.isfinite(v)]
         row["resilient modulus std [Pa]"] = float(v.std(ddof=1)) if v.size > 1 else math.nan
+        # the mean of the cycles' worst-case resolution bounds bounds the mean's (errors of one
+        # sequence's cycles can be alike: the same levels read on the same grid)
+        b = g["resilient modulus resolution [-]"].to_numpy(dtype=float) if (
+            len(g) and "resilient modulus resolution [-]" in g) else np.zeros(0)
+        row["resilient modulus resolution [-]"] = float(b.mean()) if b.size else math.nan
         rows.append(row)
     return pd.DataFrame(rows, columns=cols)

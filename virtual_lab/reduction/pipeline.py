@@ -11,6 +11,7 @@ that cannot be reduced is flagged, never fatal to the others.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,11 +25,12 @@ from virtual_lab.records import Record, read_record
 
 from . import calibration as K
 from . import fits as FI
+from . import signals as S
 from . import state as SS
 from ._keys import KeyedMapping, split_key
 from .compliance import CellCompliance
 from .config import GS_REPORT, CellCalibration, ReductionConfig, sigma3_from_keyed
-from .cycle import FATAL_KINDS, ChannelCal, reduce_cycle
+from .cycle import FATAL_KINDS, ChannelCal, configured_resolution, reduce_cycle
 
 CYCLE_COLUMNS = [
     "cycle", "repetition", "label", "reduced", "sigma3 [Pa]", "deviator peak [Pa]", "deviator rest [Pa]",
@@ -37,7 +39,9 @@ CYCLE_COLUMNS = [
     "M_z [Pa]", "bulk stress [Pa]", "octahedral shear stress [Pa]", "height [m]", "area [m^2]", "state from",
     "deviator force peak [N]", "deviator force rest [N]", "ram force rest [N]", "head movement peak [m]",
     "load shunt ratio [-]", "deflection shunt ratio [-]", "pulse start [s]", "peak time [s]", "pulse end [s]",
-    "samples", "flags",
+    "samples", "load reading step [m]", "deflection reading step [m]", "load pulse steps [-]",
+    "deflection pulse steps [-]", "deviator cyclic resolution [-]", "resilient strain resolution [-]",
+    "resilient modulus resolution [-]", "flags",
 ]
 CURVE_COLUMNS = ["cycle", "repetition", "label", "sigma3 [Pa]", "point", "time [s]", "deviator [Pa]", "sigma1 [Pa]",
                  "axial strain [-]", "deviator force [N]", "head movement [m]"]
@@ -299,6 +303,10 @@ def reduce_record(record: Record, config: ReductionConfig | None = None, source:
     load_ch = _find_channel(record, "load", "force", cfg)
     defl_ch = _find_channel(record, "deflection", "displacement", cfg)
     load, defl = _channel_cal(load_ch), _channel_cal(defl_ch)
+    # the reading step of each channel, from all its traces (one cycle's pulse may skip levels)
+    load, defl = (dataclasses.replace(ch, resolution=S.reading_step(
+        [c.traces[ch.name] for c in record.cycles if c.traces.get(ch.name) is not None]))
+        if configured_resolution(cfg, ch.name) is None else ch for ch in (load, defl))
     cell = resolve_cell(record, cfg)
     comp = resolve_compliance(record, cfg, notes)
     basis = resolve_basis(record, cfg, notes)

@@ -106,6 +106,18 @@ def median(a: np.ndarray) -> float:
     return float(s[m]) if s.size % 2 else float((s[m - 1] + s[m]) / 2)
 
 
+def rest_level(a: np.ndarray, trim: float = 0.25) -> float:
+    """Level of a trace at rest: the mean of the samples between its ``trim`` and 1 − ``trim``
+    quantiles (a trimmed mean; the default is Tukey's midmean, the interquartile mean).  Unlike the median it is not stuck on the reading grid of
+    a hand-read trace (readings scattered over two neighbouring steps average to between them),
+    and unlike the mean it ignores isolated blips and most of a slow settling tail (the quartile
+    trim keeps an exponential recovery at the start of the rest window out of the level)."""
+    s = np.sort(np.asarray(a, dtype=float))
+    k = int(trim * s.size)
+    core = s[k:s.size - k] if s.size - 2 * k > 0 else s
+    return float(np.mean(core))
+
+
 def _quantiles(a: np.ndarray, ps) -> list[float]:
     """Quantiles of a non-empty array, linear interpolation (numpy's default method)."""
     s = np.sort(a)
@@ -126,6 +138,39 @@ def robust_noise(x: np.ndarray) -> float:
         return 0.0
     d = np.diff(x)
     return float(MAD_SCALE * median(np.abs(d - median(d))) / np.sqrt(2.0))
+
+
+def reading_step(traces, tol: float = 1e-6, max_levels: int = 100_000) -> float:
+    """The reading resolution a trace (or several traces of one channel) was read to [units of
+    x], or 0.0 if it is not on a grid.
+
+    A hand-read or reader-quantised trace takes values ``z + k q`` (k integer): q is the smallest
+    gap between distinct values of any one trace, accepted when every distinct value of each trace
+    lies on that grid from the trace's own lowest value within ``tol`` of a step (float round-off
+    of the reading; each trace may have its own zero line).  Pool the traces of a record: one short
+    pulse may skip every other level, many will not.  A continuous trace (an ideal reading, or a
+    digitiser with more than ``max_levels`` levels) gives 0.0: its readings are taken as exact.
+    """
+    if isinstance(traces, np.ndarray) and traces.ndim == 1:
+        traces = [traces]
+    levels = []
+    for x in traces:
+        x = np.asarray(x, dtype=float)
+        u = np.unique(x[np.isfinite(x)])
+        if u.size > max_levels:
+            return 0.0
+        if u.size >= 2:
+            levels.append(u)
+    if not levels:
+        return 0.0
+    q = min(float(np.min(np.diff(u))) for u in levels)
+    if not q > 0:
+        return 0.0
+    for u in levels:
+        k = (u - u[0]) / q
+        if np.max(k) > 1e9 or np.max(np.abs(k - np.rint(k))) > tol:
+            return 0.0
+    return q
 
 
 def runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
