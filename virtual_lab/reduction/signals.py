@@ -140,37 +140,46 @@ def robust_noise(x: np.ndarray) -> float:
     return float(MAD_SCALE * median(np.abs(d - median(d))) / np.sqrt(2.0))
 
 
-def reading_step(traces, tol: float = 1e-6, max_levels: int = 100_000) -> float:
+def reading_step(traces, tol: float = 1e-6, max_levels: int = 100_000, on_grid: float = 0.99) -> float:
     """The reading resolution a trace (or several traces of one channel) was read to [units of
     x], or 0.0 if it is not on a grid.
 
-    A hand-read or reader-quantised trace takes values ``z + k q`` (k integer): q is the smallest
-    gap between distinct values of any one trace, accepted when every distinct value of each trace
-    lies on that grid from the trace's own lowest value within ``tol`` of a step (float round-off
-    of the reading; each trace may have its own zero line).  Pool the traces of a record: one short
-    pulse may skip every other level, many will not.  A continuous trace (an ideal reading, or a
-    digitiser with more than ``max_levels`` levels) gives 0.0: its readings are taken as exact.
+    A hand-read or reader-quantised trace takes values ``z + k q`` (k integer).  The step q is
+    the smallest gap between neighbouring distinct values that occurs at least twice among the
+    gaps of all the traces (pool a record's traces of one channel: one short pulse may skip every
+    other level, many will not; a lone mistyped reading makes a gap that does not repeat).  It is
+    accepted when at least ``on_grid`` of the samples lie on the grid through their trace's most
+    common value (each trace may have its own zero line) within ``tol`` of a step.  A continuous
+    trace (an ideal reading, or a digitiser with more than ``max_levels`` levels) gives 0.0: its
+    readings are taken as exact.
     """
     if isinstance(traces, np.ndarray) and traces.ndim == 1:
         traces = [traces]
     levels = []
     for x in traces:
         x = np.asarray(x, dtype=float)
-        u = np.unique(x[np.isfinite(x)])
+        u, counts = np.unique(x[np.isfinite(x)], return_counts=True)
         if u.size > max_levels:
             return 0.0
         if u.size >= 2:
-            levels.append(u)
+            levels.append((u, counts))
     if not levels:
         return 0.0
-    q = min(float(np.min(np.diff(u))) for u in levels)
+    gaps = np.sort(np.concatenate([np.diff(u) for u, _ in levels]))
+    same = np.abs(np.diff(gaps)) <= tol * gaps[1:]
+    if not np.any(same):
+        return 0.0
+    q = float(gaps[int(np.argmax(same))])
     if not q > 0:
         return 0.0
-    for u in levels:
-        k = (u - u[0]) / q
-        if np.max(k) > 1e9 or np.max(np.abs(k - np.rint(k))) > tol:
+    on = total = 0
+    for u, counts in levels:
+        k = (u - u[int(np.argmax(counts))]) / q
+        if np.max(np.abs(k)) > 1e9:
             return 0.0
-    return q
+        on += int(counts[np.abs(k - np.rint(k)) <= tol].sum())
+        total += int(counts.sum())
+    return q if on >= on_grid * total else 0.0
 
 
 def runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -39,9 +39,12 @@ def test_reading_step_finds_the_grid_of_a_read_trace():
     assert S.reading_step(x) == pytest.approx(Q, rel=1e-9)
     # a short trace that skips every other level looks read to 2q; pooled with the channel's
     # other traces (each on its own zero line) the step is q again
-    coarse = 0.03 + Q * np.array([0, 2, 4, 8, 2, 0])
+    coarse = 0.03 + Q * np.array([0, 0, 2, 4, 6, 8, 6, 2, 0, 0])
     assert S.reading_step(coarse) == pytest.approx(2 * Q, rel=1e-9)
-    assert S.reading_step([coarse, 0.0317 + Q * np.array([0, 1, 3, 3])]) == pytest.approx(Q, rel=1e-9)
+    assert S.reading_step([coarse, 0.0317 + Q * np.array([0, 1, 2, 3, 3, 1])]) == pytest.approx(Q, rel=1e-9)
+    # one mistyped reading off the grid does not hide the grid of a long trace
+    x[10] += 0.37 * Q
+    assert S.reading_step(x) == pytest.approx(Q, rel=1e-9)
 
 
 def test_reading_step_of_a_continuous_trace_is_zero():
