@@ -768,3 +768,92 @@ def lattice_solve_oned(ys, ws, nbk, d, delta, estar, gp, rstar, fric, A1, A3, B1
             ok_out[p] = 1
         X[p, 0] = x
         X[p, 1] = e3
+
+
+@nb.njit(cache=True)
+def lattice_stress_path(ys, ws, nbk, d, delta, slide, diss, T, N, state, stick_y,
+                        estar, gp, rstar, fric, A1, A3, B1, B3, Vs, dim, C,
+                        targets, X, tol, max_iter, eps_out, work_y, work_w):
+    """A sequence of stress-controlled steps, solved and committed one after the other
+    (compiled): level l carries targets[l] (P, 2) [Pa]; after it the strains are
+    eps_out[l] (P, 2).  Each level is exactly a ``solve_stress`` of the consistent model
+    (equilibrium to ``tol``; the committed state is advanced by ``md_step`` along the
+    straight step in (α, δ) from the previous level), with the Hertzian-scaling guess of
+    ``ConsistentModel._extrapolated_guess``.  X (P, 2): the committed strains on entry,
+    the strains of the last committed level on return.
+
+    Returns (levels committed, reason): reason 0 = all levels done, 1 = some set found no
+    equilibrium at the next level (nothing committed for it), 2 = the breakpoint capacity
+    ran out at the next level (state left as before it: grow the state and call again).
+    """
+    L = targets.shape[0]
+    P = X.shape[0]
+    n = d.shape[0]
+    active = np.ones(P, dtype=np.bool_)
+    ok = np.zeros(P, dtype=np.int64)
+    G = np.empty((P, 2))
+    d_new = np.empty(n)
+    x_new = np.empty(n)
+    N_new = np.zeros(n)
+    for l in range(L):
+        # guess: the committed strains scaled by the Hertzian law toward the target mean stress
+        for p in range(P):
+            base = p * C
+            s1 = 0.0
+            s3 = 0.0
+            for c in range(C):
+                i = base + c
+                s1 += N[i] * A1[p, c] + T[i] * B1[p, c]
+                s3 += N[i] * A3[p, c] + T[i] * B3[p, c]
+            s1 /= Vs[p]
+            s3 /= Vs[p] * (dim - 1)
+            m_now = 0.5 * (s1 + s3)
+            m_t = 0.5 * (targets[l, p, 0] + targets[l, p, 1])
+            fac = 1.0
+            if m_now > 0.0 and m_t > 0.0:
+                fac = (m_t / m_now) ** (2.0 / 3.0)
+            G[p, 0] = X[p, 0] * fac
+            G[p, 1] = X[p, 1] * fac
+        lattice_solve_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, A1, A3, B1, B3, Vs, dim, C,
+                             targets[l], G, active, tol, max_iter, ok)
+        for p in range(P):
+            if ok[p] == 0:
+                return l, 1
+        for p in range(P):
+            for c in range(C):
+                i = p * C + c
+                d_new[i] = A1[p, c] * G[p, 0] + A3[p, c] * G[p, 1]
+                x_new[i] = B1[p, c] * G[p, 0] + B3[p, c] * G[p, 1]
+        # the step is atomic: keep the state to put back if the breakpoint capacity runs out
+        k_ys = ys.copy()
+        k_ws = ws.copy()
+        k_nbk = nbk.copy()
+        k_d = d.copy()
+        k_delta = delta.copy()
+        k_slide = slide.copy()
+        k_diss = diss.copy()
+        k_T = T.copy()
+        k_N = N.copy()
+        k_state = state.copy()
+        k_stick = stick_y.copy()
+        bad = md_step(ys, ws, nbk, d, delta, slide, diss, T, N, state, stick_y, estar, gp, rstar, fric,
+                      d_new, x_new, False, work_y, work_w, N_new)
+        if bad >= 0:
+            ys[:] = k_ys
+            ws[:] = k_ws
+            nbk[:] = k_nbk
+            d[:] = k_d
+            delta[:] = k_delta
+            slide[:] = k_slide
+            diss[:] = k_diss
+            T[:] = k_T
+            N[:] = k_N
+            state[:] = k_state
+            stick_y[:] = k_stick
+            return l, 2
+        for p in range(P):
+            X[p, 0] = G[p, 0]
+            X[p, 1] = G[p, 1]
+            eps_out[l, p, 0] = G[p, 0]
+            eps_out[l, p, 1] = G[p, 1]
+    return L, 0

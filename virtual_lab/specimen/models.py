@@ -253,6 +253,53 @@ class ConsistentModel:
             self._J = None  # near a failure the old tangent is a poor predictor
         return ok
 
+    def solve_stress_path(self, s1, s3):
+        """A sequence of ``solve_stress`` steps: level l carries (s1[l], s3[l]) [Pa] (arrays of
+        length L, or (L, P)).  Returns (eps, n): ``eps`` (n, P, 2) the strains after each level
+        committed, n <= L the number committed — the path stops before the first level at which
+        some set finds no equilibrium (that level is committed for no set; ``solve_stress`` then
+        tells which sets fail).  The committed state is that of n sequential ``solve_stress``
+        calls, to the solver's tolerance (1e-12 of the stress); with the Mindlin–Deresiewicz law
+        the whole path runs compiled, without Python between the levels."""
+        s1 = np.asarray(s1, float)
+        s3 = np.asarray(s3, float)
+        L = s1.shape[0] if s1.ndim else 1
+        targets = np.empty((L, self.P, 2))
+        targets[:, :, 0] = np.broadcast_to(s1.reshape(L, -1) if s1.ndim > 1 else s1.reshape(L, 1), (L, self.P))
+        targets[:, :, 1] = np.broadcast_to(s3.reshape(L, -1) if s3.ndim > 1 else s3.reshape(L, 1), (L, self.P))
+        if not np.all(np.isfinite(targets)):
+            raise InputError("stress path", "non-finite", "finite stresses [Pa]")
+        eps = np.empty((L, self.P, 2))
+        if not isinstance(self.law, MindlinDeresiewicz):
+            for l in range(L):
+                ok = self.solve_stress(targets[l, :, 0], targets[l, :, 1])
+                if not np.all(ok):
+                    return eps[:l], l
+                eps[l] = self.eps
+            return eps, L
+        estar, gp, rstar, f = self.law._arrays(self.state.n)
+        a1, a3, b1, b3 = (np.ascontiguousarray(c, dtype=float) for c in self.coef)
+        V = np.ascontiguousarray(self.V, dtype=float)
+        X = np.ascontiguousarray(self.eps, dtype=float).copy()
+        done = 0
+        while done < L:
+            st = self.state
+            cap = st.ys.shape[1]
+            n, reason = K.lattice_stress_path(
+                st.ys, st.ws, st.nbk, st.alpha, st.delta, st.slide, st.dissipated, st.T, st.N, st.state,
+                st.stick_depth, estar, gp, rstar, f, a1, a3, b1, b3, V, self.dim, self.C,
+                np.ascontiguousarray(targets[done:]), X, 1e-12, 60, eps[done:],
+                np.empty(2 * cap + 8), np.empty(2 * cap + 8))
+            done += int(n)
+            self.eps[:] = X
+            if reason == 2:
+                st.grow()  # the breakpoint memory ran out: the level is retried with room
+                continue
+            if reason == 1:
+                self._J = None
+                break
+        return eps[:done], done
+
     def _compiled_solve(self, target, x0, active):
         st = self.state
         estar, gp, rstar, f = self.law._arrays(st.n)
