@@ -3,7 +3,9 @@
 Run ``python tests/benchmarks/bench_rig.py``.  Prints figures, asserts nothing about time
 (docs/conventions.md "Tests").  What is measured:
 
-1. ``Rig.record_cycle`` at full fidelity (10 kHz internal rate): timer and valve, hydraulics
+1. ``Rig.record_cycle`` at full fidelity (the rig file's internal rate and specimen points,
+   2 kHz and 96 since the speed-error study; for comparison also at the earlier 10 kHz and 48
+   points): timer and valve, hydraulics
    coupled to the specimen, the specimen solves, cell compliance, both bridges and balance
    units with the shunt-calibration steps, galvanometers, paper, the reader, the burette —
    best of 5 after a warm-up, each on a fresh rig (same seed, same work);
@@ -11,7 +13,8 @@ Run ``python tests/benchmarks/bench_rig.py``.  Prints figures, asserts nothing a
    "static")``), and the difference in the peak of the deflection (head) trace during the load
    pulse between the two, read as recorded (0.01-in reader) and read at every sample (ideal
    reader, to see the galvanometer's own effect);
-3. where the time goes: cProfile cumulative times of the hydraulics (``simulate``), the
+3. where the time goes: cProfile cumulative times of the hydraulics (the compiled trapezoid
+   ``simulate_fast``; ``simulate`` is scipy's Radau, used with ``hydraulic_solver = "radau"``), the
    specimen solves (``solve_stress``), the visicorder (``Visicorder.record``, including the
    galvanometers), the galvanometers alone and the reader.
 
@@ -21,6 +24,7 @@ from __future__ import annotations
 
 import cProfile
 import pstats
+import re
 import sys
 import time
 from pathlib import Path
@@ -31,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 from virtual_lab.rig.rig import PULSE_START, Rig, shunt_window  # noqa: E402
-from virtual_lab.rig.rigfile import load_rig  # noqa: E402
+from virtual_lab.rig.rigfile import load_rig, parse_rig_text  # noqa: E402
 from virtual_lab.specimen.contact import Material  # noqa: E402
 from virtual_lab.specimen.models import make_model  # noqa: E402
 
@@ -44,7 +48,8 @@ REPEAT = 5
 
 #: (label, file suffix, function name) of the stages reported from the profile
 STAGES = (
-    ("hydraulics.simulate", "hardware/hydraulics.py", "simulate"),
+    ("hydraulics (compiled trapezoid)", "rig/_fast_hydraulics.py", "simulate_fast"),
+    ("hydraulics.simulate (Radau)", "hardware/hydraulics.py", "simulate"),
     ("specimen solves (solve_stress)", "specimen/models.py", "solve_stress"),
     ("visicorder.record (with galvanometers)", "hardware/visicorder.py", "record"),
     ("  galvanometer.respond", "hardware/galvanometer.py", "respond"),
@@ -94,16 +99,27 @@ def profile(spec) -> dict[str, float]:
     return out
 
 
+def earlier_settings(spec):
+    """The rig at the settings before the speed-error study's choice: 10 kHz, 48 specimen points."""
+    text = re.sub(r"^(internal_rate = \{ value = )[^,]+", r"\g<1>10000", spec.text, count=1, flags=re.M)
+    text = re.sub(r"^(specimen_points = \{ value = )[^,]+", r"\g<1>48", text, count=1, flags=re.M)
+    out = parse_rig_text(text, "tti-1966-10kHz-48.toml")
+    assert (out.params["rig"].internal_rate, out.params["rig"].specimen_points) == (10000, 48)
+    return out
+
+
 def main() -> int:
     spec = load_rig(ROOT / "rigs" / "tti-1966.toml")
     rate = spec.params["rig"].internal_rate
-    print(f"rig {spec.name}: internal rate {rate:g} Hz, {spec.params['timer'].period:g}-s cycle, "
+    print(f"rig {spec.name}: internal rate {rate:g} Hz, {spec.params['rig'].specimen_points} specimen points, "
+          f"{spec.params['timer'].period:g}-s cycle, "
           f"fcc consistent specimen E = 10e6 psi, sigma3 = 20 psi, deviator = 10 psi, seed {SEED}")
     print(f"time per recorded cycle, best of {REPEAT} after a warm-up:")
     rows = []
     for label, s, static_paper in (
             ("full fidelity", spec, False),
-            ("galvanometers at static gain", spec.with_fidelity(galvanometer="static"), False)):
+            ("galvanometers at static gain", spec.with_fidelity(galvanometer="static"), False),
+            ("full fidelity, 10 kHz and 48 points", earlier_settings(spec), False)):
         best, res = time_cycle(s, static_paper)
         res_ideal_reader = fresh_rig(s.with_fidelity(reader="ideal"), static_paper).record_cycle(DEVIATOR)
         rows.append((label, best, res, res_ideal_reader))

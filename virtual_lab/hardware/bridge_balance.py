@@ -17,6 +17,15 @@ Ornstein-Uhlenbeck process of rms sigma and correlation time tau, sampled exactl
     x_0 ~ N(0, sigma^2),  x_k = x_{k-1} phi_k + sigma sqrt(1 - phi_k^2) n_k,
     phi_k = exp(-(t_k - t_{k-1}) / tau),  n_k ~ N(0, 1) from a seeded Generator.   (2)
 
+Drawn at the requested times, the draws follow the sample count: another sampling rate of the
+same record is another realisation. With ``grid_step = h`` the process is drawn exactly, by (2),
+on the fixed grid s_j = j h (j from floor(t_0/h) to ceil(t_end/h)) and interpolated linearly to
+the requested times: one generator gives one drift x(t) whatever the sampling of the record
+(the draws depend only on the grid; a longer record extends it without changing the start). The
+interpolation replaces the Brownian-bridge wiggle between grid points (rms below
+sigma sqrt(h / (2 tau)); 8e-7 for sigma = 5e-4, tau = 1800 s, h = 0.01 s) by a straight line.
+:data:`DRIFT_GRID_STEP` is the rig's grid step.
+
 Balance. The balance network injects a fraction of the excitation against the bridge output, so
 it subtracts a setting b in ratio units: the signal is ``V(t) (r(t) - b)`` with r the transducer
 ratio e_out/V. The operator nulls the initial ratio r_0 to the nearest step of the control,
@@ -60,6 +69,7 @@ References
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,6 +88,7 @@ from virtual_lab.hardware.bridge import (
 
 __all__ = [
     "ATTENUATION_STEPS",
+    "DRIFT_GRID_STEP",
     "BridgeBalanceParams",
     "BridgeBalanceUnit",
     "IdealBridgeBalanceUnit",
@@ -89,6 +100,11 @@ __all__ = [
 
 ATTENUATION_STEPS = (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0)
 """Signal divisors of the attenuator switch [-] (assumed 1-2-5 sequence)."""
+
+DRIFT_GRID_STEP = 0.01
+"""Grid step h [s] of the excitation drift in the rig (``excitation(..., grid_step=h)``): 201 draws
+per 2-s cycle whatever the internal rate; the drift moves by ~sigma sqrt(2 h / tau) = 1.7e-6 of
+the excitation per step at the rig file's sigma = 5e-4, tau = 1800 s."""
 
 
 def shunt_fraction(arm_resistance, calibration_resistance):
@@ -198,10 +214,13 @@ class BridgeBalanceUnit:
             raise InputError("params", self.params, "a BridgeBalanceParams instance")
 
     # -- excitation
-    def excitation(self, times, rng=None) -> np.ndarray:
+    def excitation(self, times, rng=None, grid_step=None) -> np.ndarray:
         """Excitation V(t) [V] at ``times`` [s] (1-D, non-decreasing), Eqs. (1)-(2).
 
         ``rng`` (Generator or seed) is required when ``drift_rms > 0`` and unused otherwise.
+        ``grid_step`` [s]: None draws the drift at ``times``; h > 0 draws it on the fixed grid
+        j h and interpolates (the same drift for any sampling of the record, see the module
+        docstring).
         """
         t = _times(times)
         p = self.params
@@ -209,21 +228,36 @@ class BridgeBalanceUnit:
         if p.drift_rms == 0.0 or t.size == 0:
             return v
         gen = as_generator(rng, needed_for="the excitation drift (drift_rms > 0)")
+        if grid_step is None:
+            return v * (1.0 + self._ou(t, gen))
+        h = float(finite_array("grid_step", grid_step, positive=True))
+        if not h <= p.drift_time_constant:
+            raise InputError("grid_step", h, f"0 < grid_step <= drift_time_constant = {p.drift_time_constant} s")
+        j0 = math.floor(t[0] / h + 1e-9)
+        j1 = max(math.ceil(t[-1] / h - 1e-9), j0 + 1)
+        if j1 - j0 > 100_000_000:
+            raise InputError("grid_step", h, f"a grid of at most 1e8 steps over the {t[-1] - t[0]:g}-s record")
+        grid = np.arange(j0, j1 + 1) * h
+        return v * (1.0 + np.interp(t, grid, self._ou(grid, gen)))
+
+    def _ou(self, t, gen) -> np.ndarray:
+        """The stationary OU drift x at the times t (Eq. 2), from the generator's normals."""
+        p = self.params
         noise = gen.standard_normal(t.size)
-        phi = np.exp(-np.diff(t) / p.drift_time_constant)
-        innov = np.sqrt(-np.expm1(-2.0 * np.diff(t) / p.drift_time_constant))
         drive = p.drift_rms * noise
-        drive[1:] *= innov
+        if t.size == 1:
+            return drive
         dt = np.diff(t)
-        if t.size > 1 and np.allclose(dt, dt[0], rtol=1e-9, atol=0.0):
+        drive[1:] *= np.sqrt(-np.expm1(-2.0 * dt / p.drift_time_constant))
+        phi = np.exp(-dt / p.drift_time_constant)
+        if np.allclose(dt, dt[0], rtol=1e-9, atol=0.0):
             # uniform sampling: Eq. (2) is the first-order recursive filter x_k = phi x_{k-1} + drive_k
-            x = lfilter([1.0], [1.0, -phi[0]], drive)
-        else:
-            x = np.empty(t.size)
-            x[0] = drive[0]
-            for k in range(1, t.size):
-                x[k] = x[k - 1] * phi[k - 1] + drive[k]
-        return v * (1.0 + x)
+            return lfilter([1.0], [1.0, -phi[0]], drive)
+        x = np.empty(t.size)
+        x[0] = drive[0]
+        for k in range(1, t.size):
+            x[k] = x[k - 1] * phi[k - 1] + drive[k]
+        return x
 
     # -- balance
     def balance(self, offset_ratio) -> tuple[float, list[Event]]:
@@ -323,7 +357,7 @@ class IdealBridgeBalanceUnit(BridgeBalanceUnit):
 
     fidelity = "ideal"
 
-    def excitation(self, times, rng=None) -> np.ndarray:
+    def excitation(self, times, rng=None, grid_step=None) -> np.ndarray:
         t = _times(times)
         return np.full(t.shape, self.params.nominal_excitation)
 

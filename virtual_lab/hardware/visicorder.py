@@ -26,7 +26,10 @@ Fidelities (``fidelity=``): ``"full"`` (galvanometer dynamics, clipping), ``"sta
 (galvanometers at their static gain, clipping), ``"ideal"`` (null version: ideal
 galvanometers and an unbounded paper: no clipping, no events). An
 :class:`~virtual_lab.hardware.galvanometer.IdealGalvanometer` channel is ideal at every
-fidelity.
+fidelity. ``galvanometer_fidelity=`` (``"full"``, ``"static"`` or ``"ideal"``) sets the
+galvanometers' response on its own: the record's fidelity then governs the paper only
+(``"ideal"``: unbounded, otherwise clipped at the edges), so an ideal paper can carry the
+galvanometers' full dynamics.
 
 Not modelled: paper-speed error and jitter (the paper speed is exact), paper shrinkage in
 developing, timing-line width, trace-to-trace optical crosstalk, the trace width's effect
@@ -293,10 +296,12 @@ class Visicorder:
     channels : mapping channel number (1..24) -> :class:`Channel`
     params   : :class:`VisicorderParams` (paper width and speed, timing lines)
     fidelity : default fidelity of :meth:`record`: ``"full"``, ``"static"`` or ``"ideal"``
+    galvanometer_fidelity : fidelity of the galvanometers' response, independent of the paper's
+               (``None``: the record's fidelity, for galvanometers and paper alike)
     """
 
     def __init__(self, channels: Mapping[int, Channel], params: VisicorderParams | None = None,
-                 *, fidelity: str = "full"):
+                 *, fidelity: str = "full", galvanometer_fidelity: str | None = None):
         self.params = VisicorderParams() if params is None else params
         if not isinstance(self.params, VisicorderParams):
             raise InputError("params", params, "a VisicorderParams")
@@ -320,9 +325,13 @@ class Visicorder:
         if fidelity not in FIDELITIES:
             raise InputError("fidelity", fidelity, f"one of {FIDELITIES}")
         self.fidelity = fidelity
+        if galvanometer_fidelity is not None and galvanometer_fidelity not in FIDELITIES:
+            raise InputError("galvanometer_fidelity", galvanometer_fidelity, f"None or one of {FIDELITIES}")
+        self.galvanometer_fidelity = galvanometer_fidelity
 
     def __repr__(self) -> str:
-        return f"Visicorder({len(self.channels)} channels, {self.params!r}, fidelity={self.fidelity!r})"
+        galvo = "" if self.galvanometer_fidelity is None else f", galvanometer_fidelity={self.galvanometer_fidelity!r}"
+        return f"Visicorder({len(self.channels)} channels, {self.params!r}, fidelity={self.fidelity!r}{galvo})"
 
     def record(self, t: Any, inputs: Mapping[int, Any], *, fidelity: str | None = None,
                initial: Any = "steady") -> PaperRecord:
@@ -330,11 +339,13 @@ class Visicorder:
 
         ``t`` is uniformly sampled; each input has its shape. Channels without an input are
         not recorded. ``initial`` is passed to the galvanometers (``"steady"``: each at rest
-        at its initial deflection). Returns a :class:`PaperRecord`.
+        at its initial deflection). ``fidelity`` is the paper's, and the galvanometers' too
+        unless the recorder has its own ``galvanometer_fidelity``. Returns a :class:`PaperRecord`.
         """
         fidelity = self.fidelity if fidelity is None else fidelity
         if fidelity not in FIDELITIES:
             raise InputError("fidelity", fidelity, f"one of {FIDELITIES}")
+        galvo_fidelity = fidelity if self.galvanometer_fidelity is None else self.galvanometer_fidelity
         t, _ = check_uniform_time(t)
         if not isinstance(inputs, Mapping):
             raise InputError("inputs", inputs, "a mapping channel number -> volts array")
@@ -356,7 +367,7 @@ class Visicorder:
         events: list[Event] = []
         for number in sorted(volts):
             ch = self.channels[number]
-            pos = ch.zero_position + ch.galvanometer.respond(t, volts[number], fidelity=fidelity, initial=initial)
+            pos = ch.zero_position + ch.galvanometer.respond(t, volts[number], fidelity=galvo_fidelity, initial=initial)
             if fidelity == "ideal":
                 off_paper[number] = np.zeros(t.shape, dtype=bool)
             else:

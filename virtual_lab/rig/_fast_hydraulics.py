@@ -10,9 +10,11 @@ specimen's loading branch plus the cell), chamber pressure p = F/A, valve openin
     g(Δp) = sign(Δp)√|Δp| (|Δp| ≥ Δp_t), Δp/√Δp_t (laminar band),
 
 a_s the restrictor and valve port in series, K_eff the oil–air bulk modulus (Merritt 1967).
-The trapezoidal rule is A-stable and second order; at 10 kHz (dt = 0.1 ms against the
-~1.7 ms chamber time constant) it agrees with Radau at rtol 1e-6 to ~1e-4 of the peak force
-(a test checks it).  Each step is a scalar Newton iteration with a bracketing fallback.
+The trapezoidal rule is A-stable and second order; against Radau at rtol 1e-9 it agrees to
+1.6e-5 of the peak force at 10 kHz (dt = 0.1 ms against the ~1.7 ms chamber time constant; a
+test checks 1e-4) and to 4.0e-4 at the rig file's 2 kHz (dt = 0.5 ms; ×25, second order) —
+during the rise only: the speed-error study measures what reaches the reduced modulus and curve.
+Each step is a scalar Newton iteration with a bracketing fallback.
 """
 
 from __future__ import annotations

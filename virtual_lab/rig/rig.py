@@ -12,7 +12,10 @@ timer cam → solenoid valve → restrictor + regulator → ram pressure → ram
 A cycle that records nothing only advances the specimen (:meth:`Rig.advance`); a recorded
 cycle runs the whole chain (:meth:`Rig.record_cycle`).  Each cycle's random numbers come from
 ``numpy.random.default_rng([seed, repetition])``, so a cycle's noise does not depend on which
-other cycles were simulated.
+other cycles were simulated.  The streams (:data:`STREAMS`): timer jitter, hydraulics, reader,
+burette, and one per balance unit for its excitation drift, drawn on the fixed time grid of
+``hardware.bridge_balance.DRIFT_GRID_STEP`` — so the drift of a cycle is the same whatever the
+internal rate, and neither unit's draws shift the other's.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ from scipy.interpolate import PchipInterpolator
 
 from ..errors import InputError
 from ..events import Event
-from ..hardware.bridge_balance import make_bridge_balance
+from ..hardware.bridge_balance import DRIFT_GRID_STEP, make_bridge_balance
 from ..hardware.burette import make_burette
 from ..hardware.deflection import make_deflection_transducer
 from ..hardware.galvanometer import Galvanometer
@@ -44,6 +47,9 @@ from .rigfile import RigSpec
 
 PULSE_START = 0.1  # [s] cam closes 0.1 s into the recorded window (rest level before the pulse)
 CHANNELS = ("load", "deflection")
+#: random stream of each noise source of a recorded cycle: numpy.random.default_rng([seed, repetition, stream])
+#: (the engine's readings between records use stream 7)
+STREAMS = {"timer": 0, "hydraulics": 1, "reader": 2, "burette": 3, "excitation.load": 4, "excitation.deflection": 5}
 
 
 def shunt_window(pulse_end, period):
@@ -128,12 +134,13 @@ class Rig:
         self.balance = {c: make_bridge_balance(P[f"balance.{c}"], fid["balance"]) for c in CHANNELS}
         gfid = fid["galvanometer"]
         self.galvos = {c: Galvanometer(P[f"galvanometer.{c}"], fidelity=gfid) for c in CHANNELS}
-        # the paper's fidelity carries the galvanometers' (full dynamics or static gain)
-        self.paper_fidelity = "ideal" if fid["visicorder"] == "ideal" else ("static" if gfid in ("static", "ideal") else "full")
+        # the paper's fidelity (unbounded or clipped at the edges) and the galvanometers' (full
+        # dynamics, static gain or ideal) are set independently
+        self.paper_fidelity = "ideal" if fid["visicorder"] == "ideal" else "full"
         self.visicorder = Visicorder(
             {i + 1: PaperChannel(self.galvos[c], P[f"trace.{c}"].zero_position, P[f"trace.{c}"].trace_width, c)
              for i, c in enumerate(CHANNELS)},
-            P["visicorder"], fidelity=self.paper_fidelity)
+            P["visicorder"], fidelity=self.paper_fidelity, galvanometer_fidelity=gfid)
         self.reader = IdealReader() if fid["reader"] == "ideal" else Reader(P["reader"])
         self.burette = make_burette(P["burette"], fid["burette"])
         self.timer_params = P["timer"]
@@ -224,6 +231,14 @@ class Rig:
 
     def _rng(self, repetition, stream):
         return np.random.default_rng([self.seed, int(repetition), stream])
+
+    def excitation(self, channel, repetition, t):
+        """Bridge excitation [V] of a balance unit (``"load"`` or ``"deflection"``) at the times t
+        [s] of a recorded cycle: regulation error and the drift drawn on the fixed grid of
+        DRIFT_GRID_STEP from the unit's own stream (independent of the internal rate and of the
+        other unit)."""
+        bal = self.balance[channel]
+        return bal.excitation(t, rng=self._rng(repetition, STREAMS[f"excitation.{channel}"]), grid_step=DRIFT_GRID_STEP)
 
     # ------------------------------------------------------------------ calibration sheet
     def _calibrate(self):
@@ -348,7 +363,7 @@ class Rig:
             raise InputError("timing", (on_t, period - on_t), f"on > 0 and on + off >= on + {PULSE_START + 0.2:g} s")
         n_t = int(round(period * rate))
         t = np.arange(n_t) / rate
-        rng_t, rng_h, rng_r, rng_b, rng_e = (self._rng(rep, k) for k in range(5))
+        rng_t, rng_r, rng_b = (self._rng(rep, STREAMS[k]) for k in ("timer", "reader", "burette"))
         # timer and valve: the cam closes at PULSE_START (+ microswitch jitter)
         jit = self.timer_params.switch_jitter
         on = PULSE_START + (rng_t.uniform(-jit, jit) if jit > 0 and self.fidelity["timer"] != "ideal" else 0.0)
@@ -385,7 +400,7 @@ class Rig:
                 F_ram, x_ram = simulate_fast(t, schedule(t), hp, load)
                 resp = None
             else:
-                resp = RamHydraulics(hp).simulate(t, schedule, load)
+                resp = RamHydraulics(hp).simulate(t, schedule, load, rtol=self.rig.hydraulic_rtol)
                 F_ram = np.asarray(resp.ram_force, float)
                 x_ram = np.asarray(resp.displacement, float)
                 events.extend(getattr(resp, "events", ()))
@@ -451,7 +466,7 @@ class Rig:
         volts = {}
         for c, tr, meas in (("load", self.load_cell, F_ram), ("deflection", self.deflection, head)):
             bal = self.balance[c]
-            exc = bal.excitation(t, rng=rng_e) if hasattr(bal, "excitation") else bal.params.nominal_excitation
+            exc = self.excitation(c, rep, t)
             # the operator balances each bridge with the transducer unloaded (no ram force, the
             # head at its seated position): a seating/contact load then shows on the trace
             setting, evs = bal.balance(float(np.asarray(tr.ratio(np.zeros(1)), float)[0]))

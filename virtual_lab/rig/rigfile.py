@@ -60,14 +60,17 @@ class RigParams:
     internal_rate : sampling rate of the internal simulation of a recorded cycle [Hz]
     specimen_points : specimen solves per load pulse (loading + unloading branch) [-]
     hydraulic_solver : "trapezoid" (compiled, fixed step at the internal rate) or "radau"
-                    (scipy's stiff solver at rtol 1e-6, the reference)
+                    (scipy's stiff solver at ``hydraulic_rtol``, the reference)
+    hydraulic_rtol : relative tolerance of the Radau solver [-] (used only with
+                    ``hydraulic_solver = "radau"``; its atol stays 1e-12 m on the displacement)
     """
 
-    internal_rate: float = 10_000.0
-    specimen_points: int = 48
+    internal_rate: float = 2_000.0
+    specimen_points: int = 96
     hydraulic_solver: str = "trapezoid"
-    UNITS = {"internal_rate": "Hz", "specimen_points": "", "hydraulic_solver": ""}
-    RANGES = {"internal_rate": (100.0, 1e6), "specimen_points": (4, 100_000)}
+    hydraulic_rtol: float = 1e-6
+    UNITS = {"internal_rate": "Hz", "specimen_points": "", "hydraulic_solver": "", "hydraulic_rtol": ""}
+    RANGES = {"internal_rate": (100.0, 1e6), "specimen_points": (4, 100_000), "hydraulic_rtol": (1e-13, 1e-2)}
     SOLVERS = ("trapezoid", "radau")
 
     def __post_init__(self):

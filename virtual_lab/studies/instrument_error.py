@@ -25,8 +25,9 @@ records API and reduces it (~5 ms a sample; a batch is one record of one cycle p
 reduced by one ``reduce_record``).  At the nominal parameters and the same random streams the
 sample is the rig's own recorded cycle, bit for bit (a test checks it).  Two exact shortcuts
 (:class:`Bridges`): the load cell's ratio at any lead resistance from two module evaluations
-(1/(e/V) is linear in R_L), the ±ε deflection bridge's linearity; one bounded one
-(:data:`DRIFT_GRID`): the excitation drift drawn at 101 times of the record, interpolated.
+(1/(e/V) is linear in R_L), the ±ε deflection bridge's linearity.  The excitation drift is
+the rig's own: drawn on the fixed 0.01-s grid of ``hardware.bridge_balance.DRIFT_GRID_STEP``
+from each balance unit's stream and interpolated (``Rig.excitation``).
 
 Approximation (documented, second order): parameters of the cell that change the force on the
 specimen — piston friction and the piston area the cell pressure pushes on (uplift) — change
@@ -101,13 +102,9 @@ RIG_FILE = ROOT / "rigs" / "tti-1966.toml"
 SCENE = {"sigma3 [Pa]": 10 * PSI, "deviator [Pa]": 30 * PSI, "shakedown cycles": 5, "base seed": 0,
          "specimen": {"array": "fcc", "formulation": "consistent", "E [Pa]": 10e6 * PSI, "nu": 0.2, "f": 0.5,
                       "r [m]": 0.1 * INCH}}
-#: the excitation drift (Ornstein-Uhlenbeck, tau = 1800 s) of a Monte Carlo sample is drawn by the
-#: balance-unit module at this many times across the record (every 0.02 s) and interpolated
-#: linearly: within 0.02 s it moves by ~sigma sqrt(2 h / tau) = 2.4e-6 of the excitation, 1/3000
-#: of a reading step (None: at every internal sample, as the rig does)
-DRIFT_GRID = 101
-#: random streams of a sample, as Rig.record_cycle numbers them
-STREAM_READER, STREAM_BURETTE, STREAM_EXCITATION = 2, 3, 4
+#: random streams of a sample, as Rig.record_cycle numbers them (rig.rig.STREAMS)
+STREAM_READER, STREAM_BURETTE = 2, 3
+STREAM_EXCITATION = {"load": 4, "deflection": 5}
 
 
 @dataclass(frozen=True)
@@ -458,11 +455,10 @@ def _rig_params(base_params: dict, names: tuple, values) -> tuple[dict, dict]:
     return params, switches
 
 
-def instrument_cycle(base: Base, params: dict, switches: dict, seed: int, nominal_params: dict, bridges=None,
-                     drift_grid: int | None = None):
+def instrument_cycle(base: Base, params: dict, switches: dict, seed: int, nominal_params: dict, bridges=None):
     """One sample: the instrument chain of ``Rig.record_cycle`` on the captured loading chain.
     Returns (CycleRecord, Reading, true quantities dict with the loading-branch arrays)."""
-    from ..hardware.bridge_balance import BridgeBalanceUnit
+    from ..hardware.bridge_balance import DRIFT_GRID_STEP, BridgeBalanceUnit
     from ..hardware.burette import Burette
     from ..hardware.deflection import DeflectionTransducer
     from ..hardware.galvanometer import Galvanometer
@@ -477,8 +473,7 @@ def instrument_cycle(base: Base, params: dict, switches: dict, seed: int, nomina
     t = base.t
     rep = base.repetition
     bridges = bridges or Bridges(base, nominal_params)
-    rng_r, rng_b, rng_e = (np.random.default_rng([int(seed), rep, k])
-                           for k in (STREAM_READER, STREAM_BURETTE, STREAM_EXCITATION))
+    rng_r, rng_b = (np.random.default_rng([int(seed), rep, k]) for k in (STREAM_READER, STREAM_BURETTE))
     # ---------------------------------------------------------------- cell: force and head
     cp, cn = params["cell"], nominal_params["cell"]
     F_dev, head, eps1 = base.deviator_force, base.head, base.eps1
@@ -515,11 +510,9 @@ def instrument_cycle(base: Base, params: dict, switches: dict, seed: int, nomina
     volts = {}
     for c, tr, r in (("load", lc, r_load), ("deflection", dt_, r_defl)):
         bal = BridgeBalanceUnit(params[f"balance.{c}"])
-        if drift_grid is None or bal.params.drift_rms == 0.0:
-            exc = bal.excitation(t, rng=rng_e)
-        else:  # the OU drift exactly at drift_grid times, linear between (see DRIFT_GRID)
-            tc = np.linspace(t[0], t[-1], drift_grid)
-            exc = np.interp(t, tc, bal.excitation(tc, rng=rng_e))
+        # as Rig.excitation: the drift on the fixed grid, from the unit's own stream
+        exc = bal.excitation(t, rng=np.random.default_rng([int(seed), rep, STREAM_EXCITATION[c]]),
+                             grid_step=DRIFT_GRID_STEP)
         # as the rig: each bridge is balanced with its transducer unloaded
         setting, _ = bal.balance(float(np.asarray(tr.ratio(np.zeros(1)), float)[0]))
         u = np.asarray(bal.output(r, exc, setting), float)
@@ -587,8 +580,7 @@ def reduction_config(switches: dict, metadata: dict):
     return ReductionConfig(**kw) if kw else None
 
 
-def samples_task(base: Base, names: tuple, X: np.ndarray, seeds: np.ndarray, drift_grid: int | None = DRIFT_GRID,
-                 decimate: int = 1) -> dict:
+def samples_task(base: Base, names: tuple, X: np.ndarray, seeds: np.ndarray, decimate: int = 1) -> dict:
     """Run and reduce a batch of samples (rows of X: values of ``names``; one seed each).
     All samples of a batch share the switch values of their first row (the reduction config)."""
     from ..records import Record, Start, Stop
@@ -609,7 +601,7 @@ def samples_task(base: Base, names: tuple, X: np.ndarray, seeds: np.ndarray, dri
             switches0 = switches
         elif switches != switches0:
             raise InputError("batch", "mixed switches", "one reduction configuration per batch")
-        cyc, rd, tv = instrument_cycle(base, params, switches, int(seeds[i]), nominal, bridges, drift_grid)
+        cyc, rd, tv = instrument_cycle(base, params, switches, int(seeds[i]), nominal, bridges)
         # each sample is its own cycle: repetition i + 1, its own reading
         cycles.append(dataclasses.replace(cyc, repetition=i + 1))
         readings.append(dataclasses.replace(rd, repetition=i + 1))
@@ -696,11 +688,10 @@ class single_thread_blas:
         return False
 
 
-def batch_task(base: Base, names: tuple, X: np.ndarray, seeds: np.ndarray, drift_grid: int | None = DRIFT_GRID,
-               decimate: int = 1) -> dict:
+def batch_task(base: Base, names: tuple, X: np.ndarray, seeds: np.ndarray, decimate: int = 1) -> dict:
     """A task of the study: :func:`samples_task` with single-threaded BLAS."""
     with single_thread_blas():
-        return samples_task(base, names, X, seeds, drift_grid, decimate)
+        return samples_task(base, names, X, seeds, decimate)
 
 
 # =========================================================================== sampling and budget
@@ -798,10 +789,10 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
         rows = np.repeat(np.array([oat_rows[k][2] for k in ks]), R, axis=0)
         sd = np.tile(oat_seeds, len(ks))
         for a, b in _chunks(rows.shape[0], batch):
-            tasks.append((base, names, rows[a:b], sd[a:b], DRIFT_GRID, int(decimate)))
+            tasks.append((base, names, rows[a:b], sd[a:b], int(decimate)))
             kinds.append(("oat", gi, a, b))
     for a, b in _chunks(X.shape[0], batch):
-        tasks.append((base, names, X[a:b], seeds[a:b], DRIFT_GRID, int(decimate)))
+        tasks.append((base, names, X[a:b], seeds[a:b], int(decimate)))
         kinds.append(("mc", None, a, b))
     t0 = time.perf_counter()
     results = run_tasks(batch_task, tasks, executor=executor, scheduler=scheduler, workers=workers,
@@ -1006,14 +997,14 @@ def _write(out_dir, params, base, oat_rows, oat_out, X, seeds, mc, R, seed, t_ba
             "its arrays are captured at the internal rate and each sample re-runs the instrument chain with the "
             "hardware modules (bridges, balance units, galvanometers, paper, reader, burette) and is reduced by "
             "`reduce_record` with the operator's nominal data sheet. At the nominal parameters the sample is the "
-            "rig's own recorded cycle (bit for bit, with the drift at every internal sample).",
+            "rig's own recorded cycle (bit for bit, the excitation drift included).",
             "",
             "* Friction and the piston area change the force on the specimen by ΔF (exact, from the captured ram "
             "force and velocity); the specimen's strain moves by ΔF/(A0 M_true) (its secant compliance, not a new "
             "lattice solve) and the cell deflection follows the static law at the new force plus the nominal bedding "
             "lag: second order in the modulus error.",
-            f"* The excitation drift is drawn by the balance-unit module at {DRIFT_GRID} times across the record and "
-            "interpolated linearly (it moves by ~2e-6 of the excitation in 0.02 s).",
+            "* The excitation drift is the rig's: drawn on a fixed 0.01-s grid from each balance unit's stream and "
+            "interpolated linearly (it moves by ~2e-6 of the excitation in 0.01 s).",
             "* The load cell's bridge ratio at any lead resistance comes from two evaluations of `LoadCell.ratio` "
             "(1/(e/V) is linear in R_L, exactly); the ±ε deflection bridge is exactly linear.",
             "* The paper speed only matters through the reading places: the reader reads every 0.01 in along the "

@@ -5,8 +5,7 @@ For each protocol (``protocols/tti_1966_repetitive.protocol``, ``tti_1966_stepdo
 ``aashto_t307_base``) and each rig variant — the ideal rig (``rigs/tti-1966.toml`` with every
 component at fidelity ``"ideal"``, the null versions: what ``rigs/ideal.toml`` describes), then
 that rig with **one** component switched to each of its other fidelity levels (the component's
-parameters are those of ``tti-1966.toml``; the galvanometers with the visicorder at full, since an
-ideal visicorder writes an ideal paper and bypasses them), and last the realistic rig (``tti-1966.toml`` as it
+parameters are those of ``tti-1966.toml``), and last the realistic rig (``tti-1966.toml`` as it
 is, every component full) — the protocol is run by the engine (``protocols.engine.run_protocol``,
 scene-aware fidelity ``"auto"``), the run file is reduced (``reduction.reduce_record``, with the
 operator's data sheet the engine writes) and compared with the truth the run file carries
@@ -60,10 +59,6 @@ PROTOCOLS = {
     "aashto_t307_base": ROOT / "protocols" / "aashto_t307_base.protocol",
 }
 MAX_CYCLES = 2500
-#: components that act only together with another one: the rig writes the paper at fidelity
-#: "ideal" whenever the visicorder is ideal, bypassing the galvanometers (rig.Rig.paper_fidelity),
-#: so the galvanometer rows run with the visicorder at full (clipping at the paper edges only)
-COUPLED = {"galvanometer": {"visicorder": "full"}}
 COLUMNS = ["component", "level", "resilient modulus", "deviator peak", "deviator cyclic", "resilient strain",
            "permanent strain", "permanent strain increment abs [-]", "curve error", "cycles", "reduced", "flagged",
            "exit", "run time [s]", "note"]
@@ -112,9 +107,7 @@ def rig_variants(components=None) -> list[tuple[str, str, dict]]:
     for c in comps:
         for lev in FIDELITY_CHOICES[c]:
             if lev != "ideal":
-                extra = COUPLED.get(c, {})
-                label = lev + "".join(f" ({k} {v})" for k, v in extra.items())
-                rows.append((c, label, {**ideal, **extra, c: lev}))
+                rows.append((c, lev, {**ideal, c: lev}))
     rows.append(("every component (tti-1966)", "full", None))
     return rows
 
@@ -229,8 +222,7 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
         summary = ["# Reduction validation: truth against reduced, one instrument at a time", "",
                    "Rows: the ideal rig (every component at its null version), then that rig with one component at "
                    "the fidelity level shown (its parameters from rigs/tti-1966.toml), and the realistic rig "
-                   "(tti-1966.toml as it is). The galvanometer rows have the visicorder at full too: with an ideal "
-                   "visicorder the rig writes an ideal paper and bypasses the galvanometers. Columns: the largest |relative error| over the reduced cycles "
+                   "(tti-1966.toml as it is). Columns: the largest |relative error| over the reduced cycles "
                    "(compare_with_truth); the permanent strain increment as the largest absolute error (its truth is "
                    "~0); curve error = largest |ε_red − ε_true| at the same time along the loading branch over the "
                    "true peak strain; flagged = cycles with any reduction flag. '–': no meaningful value "

@@ -7,42 +7,42 @@ Scene
 ``rigs/tti-1966.toml`` with the reader at ``"ideal"`` (the reduction reads the traces exactly as
 written on the paper, at every internal sample: the 0.01-in reading of the rig would hide every
 simulation error below one reading step, ~0.3 % of the deflection excursion, and make the errors
-jump by whole steps) and the excitation drift of the balance units off (``drift_rms = 0``: its
-random draws are one per internal sample, the deflection unit's after the load unit's, so each
-internal rate would draw another drift realisation — a 1e-3 change of the deflection gain
-between 10 and 20 kHz that is noise, not discretisation error), the fcc specimen of the 1966 protocols, σ3 = 10 psi, 20 square 30-psi pulses
-(0.2 s / 1.8 s), cycles 3, 6 (before shakedown), 10, 15 and 20 (after) recorded —
-:data:`SCENE_PROTOCOL`.
+jump by whole steps); everything else as the file has it, the balance units' excitation drift
+included: it is drawn on a fixed time grid from each unit's own stream
+(``hardware.bridge_balance.DRIFT_GRID_STEP``, ``Rig.excitation``), so every point of the study
+and the reference see the same drift, whatever their internal rate (``drift=False`` switches it
+off, ``drift_rms = 0``, for comparison). The fcc specimen of the 1966 protocols, σ3 = 10 psi, 20
+square 30-psi pulses (0.2 s / 1.8 s), cycles 3, 6 (before shakedown), 10, 15 and 20 (after)
+recorded — :data:`SCENE_PROTOCOL`.
 
-Knobs (:data:`KNOBS`, default settings from the rig file and the library)
-------------------------------------------------------------------------
+Knobs (:data:`KNOBS`; :data:`DEFAULTS` are the rig file's settings, a test checks it)
+---------------------------------------------------------------------------------
 ``internal_rate``    ``[rig] internal_rate`` [Hz]: samples per second of a recorded cycle
 ``specimen_points``  ``[rig] specimen_points``: specimen solves per pulse (and the load-path table)
 ``hydraulic_solver`` ``[rig] hydraulic_solver``: ``"trapezoid"`` (compiled implicit trapezoidal
                      rule, one step per internal sample: its step is the internal rate's) or
                      ``"radau"`` (scipy's stiff solver)
-``radau_rtol``       relative tolerance of the Radau solver (with ``hydraulic_solver = "radau"``;
-                     each point of this series differs from the default in both).  Not reachable
-                     from the rig or the rig file: ``Rig.record_cycle`` calls
-                     ``RamHydraulics.simulate`` with the library default (rtol = 1e-6,
-                     atol = 1e-12 m).  The study sets it by wrapping ``RamHydraulics.simulate`` for
-                     the duration of its own task (restored after; no library file changed).  Not
-                     reached at all: the ODE's atol, the specimen's Newton tolerance (1e-12,
-                     ``specimen.models``) and the engine's shakedown tolerance (1e-13,
+``radau_rtol``       ``[rig] hydraulic_rtol``: relative tolerance of the Radau solver (acts only
+                     with ``hydraulic_solver = "radau"``, so each point of this series sets both;
+                     its atol stays 1e-12 m).  Not reached: the specimen's Newton tolerance
+                     (1e-12, ``specimen.models``) and the engine's shakedown tolerance (1e-13,
                      ``protocols.engine.SHAKEDOWN_TOL``).
 ``cycle_jumping``    the engine's ``fidelity="auto"`` (unrecorded cycles through the specimen only,
                      shaken-down cycles jumped) or ``"full"`` (every cycle through the hydraulic pulse)
 ``galvanometer``     ``[fidelity] galvanometer``: ``"full"`` dynamics or ``"static"`` gain
 
 The reference runs every knob at its finest setting (:data:`REFERENCE`); each other point changes
-one knob from the default.  A point's wall time is the best of ``repeats`` runs of
+one knob from the default.  A point's wall and CPU times are the best of ``repeats`` runs of
 ``run_protocol`` (the simulation; the reduction is the same for every point) with single-threaded
 BLAS; its errors, against the reference: the resilient modulus (largest relative error over the
 recorded cycles) and the curve (the reduced loading branch's strain at 19 deviator levels, 5 % to
 95 % of the cyclic deviator, largest difference relative to the reference's peak strain); the
 work–precision error is the larger of the two.  The Pareto front is the set of points no other
-point beats in both time and error; the summary says whether the default is on it and, if not,
-by how much (time and error factors to the front).
+point beats in both time and error, on wall and on CPU time; the summary says whether the default
+is on it and by how much (:func:`margins`: the faster points' smallest error ratio to the default
+and the more accurate points' smallest time ratio; if it is not on the front, the time and error
+factors to the front).  The defaults (2 kHz, 96 specimen points) were chosen with this study: on
+all three fronts, docs/studies.md gives the margins.
 
 Outputs: ``speed_error.csv``, ``speed_error.png`` (log–log, one series per knob, the default
 starred, the front drawn), ``summary.md``.  docs/studies.md gives the measured figures.
@@ -56,7 +56,6 @@ Testing Procedures" (0.2-s load, 1.8-s rest).
 
 from __future__ import annotations
 
-import contextlib
 import math
 import re
 import shutil
@@ -78,12 +77,12 @@ seat sigma3="3 psi" air_release=yes
 confine sigma3="10 psi"
 load deviator="30 psi" on="0.2 s" off="1.8 s" shape=square cycles=20 read=3,6,10,15,20 record=3,6,10,15,20 label="speed scene"
 """
-#: the library's hydraulic ODE tolerance (RamHydraulics.simulate default)
+#: the rig file's Radau tolerance ([rig] hydraulic_rtol)
 DEFAULT_RTOL = 1e-6
-DEFAULTS = {"internal_rate": 10_000.0, "specimen_points": 48, "hydraulic_solver": "trapezoid",
+DEFAULTS = {"internal_rate": 2_000.0, "specimen_points": 96, "hydraulic_solver": "trapezoid",
             "radau_rtol": DEFAULT_RTOL, "cycle_jumping": "auto", "galvanometer": "full"}
 KNOBS = {
-    "internal_rate": (2_000.0, 5_000.0, 10_000.0, 20_000.0, 50_000.0),
+    "internal_rate": (1_000.0, 2_000.0, 5_000.0, 10_000.0, 20_000.0, 50_000.0),
     "specimen_points": (8, 16, 24, 48, 96, 192),
     "hydraulic_solver": ("trapezoid", "radau"),
     "radau_rtol": (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8),
@@ -137,48 +136,26 @@ def _check_setting(name, s):
         raise InputError(f"knobs.{name}", s, allowed)
 
 
-def rig_text_for(base_text: str, config: dict) -> str:
-    """The rig file text with the rig knobs set and the [fidelity] table replaced (reader ideal)."""
+def rig_text_for(base_text: str, config: dict, drift: bool = True) -> str:
+    """The rig file text with the rig knobs set and the [fidelity] table replaced (reader ideal);
+    ``drift=False``: the balance units' excitation drift off."""
     text = base_text
-    for key in ("internal_rate", "specimen_points", "hydraulic_solver"):
-        value = config[key]
-        value = {"specimen_points": int, "internal_rate": float, "hydraulic_solver": str}[key](value)
+    for key, knob in (("internal_rate", "internal_rate"), ("specimen_points", "specimen_points"),
+                      ("hydraulic_solver", "hydraulic_solver"), ("hydraulic_rtol", "radau_rtol")):
+        value = config[knob]
+        value = {"specimen_points": int, "internal_rate": float, "hydraulic_solver": str, "hydraulic_rtol": float}[key](value)
         value = f'"{value}"' if isinstance(value, str) else repr(value)
         pat = re.compile(rf"^({key}\s*=\s*\{{\s*value\s*=\s*)([^,]+)(,)", re.M)
         if not pat.search(text):
             raise InputError(f"rig.{key}", "missing", "the rig file's [rig] table")
         text = pat.sub(lambda m: f"{m.group(1)}{value}{m.group(3)}", text, count=1)
-    # the excitation drift off: its random draws follow the sample count (the deflection unit's are
-    # drawn after the load unit's, one per internal sample), so with it on every internal rate
-    # would see another drift realisation (~5e-4 of the deflection gain), not a discretisation error
-    text, n = re.subn(r"^(drift_rms\s*=\s*\{\s*value\s*=\s*)([^,]+)(,)", lambda m: f"{m.group(1)}0.0{m.group(3)}", text,
-                      flags=re.M)
-    if n != 2:
-        raise InputError("balance.drift_rms", n, "the two balance tables of the rig file")
+    if not drift:
+        text, n = re.subn(r"^(drift_rms\s*=\s*\{\s*value\s*=\s*)([^,]+)(,)", lambda m: f"{m.group(1)}0.0{m.group(3)}",
+                          text, flags=re.M)
+        if n != 2:
+            raise InputError("balance.drift_rms", n, "the two balance tables of the rig file")
     text = re.sub(r"^\[fidelity\][\s\S]*\Z", "", text, flags=re.M)
     return text.rstrip() + f'\n\n[fidelity]\nreader = "ideal"\ngalvanometer = "{config["galvanometer"]}"\n'
-
-
-@contextlib.contextmanager
-def hydraulics_rtol(rtol: float):
-    """Within the block, ``RamHydraulics.simulate`` runs with relative tolerance ``rtol`` (the rig
-    gives none; the wrapper is removed on exit)."""
-    from ..hardware import hydraulics as H
-
-    if rtol == DEFAULT_RTOL:
-        yield
-        return
-    original = H.RamHydraulics.simulate
-
-    def simulate(self, t, command, load_stiffness, **kw):
-        kw.setdefault("rtol", rtol)
-        return original(self, t, command, load_stiffness, **kw)
-
-    H.RamHydraulics.simulate = simulate
-    try:
-        yield
-    finally:
-        H.RamHydraulics.simulate = original
 
 
 def strains_at_levels(curves, cycles) -> np.ndarray:
@@ -197,7 +174,8 @@ def strains_at_levels(curves, cycles) -> np.ndarray:
     return out
 
 
-def speed_task(label: str, config: dict, rig_text: str, protocol_text: str, seed: int, repeats: int) -> dict:
+def speed_task(label: str, config: dict, rig_text: str, protocol_text: str, seed: int, repeats: int,
+               drift: bool = True) -> dict:
     """Run the scene at one configuration ``repeats`` times; the best wall time and the reduced
     resilient moduli and loading-branch strains of the recorded cycles."""
     from ..protocols.engine import run_protocol
@@ -206,12 +184,12 @@ def speed_task(label: str, config: dict, rig_text: str, protocol_text: str, seed
     from ..rig.rigfile import parse_rig_text
     from .instrument_error import single_thread_blas
 
-    spec = parse_rig_text(rig_text_for(rig_text, config), str(RIG_FILE))
+    spec = parse_rig_text(rig_text_for(rig_text, config, drift), str(RIG_FILE))
     proto = parse_protocol(protocol_text, "speed-scene.protocol")
     folder = Path(tempfile.mkdtemp(prefix="vl-speed-"))
     walls, cpus = [], []
     try:
-        with single_thread_blas(), hydraulics_rtol(float(config["radau_rtol"])):
+        with single_thread_blas():
             for k in range(repeats):
                 path = folder / f"run{k}.h5"
                 t0, c0 = time.perf_counter(), time.process_time()
@@ -253,7 +231,7 @@ def pareto_front(times, errors) -> np.ndarray:
 
 
 def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True, knobs=None, repeats=3, seed=1,
-        protocol_text=None, reference=None, reference_check=None):
+        protocol_text=None, reference=None, reference_check=None, drift=True):
     """Run the study; returns the file names written (see the module docstring).
 
     knobs   : None (all of :data:`KNOBS`), names, or {name: settings}
@@ -261,6 +239,7 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
     seed    : seed of the runs (>= 0)
     protocol_text : the scene (default :data:`SCENE_PROTOCOL`)
     reference, reference_check : configurations (default :data:`REFERENCE`, :data:`REFERENCE_CHECK`)
+    drift   : the balance units' excitation drift as the rig file has it (True) or off
     """
     import matplotlib
 
@@ -273,6 +252,8 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
         raise InputError("repeats", repeats, "an integer >= 1")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InputError("--seed", seed, "an integer >= 0")
+    if not isinstance(drift, (bool, np.bool_)):
+        raise InputError("drift", drift, "true or false")
     rig_text = RIG_FILE.read_text(encoding="utf-8")
     scene = SCENE_PROTOCOL if protocol_text is None else protocol_text
     ref_cfg, check_cfg = dict(reference or REFERENCE), dict(reference_check or REFERENCE_CHECK)
@@ -290,7 +271,7 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
             configs.setdefault(label, cfg)
             points.append((name, s, label))
     labels = list(configs)
-    tasks = [(lab, configs[lab], rig_text, scene, int(seed), int(repeats)) for lab in labels]
+    tasks = [(lab, configs[lab], rig_text, scene, int(seed), int(repeats), bool(drift)) for lab in labels]
     t0 = time.perf_counter()
     results = run_tasks(speed_task, tasks, executor=executor, scheduler=scheduler, workers=workers,
                         desc="speed-error", quiet=quiet)
@@ -343,7 +324,8 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
             ax.set_ylabel(f"{m} error against the reference [-]")
             ax.set_title(f"{m} error")
         axes[0].legend(fontsize=7)
-        fig.suptitle("work–precision of the fidelity knobs (tti-1966 rig, exact traces, drift off)")
+        fig.suptitle("work–precision of the fidelity knobs (tti-1966 rig, exact traces, "
+                     f"excitation drift {'on' if drift else 'off'})")
         fig.tight_layout()
         out.savefig("speed_error.png", fig)
         plt.close(fig)
@@ -351,8 +333,9 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
                   + [f"pareto {m}" for m in MEASURES]]
         t_ref = float(df.loc[df["point"] == "reference", "wall time [s]"].iloc[0])
         lines = ["# Speed against error of the fidelity knobs", "",
-                 "Scene: rigs/tti-1966.toml with the reader ideal (exact traces) and the excitation drift off, the "
-                 f"protocol below; seed {seed}; wall time = best of {repeats} runs of run_protocol.", "",
+                 "Scene: rigs/tti-1966.toml with the reader ideal (exact traces), the excitation drift "
+                 f"{'as the rig file has it (the same drift for every point)' if drift else 'off'}, the protocol "
+                 f"below; seed {seed}; wall and CPU time = best of {repeats} runs of run_protocol.", "",
                  "```", scene.strip(), "```", "",
                  f"Reference: {', '.join(f'{k} = {v}' for k, v in ref_cfg.items())} ({t_ref:.2f} s). Its own error, "
                  f"estimated by a coarser configuration "
@@ -369,20 +352,29 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
                              + "; ".join(f["dominating"]) + f". At its error the front is {f['t'] / f['t_front']:.2f}x "
                              f"faster ({f['t_front']:.3f} s); at its time it is {f['e'] / f['e_front']:.3g}x more "
                              f"accurate ({f['e_front']:.2e}).")
-        cpu = front_status(cand, MEASURES["combined"], "cpu time [s]")
-        lines.append(f"* combined error on CPU time instead of wall time (insensitive to other load on the machine): the "
-                     f"default is {'ON' if cpu['on'] else 'NOT on'} the front"
-                     + ("" if cpu["on"] else ": dominated by " + "; ".join(cpu["dominating"])) + ".")
+        lines += ["", "On CPU time instead of wall time (less sensitive to other load on the machine):", ""]
+        for m, col in MEASURES.items():
+            cpu = front_status(cand, col, "cpu time [s]")
+            lines.append(f"* {m} error: the default ({cpu['t']:.3f} s CPU) is {'ON' if cpu['on'] else 'NOT on'} the front"
+                         + ("" if cpu["on"] else ": dominated by " + "; ".join(cpu["dominating"]))
+                         + (f" (nearest rival: {cpu['rival']})" if cpu["on"] and cpu["rival"] else "") + ".")
+        lines += ["", "Margins of the default (each error, wall and CPU time): the faster points' smallest error over "
+                  "the default's, and the more accurate points' shortest time over the default's (> 1: the default "
+                  "is on the front with that margin).", ""]
+        for m, col in MEASURES.items():
+            for tcol in ("wall time [s]", "cpu time [s]"):
+                mg = margins(cand, col, tcol)
+                lines.append(f"* {m} error, {tcol.split()[0]} time: faster points' error >= {mg['error']:.3g}x "
+                             f"({mg['error_point']}); more accurate points' time >= {mg['time']:.3g}x ({mg['time_point']})")
         lines += ["", "Fronts (point, wall time, error): "]
         for m in MEASURES:
             lines.append(f"* {m}: " + ", ".join(fronts[m]["front"]))
         lines += ["", "## Points", "", _md(show), "",
                   "## Knobs not reached", "",
-                  "The Radau solver's rtol is not a rig parameter (Rig.record_cycle uses RamHydraulics.simulate's "
-                  "default 1e-6): this study sets it by wrapping RamHydraulics.simulate inside its task (the "
-                  "radau_rtol series runs with hydraulic_solver = radau). The trapezoid solver's step is the internal "
-                  "rate's (the internal_rate series). Not reached: the ODE's atol (1e-12 m), the specimen's Newton "
-                  "tolerance (1e-12) and the engine's shakedown tolerance (1e-13).", "",
+                  "The Radau solver's rtol is the rig file's [rig] hydraulic_rtol (the radau_rtol series sets it "
+                  "with hydraulic_solver = radau). The trapezoid solver's step is the internal rate's (the "
+                  "internal_rate series). Not reached: the ODE's atol (1e-12 m), the specimen's Newton tolerance "
+                  "(1e-12) and the engine's shakedown tolerance (1e-13).", "",
                   f"{len(tasks)} configurations in {elapsed:.1f} s (executor {executor}; with two tasks at a time "
                   "the wall times include their contention; executor serial gives the cleanest timing)."]
         out.write_text("summary.md", "\n".join(lines) + "\n")
@@ -416,6 +408,28 @@ def front_status(cand, col, time_col="wall time [s]") -> dict:
             "t_front": float(t[faster].min()) if faster.any() else t_d,
             "e_front": float(e[better].min()) if better.any() else e_d, "rival": rival,
             "front": [f"{pts[j]} ({t[j]:.3f} s, {e[j]:.2e})" for j in np.flatnonzero(mask)[np.argsort(t[mask])]]}
+
+
+def margins(cand, col, time_col="wall time [s]") -> dict:
+    """How far the default is from being dominated, in ``col`` against ``time_col``: the smallest
+    error ratio (point / default) over the points faster than the default, and the smallest time
+    ratio over the points more accurate than it (inf when there are none); both > 1 means on the
+    front, the smaller of the two is the margin."""
+    t = cand[time_col].to_numpy(float)
+    e = cand[col].to_numpy(float).clip(min=ERROR_FLOOR)
+    pts = cand["point"].to_numpy()
+    i = int(np.flatnonzero(pts == "default")[0])
+    others = np.arange(t.size) != i
+    faster = others & (t < t[i])
+    better = others & (e < e[i])
+    out = {"error": math.inf, "error_point": "none", "time": math.inf, "time_point": "none"}
+    if faster.any():
+        j = int(np.flatnonzero(faster)[np.argmin(e[faster])])
+        out["error"], out["error_point"] = float(e[j] / e[i]), str(pts[j])
+    if better.any():
+        j = int(np.flatnonzero(better)[np.argmin(t[better])])
+        out["time"], out["time_point"] = float(t[j] / t[i]), str(pts[j])
+    return out
 
 
 def _md(df) -> str:

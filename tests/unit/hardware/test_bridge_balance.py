@@ -14,6 +14,7 @@ from virtual_lab.errors import InputError
 from virtual_lab.hardware.bridge import Bridge, BridgeParams, IdealBridge
 from virtual_lab.hardware.bridge_balance import (
     ATTENUATION_STEPS,
+    DRIFT_GRID_STEP,
     BridgeBalanceParams,
     BridgeBalanceUnit,
     IdealBridgeBalanceUnit,
@@ -153,6 +154,64 @@ def test_drift_statistics():
     x = v / 5.0 - 1.0
     assert np.std(x) == pytest.approx(sigma, rel=0.08)
     assert np.corrcoef(x[:-1], x[1:])[0, 1] == pytest.approx(np.exp(-0.1), abs=0.02)
+
+
+def test_grid_drift_is_one_function_of_time_whatever_the_sampling():
+    """With ``grid_step`` the drift is drawn on the fixed grid j h and interpolated: two samplings
+    of one record (10 kHz, 5 kHz, 3 kHz over 2 s) from the same seed see the same drift. At common
+    times the values agree to rounding (the same piecewise-linear function evaluated at the same
+    floats: 1e-12); at the grid points they are Eq. (2) drawn on the grid itself; a longer record
+    keeps the shorter one's drift. A fast drift (tau = 1 s, sigma = 1 %) so that it moves by
+    ~1.4e-3 per 0.01-s grid step, far above rounding."""
+    sigma, tau, h = 0.01, 1.0, DRIFT_GRID_STEP
+    unit = BridgeBalanceUnit(BridgeBalanceParams(drift_rms=sigma, drift_time_constant=tau, regulation_error=0.0))
+
+    def drift(rate, duration=2.0):
+        t = np.arange(int(round(duration * rate))) / rate
+        return t, unit.excitation(t, np.random.default_rng(3), grid_step=h) / 5.0 - 1.0
+
+    t10, x10 = drift(10_000)
+    t5, x5 = drift(5_000)
+    t3, x3 = drift(3_000)
+    np.testing.assert_allclose(x5, x10[::2], rtol=1e-12, atol=1e-12 * sigma)
+    np.testing.assert_allclose(x3[::3], x10[::10], rtol=1e-12, atol=1e-12 * sigma)
+    grid = np.arange(201) * h  # [0, 2 s]: the 10-kHz record ends at 1.9999 s, inside the last step
+    on_grid = unit.excitation(grid, np.random.default_rng(3)) / 5.0 - 1.0
+    np.testing.assert_allclose(x10[::100], on_grid[:-1], rtol=1e-12, atol=1e-12 * sigma)
+    assert np.abs(np.diff(on_grid)).max() > 1e-4  # the drift moves: the comparison means something
+    t_long, x_long = drift(10_000, duration=4.0)
+    np.testing.assert_allclose(x_long[: t10.size], x10, rtol=1e-12, atol=1e-12 * sigma)
+    # between grid points: linear (the midpoint is the mean of its neighbours)
+    np.testing.assert_allclose(x10[50:-100:100], 0.5 * (on_grid[:-2] + on_grid[1:-1]), rtol=1e-12, atol=1e-12 * sigma)
+
+
+def test_grid_drift_statistics_against_the_closed_form():
+    """The grid drift is the stationary OU process (Eq. 2): mean 0, variance sigma^2,
+    correlation exp(-lag / tau). Sampled at its N = 400,000 grid points (h = tau / 10,
+    phi = exp(-0.1)), the estimators' standard deviations for an AR(1) sequence are: sample mean
+    sigma sqrt((1 + phi) / ((1 - phi) N)) = 7.1e-3 sigma; sample std (relative)
+    sqrt((1 + phi^2) / (2 N (1 - phi^2))) = 3.5e-3; lag-1 correlation (Bartlett)
+    sqrt((1 - phi^2) / N) = 6.7e-4, i.e. 7.4e-3 relative on the correlation time
+    tau = -h / ln(rho_1); lag-10 correlation (lag = tau, exp(-1) = 0.368) 3.9e-3. Tolerances:
+    5 standard deviations each (0.036 sigma, 1.8 %, 3.7 %, 0.02)."""
+    sigma, tau, h, n = 0.005, 10.0, 1.0, 400_000
+    unit = BridgeBalanceUnit(BridgeBalanceParams(drift_rms=sigma, drift_time_constant=tau, regulation_error=0.0))
+    t = np.arange(n) * h
+    x = unit.excitation(t, np.random.default_rng(2024), grid_step=h) / 5.0 - 1.0
+    assert abs(np.mean(x)) < 0.036 * sigma
+    assert np.std(x) == pytest.approx(sigma, rel=0.018)
+    rho1 = np.corrcoef(x[:-1], x[1:])[0, 1]
+    assert -h / np.log(rho1) == pytest.approx(tau, rel=0.037)
+    assert np.corrcoef(x[:-10], x[10:])[0, 1] == pytest.approx(np.exp(-1.0), abs=0.02)
+
+
+def test_grid_step_is_validated():
+    unit = BridgeBalanceUnit(BridgeBalanceParams(drift_rms=0.01, drift_time_constant=100.0))
+    t = np.arange(5.0)
+    for step in (0.0, -0.01, np.nan, 200.0):
+        with pytest.raises(InputError) as exc:
+            unit.excitation(t, 1, grid_step=step)
+        assert exc.value.field == "grid_step"
 
 
 def test_seeded_determinism():

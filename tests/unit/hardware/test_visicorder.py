@@ -122,6 +122,29 @@ def test_static_fidelity_uses_dc_gain():
     assert np.array_equal(rec.traces[1], v.channels[1].zero_position + v.channels[1].galvanometer.gain * u)
 
 
+def test_galvanometer_fidelity_is_independent_of_the_papers():
+    """``galvanometer_fidelity`` sets the galvanometers' response alone: an ideal (unbounded) paper
+    with full galvanometers writes the full dynamic response, unclipped; a full paper with static
+    galvanometers writes the DC gain, clipped at the edges."""
+    chans = {1: Channel(Galvanometer(), zero_position=2.0 * INCH)}
+    t = np.arange(2001) * 1e-4
+    u = np.where(t > 0.05, 1.0, 0.0)
+    g = chans[1].galvanometer
+    dynamic = Visicorder(chans, fidelity="ideal", galvanometer_fidelity="full").record(t, {1: u})
+    assert np.array_equal(dynamic.traces[1], 2.0 * INCH + g.respond(t, u, fidelity="full"))
+    assert not np.array_equal(dynamic.traces[1], 2.0 * INCH + g.gain * u)  # the step is not written at once
+    assert dynamic.fidelity == "ideal"
+    big = 1e3 * u  # the spot far beyond the 8-in paper
+    unbounded = Visicorder(chans, fidelity="ideal", galvanometer_fidelity="full").record(t, {1: big})
+    assert unbounded.events == [] and unbounded.traces[1].max() > VisicorderParams().paper_width
+    static = Visicorder(chans, fidelity="full", galvanometer_fidelity="static").record(t, {1: big})
+    assert len(static.events) == 1 and static.traces[1].max() == VisicorderParams().paper_width
+    assert static.events[0].time == pytest.approx(0.05, abs=1e-4)  # a step at the DC gain: no rise
+    # without it the record's fidelity is the galvanometers' too (the documented behaviour)
+    same = Visicorder(chans, fidelity="ideal").record(t, {1: u})
+    assert np.array_equal(same.traces[1], 2.0 * INCH + g.gain * u)
+
+
 def test_twenty_five_channels_is_an_input_error():
     chans = {n: Channel() for n in range(1, MAX_CHANNELS + 1)}
     assert len(Visicorder(chans).channels) == 24
@@ -146,6 +169,7 @@ def test_twenty_five_channels_is_an_input_error():
         (lambda: VisicorderParams(timing_line_phase=0.01), "timing_line_phase"),
         (lambda: VisicorderParams(paper_width=0.0), "paper_width"),
         (lambda: Visicorder({1: Channel()}, fidelity="fast"), "fidelity"),
+        (lambda: Visicorder({1: Channel()}, galvanometer_fidelity="fast"), "galvanometer_fidelity"),
     ],
 )
 def test_bad_configuration_names_the_field(make, field):

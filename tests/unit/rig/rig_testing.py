@@ -1,14 +1,16 @@
 """Helpers of the rig tests (used by conftest.py and the tests): rig texts, a cheaper
 realistic rig, specimen models.
 
-Cost: a recorded cycle of rigs/tti-1966.toml at its 10 kHz internal rate takes about a second
-(the stiff hydraulic ODE and the specimen solves), so the realistic-rig tests run the same
-file with ``rig.internal_rate`` lowered to 2 kHz (still 10 samples per period of the 100-Hz
-load galvanometer and 400 per 0.2-s pulse), and share cycles through session-scoped fixtures (conftest.py).
+Cost: a recorded cycle of rigs/tti-1966.toml takes ~20 ms at its 2 kHz internal rate (the
+speed-error study's choice; tests/benchmarks/bench_rig.py) and grows with the rate (the hydraulics, galvanometers and reader
+run at every internal sample); the realistic-rig tests run the file at ``FAST_RATE`` = 2 kHz
+(20 samples per period of the 100-Hz load galvanometer and 400 per 0.2-s pulse) whatever its
+default, and share cycles through session-scoped fixtures (conftest.py).
 
 Units: NIST SP 811 (2008) Appendix B, 1 in = 0.0254 m, 1 psi = 6894.757293168 Pa.
 """
 
+import re
 from pathlib import Path
 
 from virtual_lab.rig.rig import Rig
@@ -34,11 +36,16 @@ def tti_text() -> str:
 
 
 def fast_tti_text(rate: int = FAST_RATE) -> str:
-    """rigs/tti-1966.toml with its internal rate lowered to ``rate`` [Hz]."""
-    text = tti_text()
-    old = "internal_rate = { value = 10000, unit = \"Hz\""
-    assert text.count(old) == 1, "rigs/tti-1966.toml changed: update fast_tti_text"
-    return text.replace(old, f"internal_rate = {{ value = {rate}, unit = \"Hz\"")
+    """rigs/tti-1966.toml with its internal rate set to ``rate`` [Hz]."""
+    return with_rig_setting(tti_text(), "internal_rate", rate)
+
+
+def with_rig_setting(text: str, key: str, value) -> str:
+    """A rig text with the value of ``[rig] key`` replaced (a string value is quoted)."""
+    value = f'"{value}"' if isinstance(value, str) else repr(value)
+    pat = re.compile(rf"^({key} = \{{ value = )[^,]+(,)", re.M)
+    assert len(pat.findall(text)) == 1, f"the rig text has no single [rig] {key}: update with_rig_setting"
+    return pat.sub(lambda m: f"{m.group(1)}{value}{m.group(2)}", text)
 
 
 def specimen(E_psi: float = 10e6, array: str = "fcc", friction: float = 0.5):

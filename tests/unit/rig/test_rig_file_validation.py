@@ -4,6 +4,8 @@ key path, the value and what is allowed (docs/conventions.md "Errors").
 Each case takes the text of rigs/tti-1966.toml and breaks one thing in it.
 """
 
+import re
+
 import pytest
 from rig_testing import IDEAL, PSI, tti_text
 
@@ -13,7 +15,9 @@ from virtual_lab.rig.rigfile import FIDELITY_CHOICES, SCHEMA, load_rig, parse_ri
 REGULATOR = ('regulator_pressure = { value = 500, unit = "psi", source = "assumed: regulator setting giving '
              '~1000 lb on a 2-in ram (Ch IV: adjustable regulator per station)" }')
 PISTON = 'piston_diameter = { value = 1.0, unit = "in"'
-RATE = 'internal_rate = { value = 10000, unit = "Hz"'
+RATE = re.search(r'^internal_rate = \{ value = [^,]+, unit = "Hz"', tti_text(), re.M).group(0)
+POINTS = re.search(r'^specimen_points = \{ value = [^,]+,', tti_text(), re.M).group(0)
+RTOL = re.search(r'^hydraulic_rtol = \{ value = [^}]+\}', tti_text(), re.M).group(0)
 
 
 def broken(old: str, new: str) -> str:
@@ -45,8 +49,10 @@ def test_the_shipped_rig_files_are_valid():
     assert spec.params["hydraulics"].regulator_pressure == pytest.approx(500 * PSI, rel=1e-12)
     assert spec.params["cell"].piston_diameter == pytest.approx(0.0254, rel=1e-12)
     assert spec.text == tti_text()
+    assert spec.params["rig"].hydraulic_rtol == 1e-6
     ideal = load_rig(IDEAL)
     assert set(ideal.fidelity.values()) == {"ideal"}
+    assert ideal.params["rig"].hydraulic_rtol == 1e-6
 
 
 CASES = [
@@ -78,6 +84,20 @@ CASES = [
     ("out of range (rig)",
      broken(RATE, 'internal_rate = { value = 50, unit = "Hz"'),
      "rig.internal_rate", ["'50 Hz'", "100.0 <= internal_rate <= 1000000.0"]),
+    ("out of range (Radau rtol)",
+     broken(RTOL, 'hydraulic_rtol = { value = 0.1, unit = "", source = "assumed" }'),
+     "rig.hydraulic_rtol", ["'0.1'", "1e-13 <= hydraulic_rtol <= 0.01", "dimensionless"]),
+    ("zero Radau rtol",
+     broken(RTOL, 'hydraulic_rtol = { value = 0.0, unit = "", source = "assumed" }'),
+     "rig.hydraulic_rtol", ["'0.0'", "1e-13 <= hydraulic_rtol <= 0.01"]),
+    ("Radau rtol with a unit",
+     broken(RTOL, 'hydraulic_rtol = { value = 1e-6, unit = "s", source = "assumed" }'),
+     "rig.hydraulic_rtol.unit", ["'s'", "convertible to 'dimensionless'"]),
+    ("Radau rtol as a name",
+     broken(RTOL, 'hydraulic_rtol = { value = "tight", source = "assumed" }'),
+     "rig.hydraulic_rtol.value", ["'tight'", "a number"]),
+    ("missing Radau rtol", broken(RTOL + "\n", ""),
+     "rig.hydraulic_rtol", ["None", "every parameter of the rig is given"]),
     ("non-finite value",
      broken(REGULATOR, 'regulator_pressure = { value = nan, unit = "psi", source = "assumed" }'),
      "hydraulics.regulator_pressure.value", ["nan", "a finite number"]),
@@ -135,6 +155,6 @@ def test_boolean_for_a_number_is_refused():
 
 
 def test_non_integer_for_an_integer_is_refused():
-    text = broken('specimen_points = { value = 48,', 'specimen_points = { value = 48.5,')
+    text = broken(POINTS, 'specimen_points = { value = 48.5,')
     err = error_of(text)
     assert err.field.startswith("rig.specimen_points")

@@ -6,7 +6,7 @@ ideal-rig cycles run rigs/ideal.toml as shipped.
 
 import numpy as np
 import pytest
-from rig_testing import DEVIATOR, IN, make_rig
+from rig_testing import DEVIATOR, IN, fast_tti_text, make_rig
 
 from virtual_lab.rig.rig import PULSE_START, shunt_window
 
@@ -159,3 +159,82 @@ def test_static_galvanometers_change_the_traces(fast_spec):
     full = make_rig(spec, seed=3).record_cycle(DEVIATOR)
     static = make_rig(spec.with_fidelity(galvanometer="static"), seed=3).record_cycle(DEVIATOR)
     assert full.cycle.traces["load"].tobytes() != static.cycle.traces["load"].tobytes()
+
+
+def test_galvanometers_full_on_the_ideal_rig_change_the_traces(ideal_spec, ideal_cycle):
+    """``[fidelity] galvanometer`` is honoured when the visicorder is ideal (it used to be
+    overridden by the ideal paper): on rigs/ideal.toml with only the galvanometers at "full", the
+    truth is the ideal rig's bit for bit, the paper still unbounded (no flag), and each trace is
+    the full galvanometer's response to the voltage the ideal rig wrote at its static gain:
+    trace = zero + G.respond(t, (ideal trace - zero) / K), to rounding (1e-9 of the excursion).
+    The dynamics are no rounding effect: the traces differ from the ideal ones by more than 1 %
+    of their excursion (the ideal rig's force rises in one sample; the 40-Hz galvanometer needs
+    ~5 ms to reach half a step)."""
+    from virtual_lab.hardware.galvanometer import Galvanometer
+
+    rig0, ideal = ideal_cycle
+    assert rig0.spec.fidelity["galvanometer"] == "ideal" == rig0.spec.fidelity["visicorder"]
+    rig = make_rig(ideal_spec.with_fidelity(galvanometer="full"), seed=7)
+    assert rig.paper_fidelity == "ideal"
+    dyn = rig.record_cycle(DEVIATOR)
+    for k in TRUTH_FIELDS:
+        assert getattr(dyn.truth, k).tobytes() == getattr(ideal.truth, k).tobytes()
+    assert dyn.cycle.flags == []
+    t = dyn.cycle.time
+    for name in ("load", "deflection"):
+        a, b = dyn.cycle.traces[name], ideal.cycle.traces[name]
+        zero = rig.spec.params[f"trace.{name}"].zero_position
+        galvo = Galvanometer(rig.spec.params[f"galvanometer.{name}"], fidelity="full")
+        excursion = np.ptp(b)
+        assert np.abs(a - b).max() > 1e-2 * excursion
+        expected = zero + galvo.respond(t, (b - zero) / galvo.gain)
+        np.testing.assert_allclose(a, expected, rtol=0, atol=1e-9 * excursion)
+
+
+def test_excitation_drift_does_not_depend_on_the_internal_rate(fast_spec):
+    """The balance units' excitation drift is drawn on a fixed time grid from each unit's own
+    stream (``Rig.excitation``): the same seed and repetition give the same excitation at the
+    times common to two internal rates (2 and 5 kHz: every 1 ms) — to rounding, 1e-15 relative,
+    since it is one piecewise-linear function of time — the load unit's does not change when the
+    deflection unit's drift is switched off (separate streams), and the two units drift
+    differently. The drift of the rig file (sigma = 5e-4) is well above rounding."""
+    from virtual_lab.rig.rigfile import parse_rig_text
+
+    spec5 = parse_rig_text(fast_tti_text(5000), "tti-1966-5k.toml")
+    rig2, rig5 = make_rig(fast_spec, seed=7), make_rig(spec5, seed=7)
+    assert (rig2.rig.internal_rate, rig5.rig.internal_rate) == (2000, 5000)
+    t2, t5 = np.arange(4000) / 2000.0, np.arange(10_000) / 5000.0
+    v_nom = {c: rig2.balance[c].params.regulated_excitation for c in ("load", "deflection")}
+    for c in ("load", "deflection"):
+        for rep in (1, 2, 37):
+            a, b = rig2.excitation(c, rep, t2), rig5.excitation(c, rep, t5)
+            np.testing.assert_allclose(a[::2], b[::5], rtol=1e-15)
+            assert np.abs(a / v_nom[c] - 1).max() > 1e-6  # a drift is there
+    load, defl = rig2.excitation("load", 1, t2), rig2.excitation("deflection", 1, t2)
+    assert np.abs(load / v_nom["load"] - defl / v_nom["deflection"]).max() > 1e-6
+    text = fast_tti_text()
+    head, tail = text.split("[balance.deflection]\n")
+    tail = tail.replace('drift_rms = { value = 0.0005,', 'drift_rms = { value = 0.0,', 1)
+    no_defl_drift = parse_rig_text(head + "[balance.deflection]\n" + tail, "no-deflection-drift.toml")
+    assert no_defl_drift.params["balance.deflection"].drift_rms == 0.0 < no_defl_drift.params["balance.load"].drift_rms
+    rig_nd = make_rig(no_defl_drift, seed=7)
+    assert rig_nd.excitation("load", 1, t2).tobytes() == load.tobytes()
+    assert np.all(rig_nd.excitation("deflection", 1, t2) == v_nom["deflection"])
+
+
+def test_contact_load_shows_on_the_load_trace_at_rest(ideal_spec):
+    """The bridges are balanced with the transducer unloaded (not on the cycle's first sample), so
+    a seating/contact deviator held through the ram (AASHTO T 307: 10 % of the maximum axial
+    stress) shows on the load trace at rest: on the ideal rig the calibrated load trace equals the
+    true force at every sample outside the shunt window, rest included (to 1e-9 of the peak, the
+    ideal chain's rounding; the test before the fix would read zero at rest, a relative error 1)."""
+    rig = make_rig(ideal_spec, seed=7)
+    contact = 0.1 * DEVIATOR
+    assert rig.set_contact(contact)
+    res = rig.record_cycle(DEVIATOR)
+    t = res.cycle.time
+    force = rig.channels["load"].calibration.to_quantity(res.cycle.traces["load"])
+    rest = (t < PULSE_START) & ~_in_shunt_window(t)
+    assert np.all(res.truth.force[rest] == pytest.approx(contact * rig.area0, rel=1e-9))
+    np.testing.assert_allclose(force[~_in_shunt_window(t)], res.truth.force[~_in_shunt_window(t)], rtol=0,
+                               atol=1e-9 * res.truth.force.max())

@@ -32,7 +32,7 @@ def serial_run(tmp_path_factory):
 
 def test_fast_chain_at_nominal_is_the_rig_cycle_bit_for_bit(base):
     nominal = parse_rig_text(base.spec_text).params
-    cyc, reading, tv = IE.instrument_cycle(base, nominal, {}, base.seed, nominal, drift_grid=None)
+    cyc, reading, tv = IE.instrument_cycle(base, nominal, {}, base.seed, nominal)
     assert cyc == base.cycle  # every trace, time and flag, bit for bit
     assert reading == base.reading
     # and the truth on the library's definitions (compare_with_truth of the rig's own record)

@@ -40,10 +40,11 @@ def test_ideal_rig_row_is_exact(tiny):
 
 def test_one_instrument_on_shows_its_error(tiny):
     df = pd.read_csv(tiny[0] / "validation_tti_1966_stepdown.csv").set_index(["component", "level"])
-    # galvanometer dynamics (with the visicorder at full): the deflection lags the load on the rise
-    assert df.loc[("galvanometer", "full (visicorder full)"), "curve error"] > 1e-3
+    # galvanometer dynamics on the ideal paper (the [fidelity] galvanometer is honoured with an ideal
+    # visicorder): the deflection lags the load on the rise
+    assert df.loc[("galvanometer", "full"), "curve error"] > 1e-3
     # the static gain is the null version's gain: no error
-    assert df.loc[("galvanometer", "static (visicorder full)"), "curve error"] < 1e-6
+    assert df.loc[("galvanometer", "static"), "curve error"] < 1e-6
     # the reader's 0.01-in resolution and scatter: per-mille errors on the moduli
     assert df.loc[("reader", "full"), "resilient modulus"] > 1e-4
     assert df.loc[("every component (tti-1966)", "full"), "resilient modulus"] > 1e-4

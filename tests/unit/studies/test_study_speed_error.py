@@ -28,8 +28,10 @@ def test_tiny_run_writes_the_diagram(tiny):
     out, files = tiny
     assert files == ["speed_error.csv", "speed_error.png", "summary.md"]
     df = pd.read_csv(out / "speed_error.csv")
-    assert {"reference", "reference check", "default", "internal_rate=5000.0", "galvanometer=static",
-            "cycle_jumping=full"} == set(df["point"])
+    # one point per setting that differs from the default
+    rates = {f"internal_rate={r}" for r in KNOBS["internal_rate"] if r != SE.DEFAULTS["internal_rate"]}
+    assert {"reference", "reference check", "default", "galvanometer=static", "cycle_jumping=full"} | rates \
+        == set(df["point"])
     ref = df[df["point"] == "reference"].iloc[0]
     assert ref["error [-]"] == 0.0
     assert (df["wall time [s]"] > 0).all()
@@ -53,6 +55,17 @@ def test_pareto_front():
     assert SE.pareto_front(t, e).tolist() == [True, True, True, False, False]
 
 
+def test_margins_of_the_default():
+    cand = pd.DataFrame({"point": ["a", "default", "b", "c"], "wall time [s]": [1.0, 2.0, 2.2, 4.0],
+                         "e [-]": [3e-3, 1e-3, 5e-4, 1e-4]})
+    mg = SE.margins(cand, "e [-]")
+    # the only faster point has 3x the error; the fastest more accurate point takes 1.1x the time
+    assert mg["error"] == pytest.approx(3.0) and mg["error_point"] == "a"
+    assert mg["time"] == pytest.approx(1.1) and mg["time_point"] == "b"
+    dominated = cand.assign(**{"wall time [s]": [1.0, 2.0, 1.9, 4.0]})
+    assert SE.margins(dominated, "e [-]")["time"] < 1 and not SE.front_status(dominated, "e [-]")["on"]
+
+
 def test_rig_text_sets_the_knobs():
     text = SE.rig_text_for(SE.RIG_FILE.read_text(), {**SE.DEFAULTS, "internal_rate": 5000.0, "specimen_points": 24,
                                                      "hydraulic_solver": "radau", "galvanometer": "static"})
@@ -60,27 +73,35 @@ def test_rig_text_sets_the_knobs():
     assert spec.params["rig"].internal_rate == 5000.0 and spec.params["rig"].specimen_points == 24
     assert spec.params["rig"].hydraulic_solver == "radau"
     assert spec.fidelity["galvanometer"] == "static" and spec.fidelity["reader"] == "ideal"
-    assert spec.params["balance.load"].drift_rms == 0.0 == spec.params["balance.deflection"].drift_rms
+    base = parse_rig_text(SE.RIG_FILE.read_text())
+    for table in ("balance.load", "balance.deflection"):  # the drift as the rig file has it, or off
+        assert spec.params[table].drift_rms == base.params[table].drift_rms > 0
+    off = parse_rig_text(SE.rig_text_for(SE.RIG_FILE.read_text(), SE.DEFAULTS, drift=False))
+    assert off.params["balance.load"].drift_rms == 0.0 == off.params["balance.deflection"].drift_rms
 
 
-def test_rtol_wrapper_reaches_the_solver_and_is_removed():
+def test_radau_rtol_knob_is_the_rig_files_hydraulic_rtol():
+    """The radau_rtol knob is written into the rig text ([rig] hydraulic_rtol), nothing patched."""
     from virtual_lab.hardware import hydraulics as H
 
     original = H.RamHydraulics.simulate
-    seen = []
-
-    def spy(self, t, command, load, **kw):
-        seen.append(kw.get("rtol"))
-        return original(self, t, command, load, **kw)
-
-    H.RamHydraulics.simulate = spy
-    try:
-        with SE.hydraulics_rtol(1e-4):
-            H.RamHydraulics().simulate(np.linspace(0, 0.05, 51), 1.0, 1e7)
-    finally:
-        H.RamHydraulics.simulate = original
-    assert seen == [1e-4]
+    text = SE.rig_text_for(SE.RIG_FILE.read_text(), {**SE.DEFAULTS, "hydraulic_solver": "radau", "radau_rtol": 1e-9})
+    spec = parse_rig_text(text)
+    assert spec.params["rig"].hydraulic_rtol == 1e-9 and spec.params["rig"].hydraulic_solver == "radau"
+    assert not hasattr(SE, "hydraulics_rtol")
     assert H.RamHydraulics.simulate is original
+
+
+def test_defaults_are_the_rig_files():
+    """The study's default point is the shipped rig file's setting of every rig knob."""
+    from virtual_lab.rig.rigfile import load_rig
+
+    spec = load_rig(SE.RIG_FILE)
+    rig = spec.params["rig"]
+    assert (rig.internal_rate, rig.specimen_points, rig.hydraulic_solver, rig.hydraulic_rtol) == (
+        SE.DEFAULTS["internal_rate"], SE.DEFAULTS["specimen_points"], SE.DEFAULTS["hydraulic_solver"],
+        SE.DEFAULTS["radau_rtol"])
+    assert spec.fidelity["galvanometer"] == SE.DEFAULTS["galvanometer"]
 
 
 @pytest.mark.parametrize("kwargs, field", [
@@ -90,6 +111,7 @@ def test_rtol_wrapper_reaches_the_solver_and_is_removed():
     ({"knobs": {"internal_rate": (50.0,)}}, "knobs.internal_rate"),
     ({"repeats": 0}, "repeats"),
     ({"reference": {"internal_rate": 1e4}}, "reference"),
+    ({"drift": "yes"}, "drift"),
 ])
 def test_bad_input_is_refused_and_nothing_written(tmp_path, kwargs, field):
     out = tmp_path / "o"
