@@ -50,7 +50,9 @@ REPEAT = 5
 STAGES = (
     ("hydraulics (compiled trapezoid)", "rig/_fast_hydraulics.py", "simulate_fast"),
     ("hydraulics.simulate (Radau)", "hardware/hydraulics.py", "simulate"),
+    ("specimen paths (solve_stress_path)", "specimen/models.py", "solve_stress_path"),
     ("specimen solves (solve_stress)", "specimen/models.py", "solve_stress"),
+    ("load-path and strain splines (Pchip)", "interpolate/_cubic.py", "__init__"),
     ("visicorder.record (with galvanometers)", "hardware/visicorder.py", "record"),
     ("  galvanometer.respond", "hardware/galvanometer.py", "respond"),
     ("reader.read", "hardware/reader.py", "read"),

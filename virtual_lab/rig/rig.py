@@ -25,7 +25,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
 from ..errors import InputError
 from ..events import Event
@@ -43,6 +42,7 @@ from ..hardware.visicorder import Visicorder
 from ..records import Calibration, Channel, CycleRecord, Reading, Specimen, TruthCycle
 from ..records import Galvanometer as GalvoInfo
 from ..records import make_flag
+from ._pchip import pchip
 from .rigfile import RigSpec
 
 PULSE_START = 0.1  # [s] cam closes 0.1 s into the recorded window (rest level before the pulse)
@@ -229,6 +229,30 @@ class Rig:
         ok = self.specimen.solve_stress(s1, s3)
         return bool(np.all(ok))
 
+    def _solve_levels(self, F_levels):
+        """Solve the specimen at the deviator forces ``F_levels`` [N] one after the other (the
+        history carried from level to level); returns (strains (n, 2) as :meth:`strain` gives
+        them after each level, n) with n <= len(F_levels) the levels carried — the path stops
+        before the first it cannot carry.  One compiled call where the specimen offers
+        ``solve_stress_path`` (the consistent model), a loop of :meth:`_solve_deviator` otherwise."""
+        F_levels = np.asarray(F_levels, float)
+        s3 = self.sigma3 + self.pore_shift
+        s1 = s3 + F_levels / self.area0
+        bad = np.flatnonzero((s1 < 0) | (s3 < 0) | ~np.isfinite(s1))
+        m = int(bad[0]) if bad.size else F_levels.size
+        path = getattr(self.specimen, "solve_stress_path", None)
+        if path is not None and getattr(self.specimen, "P", 1) == 1:
+            eps, n = path(s1[:m], np.full(m, s3))
+            e = eps[:, 0, :] - self.eps_ref[0]
+            out = np.column_stack([e[:, 0] + self.eps_perm, e[:, 1]]) if n else np.zeros((0, 2))
+            return out, int(n)
+        out = []
+        for F in F_levels[:m]:
+            if not self._solve_deviator(F):
+                break
+            out.append(self.strain())
+        return np.array(out, float).reshape(len(out), 2), len(out)
+
     def _rng(self, repetition, stream):
         return np.random.default_rng([self.seed, int(repetition), stream])
 
@@ -331,16 +355,12 @@ class Rig:
         snapshot (restored afterwards) — ram displacement x [m] vs ram force [N]."""
         snap = self.specimen.snapshot()
         F_dev = np.linspace(self.deviator_rest, F_max, n)
-        e1 = [self.strain()[0]]
-        good = [self.deviator_rest]
-        for F in F_dev[1:]:
-            if not self._solve_deviator(F):
-                break
-            e1.append(self.strain()[0])
-            good.append(F)
+        e1_rest = self.strain()[0]
+        strains, k = self._solve_levels(F_dev[1:])
         self.specimen.restore(snap, np.ones(1, bool))
-        F_dev = np.array(good)
-        u_s = (np.array(e1) - e1[0]) * self.height0
+        e1 = np.r_[e1_rest, strains[:, 0]]
+        F_dev = F_dev[:k + 1]
+        u_s = (e1 - e1[0]) * self.height0
         u_c = np.asarray(self.cell.static_deflection(F_dev)) - float(np.asarray(self.cell.static_deflection(F_dev[0])))
         x = u_s + u_c + (F_dev - F_dev[0]) / self.load_cell.axial_stiffness
         return x, F_dev - F_dev[0]
@@ -414,22 +434,21 @@ class Rig:
         npts = max(4, self.rig.specimen_points // 2)
         lev_up = np.linspace(F_dev[0], F_pk, npts + 1)
         lev_dn = np.linspace(F_pk, F_dev[-1], npts + 1)[1:]
-        e_up, e_dn = [self.strain()], []
-        for F in lev_up[1:]:
-            if not self._solve_deviator(F):
-                tf = float(t[min(np.searchsorted(np.maximum.accumulate(F_dev[: i_pk + 1]), F), i_pk)]) if i_pk > 0 else on
-                events.append(self._fail(F, tf))
-                self.events.extend(e for e in events if e not in self.events)
-                return CycleResult(rep, None, None, None, events, failed=True, peak_deviator=F / self.area0)
-            e_up.append(self.strain())
-        for F in lev_dn:
-            if not self._solve_deviator(F):  # unloading never fails an array; report if it does
-                events.append(self._fail(F, float(t[-1])))
-                self.events.extend(e for e in events if e not in self.events)
-                return CycleResult(rep, None, None, None, events, failed=True, peak_deviator=F_pk / self.area0)
-            e_dn.append(self.strain())
-        e_up = np.array(e_up)
-        e_dn = np.array([e_up[-1]] + e_dn)
+        e0 = np.array([self.strain()])
+        up, k = self._solve_levels(lev_up[1:])
+        if k < lev_up.size - 1:
+            F = float(lev_up[1 + k])
+            tf = float(t[min(np.searchsorted(np.maximum.accumulate(F_dev[: i_pk + 1]), F), i_pk)]) if i_pk > 0 else on
+            events.append(self._fail(F, tf))
+            self.events.extend(e for e in events if e not in self.events)
+            return CycleResult(rep, None, None, None, events, failed=True, peak_deviator=F / self.area0)
+        dn, k = self._solve_levels(lev_dn)
+        if k < lev_dn.size:  # unloading never fails an array; report if it does
+            events.append(self._fail(float(lev_dn[k]), float(t[-1])))
+            self.events.extend(e for e in events if e not in self.events)
+            return CycleResult(rep, None, None, None, events, failed=True, peak_deviator=F_pk / self.area0)
+        e_up = np.vstack([e0, up])
+        e_dn = np.vstack([e_up[-1:], dn])
         eps1 = np.empty(n_t)
         eps3 = np.empty(n_t)
         for sl, lev, ee in ((slice(0, i_pk + 1), lev_up, e_up), (slice(i_pk, n_t), np.r_[F_pk, lev_dn], e_dn)):
@@ -444,7 +463,7 @@ class Rig:
             lv, idx = np.unique(lv, return_index=True)
             e = e[idx]
             for j, out in ((0, eps1), (1, eps3)):
-                out[sl] = PchipInterpolator(lv, e[:, j])(np.clip(Fq, lv[0], lv[-1])) if lv.size > 1 else e[0, j]
+                out[sl] = pchip(lv, e[:, j], np.clip(Fq, lv[0], lv[-1])) if lv.size > 1 else e[0, j]
         # the empirical permanent strain of this cycle appears while the load is on
         d_perm = self._perm_after(1) - self.eps_perm
         if d_perm:
