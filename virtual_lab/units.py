@@ -29,8 +29,8 @@ import numpy as np
 
 from .errors import InputError
 
-_IN = 0.0254  # [m] exact (NIST SP 811)
-_LBF = 4.4482216152605  # [N] exact (NIST SP 811)
+from .constants import INCH as _IN
+from .constants import POUND_FORCE as _LBF
 
 KINDS = ("stress", "modulus", "length", "force", "energy", "strain", "dimensionless")
 

@@ -18,8 +18,8 @@ import numpy as np
 
 from virtual_lab.errors import InputError
 
-_IN = 0.0254
-_LBF = 4.4482216152605
+from ..constants import INCH as _IN
+from ..constants import POUND_FORCE as _LBF
 
 #: dimension -> {unit spelling: factor to the SI unit}. The first spelling of each dimension is SI.
 UNITS: dict[str, dict[str, float]] = {

@@ -69,6 +69,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from .base import SequentialPath
 from .models import ELASTIC, FAILED
 
 __all__ = [
@@ -220,7 +221,7 @@ def oned_lateral_stress(s1, eps3, K1, K2=None, K3=None):
     return s3
 
 
-class DeformationHypothesis:
+class DeformationHypothesis(SequentialPath):
     """Specimen model of the deformation hypothesis (Eq 1.1), vectorised over P sets.
 
     ``DeformationHypothesis(K1, K2, K3)``: K1 [-], K2 [Pa], K3 [-] (scalars or arrays that
@@ -236,6 +237,7 @@ class DeformationHypothesis:
     """
 
     formulation = "deformation-hypothesis"
+    can_unload = True  # path-independent: unloading retraces loading
     tangential = None
 
     def __init__(self, K1, K2=None, K3=None):

@@ -23,6 +23,7 @@ import numpy as np
 from ..errors import InputError
 from . import _kernels as K
 from .arrays import Lattice, get_lattice
+from .base import SequentialPath, path_targets
 from .contact import Material, MindlinDeresiewicz, _one_minus_pow, hertz_approach, hertz_force, make_law, md_first_loading
 
 ELASTIC, SLIPPING, SLIDING, FAILED = 0, 1, 2, 3
@@ -33,6 +34,7 @@ class ConsistentModel:
     """Affine / Love–Weber model of a lattice with history-carrying contacts."""
 
     formulation = "consistent"
+    can_unload = True  # full Mindlin–Deresiewicz (or no-slip) contact history
 
     def __init__(self, lattice: Lattice | str, mat: Material, tangential: str = "mindlin-deresiewicz"):
         self.lattice = get_lattice(lattice) if isinstance(lattice, str) else lattice
@@ -261,22 +263,11 @@ class ConsistentModel:
         tells which sets fail).  The committed state is that of n sequential ``solve_stress``
         calls, to the solver's tolerance (1e-12 of the stress); with the Mindlin–Deresiewicz law
         the whole path runs compiled, without Python between the levels."""
-        s1 = np.asarray(s1, float)
-        s3 = np.asarray(s3, float)
-        L = s1.shape[0] if s1.ndim else 1
-        targets = np.empty((L, self.P, 2))
-        targets[:, :, 0] = np.broadcast_to(s1.reshape(L, -1) if s1.ndim > 1 else s1.reshape(L, 1), (L, self.P))
-        targets[:, :, 1] = np.broadcast_to(s3.reshape(L, -1) if s3.ndim > 1 else s3.reshape(L, 1), (L, self.P))
-        if not np.all(np.isfinite(targets)):
-            raise InputError("stress path", "non-finite", "finite stresses [Pa]")
-        eps = np.empty((L, self.P, 2))
         if not isinstance(self.law, MindlinDeresiewicz):
-            for l in range(L):
-                ok = self.solve_stress(targets[l, :, 0], targets[l, :, 1])
-                if not np.all(ok):
-                    return eps[:l], l
-                eps[l] = self.eps
-            return eps, L
+            return SequentialPath.solve_stress_path(self, s1, s3)
+        targets = path_targets(self.P, s1, s3)
+        L = targets.shape[0]
+        eps = np.empty((L, self.P, 2))
         estar, gp, rstar, f = self.law._arrays(self.state.n)
         a1, a3, b1, b3 = (np.ascontiguousarray(c, dtype=float) for c in self.coef)
         V = np.ascontiguousarray(self.V, dtype=float)
@@ -359,7 +350,7 @@ class ConsistentModel:
 
 
 # ============================================================================ published
-class PublishedModel:
+class PublishedModel(SequentialPath):
     """The report's closed-form equations (Chapter III), vectorised over P sets.
 
     Coefficients per array: N = r² (n1 σ1 + n3 σ3), T = r² (t1 σ1 + t3 σ3), and strains
@@ -372,6 +363,7 @@ class PublishedModel:
     """
 
     formulation = "published"
+    can_unload = False  # the report's equations describe first loading only
     COEFFS = {
         #               n1      n3      t1     t3      e1a     e1d     e3a     e3d
         "loose-planar": (2.0, 2.0, 2.0, -2.0, 0.5, 0.5, 0.5, -0.5),  # Eq 3.3, 3.4, 3.8, 3.9

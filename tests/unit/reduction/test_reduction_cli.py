@@ -14,7 +14,7 @@ from reduction_builders import PSI, make_record
 
 from virtual_lab.errors import InputError
 from virtual_lab.records import export_digitised, write_record
-from virtual_lab.reduction import cli
+from virtual_lab.cli import reduction as cli
 
 
 def run(argv):
@@ -125,7 +125,7 @@ def test_errors_are_one_line_and_exit_2(tmp_path, files):
     cut = tmp_path / "cut.h5"
     cut.write_bytes(files["syn"].read_bytes()[:3000])
     for argv in ([str(tmp_path / "missing.h5")], [str(cut)], [str(files["syn"]), "--format", "xml"]):
-        done = subprocess.run([sys.executable, "-W", "error", "-m", "virtual_lab.reduction.cli", *argv],
+        done = subprocess.run([sys.executable, "-W", "error", "-m", "virtual_lab.cli.reduction", *argv],
                               capture_output=True, text=True, timeout=120)
         assert done.returncode == 2, done.stderr
         lines = done.stderr.strip().splitlines()

@@ -64,7 +64,7 @@ sys.meta_path.insert(0, Block())
 for name in ('virtual_lab.rig', 'virtual_lab.hardware', 'virtual_lab.specimen'):
     sys.modules[name] = None
 import virtual_lab.reduction as r
-import virtual_lab.reduction.cli, virtual_lab.reduction.plotting
+import virtual_lab.cli.reduction, virtual_lab.reduction.plotting
 sys.path.insert(0, sys.argv[1])
 from reduction_builders import make_record
 red = r.reduce_record(make_record(2))

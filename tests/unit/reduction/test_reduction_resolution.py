@@ -21,7 +21,7 @@ from reduction_rig_builders import PSI, budget_fidelity, rig_text, run_rig
 from virtual_lab.errors import InputError
 from virtual_lab.records import write_record
 from virtual_lab.reduction import CellCalibration, CellCompliance, ReductionConfig, compare_with_truth, reduce_record
-from virtual_lab.reduction import cli
+from virtual_lab.cli import reduction as cli
 from virtual_lab.reduction import signals as S
 from virtual_lab.reduction.cycle import ChannelCal, reduce_cycle, resolution_bound
 

@@ -1,4 +1,4 @@
-"""The ``record`` command's code path (virtual_lab.rig.cli): what it writes reads back equal.
+"""The ``record`` command's code path (virtual_lab.cli.rig): what it writes reads back equal.
 
 ``main(["record", ...])`` runs ``record_run``, which writes with RecordWriter and returns the
 record it wrote; the test captures that record and compares it with ``read_record`` of the
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from rig_testing import IDEAL, PSI, fast_tti_text, specimen
 
-import virtual_lab.rig.cli as rig_cli
+import virtual_lab.cli.rig as rig_cli
 from virtual_lab.cli import main
 from virtual_lab.records import read_record
 from virtual_lab.rig.rig import Rig

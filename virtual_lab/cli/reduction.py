@@ -1,8 +1,8 @@
 """``virtual-lab reduce FILE``: reduce a record from the command line.
 
 ``add_parser(subparsers)`` adds the ``reduce`` subcommand to the ``virtual-lab`` parser (register
-``"virtual_lab.reduction.cli"`` in ``virtual_lab.cli.COMMAND_MODULES``); ``main(argv)`` runs it
-alone (``python -m virtual_lab.reduction.cli FILE ...``).
+``"virtual_lab.cli.reduction"`` in ``virtual_lab.cli.COMMAND_MODULES``); ``main(argv)`` runs it
+alone (``python -m virtual_lab.cli.reduction FILE ...``).
 
 FILE is a record file (HDF5, ``.h5``) or the calibration sheet of a digitised record
 (``<stem>_calibration.toml``, with ``<stem>_traces.csv`` or ``<stem>_traces/``, and optionally
@@ -23,13 +23,13 @@ import io
 import json
 import sys
 
-from virtual_lab.errors import InputError, VirtualLabError
-from virtual_lab.records import _units as U
+from ..errors import InputError, VirtualLabError
+from ..records import _units as U
 
-from .compliance import read_compliance_file
-from .config import ReductionConfig
-from .output import json_document, load_record, output_files, write_all
-from .pipeline import Reduction, reduce_record
+from ..reduction.compliance import read_compliance_file
+from ..reduction.config import ReductionConfig
+from ..reduction.output import json_document, load_record, output_files, write_all
+from ..reduction.pipeline import Reduction, reduce_record
 
 PROG = "virtual-lab"
 FORMATS = ("table", "csv", "json")
@@ -197,7 +197,7 @@ def run(args, out=None) -> int:
     red = reduce_record(record, build_config(args), source=str(args.file))
     comparison = None
     if args.against_truth:
-        from .truth import compare_with_truth
+        from ..reduction.truth import compare_with_truth
 
         comparison = compare_with_truth(record, red)
     files = output_files(red, comparison) if args.out else None
@@ -220,7 +220,7 @@ def run(args, out=None) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``virtual-lab reduce`` on its own: ``python -m virtual_lab.reduction.cli FILE ...``."""
+    """``virtual-lab reduce`` on its own: ``python -m virtual_lab.cli.reduction FILE ...``."""
 
     class _Parser(argparse.ArgumentParser):
         def error(self, message):

@@ -32,7 +32,7 @@ from typing import Any, Callable
 
 from .. import __version__
 from .. import units as U
-from ..cli import (
+from .common import (
     DEFAULT_RADIUS, FORMULATIONS, _material, _material_parameters, _Options, add_material_options,
     add_output_options, write_csv, write_json,
 )
@@ -185,7 +185,7 @@ def add_record_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def _load_rig(path_text: str):
-    from .rigfile import load_rig
+    from ..rig.rigfile import load_rig
 
     try:
         return load_rig(path_text)
@@ -241,7 +241,7 @@ def _table_header(system: str) -> str:
 def record_setup(args):
     """Parse the ``record`` options: (rig, deviator [Pa], metadata, truth metadata, options)."""
     from ..specimen.models import make_model
-    from .rig import Rig
+    from ..rig.rig import Rig
 
     system = args.units
     opts = _Options(system)
@@ -369,7 +369,7 @@ def add_plot_parser(subparsers) -> argparse.ArgumentParser:
 
 def run_plot(args, out=None) -> int:
     from ..records import read_record
-    from .plot import plot_cycle
+    from ..rig.plot import plot_cycle
 
     out = out or sys.stdout
     record = read_record(args.file)  # RecordError (missing, damaged, not a record) -> exit 2

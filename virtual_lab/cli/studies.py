@@ -6,7 +6,7 @@ import importlib
 import time
 
 from ..errors import InputError
-from .executors import EXECUTORS
+from ..studies.executors import EXECUTORS
 
 #: study name -> module with ``run(out_dir, executor, scheduler, workers, quiet, **options)``
 STUDIES = {

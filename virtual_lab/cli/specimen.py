@@ -1,184 +1,25 @@
-"""``virtual-lab``: a thin command line over the library.
+"""``virtual-lab curve`` and ``virtual-lab contact``: the particulate specimen without the rig.
 
-Subcommands come from a registry: each is a function ``add_parser(subparsers)`` that adds
-its parser and sets ``handler=callable(args) -> int`` on it.  This module holds ``curve`` and
-``contact``; other modules join by exposing ``add_parser`` and being named in
-``COMMAND_MODULES`` (imported when the parser is built, so keep their heavy imports, such as
-matplotlib, inside their handlers).
-
-Values are in the unit system chosen with ``--units`` (``us``: psi, in, lb — the default;
-``si``: Pa, m, N) or quantities with their unit (``"30 psi"``, ``"206.8 kPa"``); they are
-converted to SI at once (``virtual_lab.units``) and displayed back in the chosen system.
-
-Bad input gives one line on stderr, ``virtual-lab: error: <option> = <value> is invalid:
-allowed <range>``, and exit status 2; genuine bugs are not caught.
-
-References: DESIGN.md "What a user does with it" (4); report 99-1 Chapter III (the curves),
-Eq 2.1–2.4 (the contact).
+References: report 99-1 Chapter III (the curves), Eq 2.1–2.4 (the contact).
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
-import importlib
-import json
 import sys
-from contextlib import contextmanager
-from typing import Callable, Iterable
 
 import numpy as np
 
-from . import __version__
-from . import units as U
-from .errors import InputError, VirtualLabError
-from .specimen.arrays import ARRAY_NAMES
-from .specimen.contact import TANGENTIAL_LAWS, Material, contact_path
-from .specimen.drivers import TESTS, run_test
-from .specimen.models import make_model
-
-PROG = "virtual-lab"
-
-#: Modules that add subcommands (each exposes ``add_parser(subparsers)``).
-COMMAND_MODULES: tuple[str, ...] = ("virtual_lab.mainjob", "virtual_lab.rig.cli", "virtual_lab.protocols.cli", "virtual_lab.reduction.cli", "virtual_lab.studies.cli")
-
-FORMULATIONS = ("published", "consistent")  # virtual_lab.specimen.models.make_model
-FORMATS = ("table", "csv", "json")
-
-DEFAULT_RADIUS = "0.1 in"
-MAX_STEPS = 100_000
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse with a one-line error message (no usage block) and exit status 2."""
-
-    def error(self, message):
-        self.exit(2, f"{PROG}: error: {message} (see {self.prog} --help)\n")
-
-
-# --------------------------------------------------------------------------- shared pieces
-def add_output_options(parser: argparse.ArgumentParser) -> None:
-    """``--units`` and ``--format``, shared by the subcommands that print results."""
-    parser.add_argument("--units", choices=U.UNIT_SYSTEMS, default="us",
-                        help="unit system of bare numbers and of the output: us = psi, in, lb "
-                             "(default); si = Pa, m, N")
-    parser.add_argument("--format", choices=FORMATS, default="table",
-                        help="output: fixed-width table (default), csv (units in the header) or json")
-
-
-def add_material_options(parser: argparse.ArgumentParser, radius_required: bool) -> None:
-    """Sphere material: --modulus, --poisson, --friction, --radius, --tangential."""
-    parser.add_argument("--modulus", required=True, metavar="E",
-                        help="Young's modulus of the spheres, E > 0 (psi, or Pa with --units si, "
-                             "or a quantity such as '10e6 psi')")
-    parser.add_argument("--poisson", required=True, metavar="NU", help="Poisson's ratio, 0 <= nu < 0.5")
-    parser.add_argument("--friction", required=True, metavar="F", help="friction coefficient, f >= 0")
-    if radius_required:
-        parser.add_argument("--radius", required=True, metavar="R", help="sphere radius, r > 0 (in, or m)")
-    else:
-        parser.add_argument("--radius", metavar="R", default=None,
-                            help=f"sphere radius, r > 0 (in, or m); default {DEFAULT_RADIUS}. The strains "
-                                 "of these arrays do not depend on r (they are functions of the "
-                                 "stresses over E), so the default only sets the contact forces")
-    parser.add_argument("--tangential", choices=TANGENTIAL_LAWS, default="mindlin-deresiewicz",
-                        help="tangential contact law (default mindlin-deresiewicz; the published "
-                             "formulation has only that one)")
-
-
-class _Options:
-    """Parses option texts into SI and remembers which option and text gave each library field,
-    so that an InputError the library raises about a field names the option and the user's text."""
-
-    def __init__(self, system: str):
-        self.system = system
-        self.given: dict[str, tuple[str, object]] = {}
-
-    def note(self, field: str, option: str, text) -> None:
-        self.given[field] = (option, text)
-
-    def quantity(self, field: str, text, kind: str, option: str | None = None) -> float:
-        option = option or "--" + field
-        self.note(field, option, text)
-        return U.parse_quantity(text, kind, self.system, option)
-
-    def quantities(self, field: str, text: str, kind: str, option: str | None = None) -> list[float]:
-        """A comma-separated list of values (each a number or a quantity)."""
-        option = option or "--" + field
-        self.note(field, option, text)
-        items = [item.strip() for item in text.split(",")]
-        if not all(items):
-            raise InputError(option, text, "a comma-separated list of values, e.g. '5,10,20' or "
-                             f"'5 psi, 10 psi'; each {U.allowed_text(kind, self.system)}")
-        return [U.parse_quantity(item, kind, self.system, option) for item in items]
-
-    @contextmanager
-    def blame(self):
-        """Re-raise the library's InputError about a given field as one about its option."""
-        try:
-            yield
-        except InputError as exc:
-            if exc.field in self.given:
-                option, text = self.given[exc.field]
-                raise InputError(option, text, exc.allowed) from None
-            raise
-
-
-def _material(opts: _Options, args, radius_text: str):
-    E = opts.quantity("modulus", args.modulus, "modulus")
-    nu = opts.quantity("poisson", args.poisson, "dimensionless")
-    f = opts.quantity("friction", args.friction, "dimensionless")
-    r = opts.quantity("radius", radius_text, "length")
-    return Material(E, nu, f, r)
-
-
-def _material_parameters(mat, system: str) -> dict:
-    return {
-        "modulus": U.to_display(mat.E, "modulus", system),
-        "poisson": float(mat.nu),
-        "friction": float(mat.f),
-        "radius": U.to_display(mat.r, "length", system),
-    }
-
-
-# --------------------------------------------------------------------------- output
-Column = tuple[str, str, str]  # (key, kind for the unit label or "" for text, number format)
-
-
-def _header(key: str, kind: str, system: str) -> str:
-    label = U.unit_label(kind, system) if kind else ""
-    return f"{key} [{label}]" if label else key
-
-
-def _cell(value, fmt: str) -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, str):
-        return value
-    return format(value, fmt)
-
-
-def write_table(out, columns: list[Column], rows: list[dict], system: str) -> None:
-    """Fixed-width table, units in the header, ``-`` for a missing (null) value."""
-    headers = [_header(key, kind, system) for key, kind, _ in columns]
-    cells = [[_cell(row[key], fmt) for key, _, fmt in columns] for row in rows]
-    widths = [max([len(h)] + [len(c[j]) for c in cells]) for j, h in enumerate(headers)]
-    out.write("  ".join(h.rjust(w) for h, w in zip(headers, widths)).rstrip() + "\n")
-    for c in cells:
-        out.write("  ".join(v.rjust(w) for v, w in zip(c, widths)).rstrip() + "\n")
-
-
-def write_csv(out, columns: list[Column], rows: list[dict], system: str) -> None:
-    """CSV, units in the header names, empty cells for missing (null) values."""
-    writer = csv.writer(out, lineterminator="\n")
-    writer.writerow([_header(key, kind, system) for key, kind, _ in columns])
-    for row in rows:
-        writer.writerow(["" if row[key] is None else row[key] for key, _, _ in columns])
-
-
-def write_json(out, obj: dict) -> None:
-    """JSON; NaN or inf anywhere is a bug and raises (allow_nan=False)."""
-    out.write(json.dumps(obj, indent=2, allow_nan=False) + "\n")
-
+from .. import units as U
+from ..errors import InputError
+from ..specimen.arrays import ARRAY_NAMES
+from ..specimen.contact import TANGENTIAL_LAWS, Material, contact_path
+from ..specimen.drivers import TESTS, run_test
+from ..specimen.models import make_model
+from .common import (
+    DEFAULT_RADIUS, FORMULATIONS, MAX_STEPS, Column, _material, _material_parameters, _Options,
+    add_material_options, add_output_options, write_csv, write_json, write_table,
+)
 
 # --------------------------------------------------------------------------- curve
 CURVE_COLUMNS: list[Column] = [
@@ -404,41 +245,7 @@ def run_contact(args, out=None) -> int:
     return 0
 
 
-# --------------------------------------------------------------------------- parser, main
-def command_adders() -> Iterable[Callable]:
-    """The registry: this module's subcommands, then those of ``COMMAND_MODULES``."""
-    yield add_curve_parser
-    yield add_contact_parser
-    for name in COMMAND_MODULES:
-        yield importlib.import_module(name).add_parser
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog=PROG, description="A virtual 1966 TTI repetitive triaxial laboratory "
-                                            "(TTI Research Report 99-1).")
-    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for add in command_adders():
-        add(sub)
-    return parser
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status (2 for bad input, with one line on stderr)."""
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # argparse: --help, --version (0) or a usage error (2)
-        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
-    try:
-        return int(args.handler(args))
-    except VirtualLabError as exc:
-        sys.stderr.write(f"{PROG}: error: {exc}\n")
-        return 2
-    except KeyboardInterrupt:
-        sys.stderr.write(f"{PROG}: interrupted (files written so far are complete and readable)\n")
-        return 130
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+def add_parser(subparsers) -> None:
+    """Registry entry: the ``curve`` and ``contact`` commands."""
+    add_curve_parser(subparsers)
+    add_contact_parser(subparsers)

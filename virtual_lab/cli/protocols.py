@@ -39,7 +39,7 @@ def add_parser(subparsers):
 
 
 def show_cmd(args) -> int:
-    from .parser import describe, load_protocol
+    from ..protocols.parser import describe, load_protocol
 
     proto = load_protocol(args.file)
     rows = describe(proto)
@@ -60,9 +60,9 @@ def show_cmd(args) -> int:
 
 def run_cmd(args) -> int:
     from ..rig.rigfile import load_rig
-    from .engine import run_protocol
-    from .parser import load_protocol
-    from .report import write_report
+    from ..protocols.engine import run_protocol
+    from ..protocols.parser import load_protocol
+    from ..protocols.report import write_report
 
     if args.seed < 0:
         raise InputError("--seed", args.seed, "an integer >= 0")

@@ -34,8 +34,8 @@ from typing import Callable
 
 import numpy as np
 
-from . import units as U
-from .errors import InputError
+from .. import units as U
+from ..errors import InputError
 
 _PSI = U.factor("stress", "us")  # [Pa per psi]
 _IN = U.factor("length", "us")  # [m per in]
@@ -80,9 +80,9 @@ FAMILIES = (
 
 def compute(family: Family) -> dict:
     """Curves of a family per formulation: ``{formulation: Curve}`` (one parameter set per σ3)."""
-    from .specimen.contact import Material
-    from .specimen.drivers import run_test
-    from .specimen.models import make_model
+    from ..specimen.contact import Material
+    from ..specimen.drivers import run_test
+    from ..specimen.models import make_model
 
     P = len(family.sigma3)
     mat = Material(np.full(P, family.E), np.full(P, family.nu), np.full(P, family.f), np.full(P, family.r))
