@@ -1,0 +1,43 @@
+"""One factory for specimen models: every place that builds a specimen from names and numbers
+(a protocol's ``specimen`` or ``factorial`` line, the command line, ``virtual_lab.Specimen``, a
+study) goes through :func:`make_specimen`, so a new model is registered here and nowhere else.
+
+Models (:data:`MODELS`):
+
+``particulate``  a regular array of elastic spheres (:mod:`virtual_lab.specimen.models`):
+                 ``array``, ``formulation`` (``consistent`` | ``published``), ``tangential``,
+                 ``modulus`` E [Pa], ``poisson`` ν [-], ``friction`` f [-], ``radius`` r [m]
+                 (each a number or an array of parameter sets, broadcast together)
+``hypothesis``   the deformation hypothesis, Eq 1.1 (:mod:`~virtual_lab.specimen.deformation_hypothesis`):
+                 ``K1`` [-], ``K2`` [Pa], ``K3`` [-]
+"""
+
+from __future__ import annotations
+
+from ..errors import InputError
+from .base import SpecimenModel
+
+MODELS = ("particulate", "hypothesis")
+#: sphere radius used where none is given [m] (0.1 in; the arrays' strains do not depend on it)
+DEFAULT_RADIUS = 0.00254
+
+
+def make_specimen(model: str = "particulate", *, array: str = "loose-3d", formulation: str = "consistent",
+                  tangential: str = "mindlin-deresiewicz", modulus=None, poisson=None, friction=None,
+                  radius=DEFAULT_RADIUS, K1=None, K2=None, K3=None) -> SpecimenModel:
+    """The specimen model named by ``model`` with its parameters (module docstring)."""
+    if model == "hypothesis":
+        from .deformation_hypothesis import DeformationHypothesis
+
+        if K1 is None:
+            raise InputError("K1", None, "a number (the hypothesis constant K1 [-])")
+        return DeformationHypothesis(K1, K2, K3)
+    if model == "particulate":
+        from .contact import Material
+        from .models import make_model
+
+        for name, value in (("modulus", modulus), ("poisson", poisson), ("friction", friction)):
+            if value is None:
+                raise InputError(name, None, "a number (or an array of parameter sets)")
+        return make_model(array, formulation, Material(modulus, poisson, friction, radius), tangential)
+    raise InputError("model", model, "one of " + ", ".join(MODELS))
