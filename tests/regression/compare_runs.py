@@ -97,7 +97,13 @@ def compare_h5(a: Path, b: Path, diffs: list[str], name: str) -> None:
                     diffs.append(f"{name}: attribute {key}@{at} differs")
 
 
+#: reduction JSON keys that name where the files were, not what they hold
+IGNORED_JSON = {"/source"}
+
+
 def compare_json(a, b, path, diffs, name):
+    if path in IGNORED_JSON:
+        return
     if isinstance(a, dict) and isinstance(b, dict):
         for k in sorted(set(a) | set(b)):
             if k not in a or k not in b:
