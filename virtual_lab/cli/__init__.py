@@ -11,6 +11,7 @@ imports the command line.
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 from typing import Callable, Iterable
 
@@ -54,6 +55,20 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write(f"{PROG}: interrupted (files written so far are complete and readable)\n")
         return 130
+    except BrokenPipeError:
+        return _reader_gone()
+
+
+def _reader_gone() -> int:
+    """The reader of standard output went away (``virtual-lab curve ... | head -1``): stop
+    quietly, as a program killed by SIGPIPE would (exit status 128 + 13), and point the
+    descriptor at /dev/null so that the interpreter's final flush cannot complain."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # stdout is not a real file (in-process callers)
+        pass
+    return 141
 
 
 if __name__ == "__main__":  # pragma: no cover
