@@ -14,11 +14,11 @@ def test_curve_into_a_closed_pipe_exits_quietly():
     argv = [sys.executable, "-m", "virtual_lab", "curve", "--array", "loose-3d", "--formulation", "consistent",
             "--test", "triaxial", "--modulus", "10e6", "--poisson", "0.2", "--friction", "0.2", "--sigma3", "30",
             "--to", "10", "--steps", "2000", "--format", "csv"]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    first = proc.stdout.readline()
-    proc.stdout.close()
-    err = proc.stderr.read()
-    rc = proc.wait(timeout=120)
+    with subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE) as proc:
+        first = proc.stdout.readline()
+        proc.stdout.close()
+        err = proc.stderr.read()
+        rc = proc.wait(timeout=120)
     assert first.startswith(b"dsigma1")
     assert err == b"", err.decode()
     assert rc == 141
