@@ -24,9 +24,8 @@ import json
 import sys
 
 from ..errors import InputError, VirtualLabError
-from ..records import _units as U
-
-from ..reduction.compliance import read_compliance_file
+from ..records import unit_factor
+from ..reduction.calibration_record import read_compliance_file
 from ..reduction.config import ReductionConfig
 from ..reduction.output import json_document, load_record, output_files, write_all
 from ..reduction.pipeline import Reduction, reduce_record
@@ -43,8 +42,8 @@ DISPLAY = [("cycle", "", "d"), ("repetition", "", "d"), ("label", "", ""), ("sig
 SEQ_DISPLAY = [("sequence", "", "d"), ("cycles", "", "d"), ("sigma3 [Pa]", "stress", ".4g"),
                ("deviator cyclic [Pa]", "stress", ".5g"), ("resilient strain [-]", "strain", ".5e"),
                ("resilient modulus [Pa]", "modulus", ".5g")]
-_PSI = U.UNITS["pressure"]["psi"]
-_KSI = U.UNITS["pressure"]["ksi"]
+_PSI = unit_factor("psi", "pressure", "units")
+_KSI = unit_factor("ksi", "pressure", "units")
 _FACTOR = {"us": {"stress": (_PSI, "psi"), "modulus": (_KSI, "ksi"), "strain": (1.0, "-")},
            "si": {"stress": (1e3, "kPa"), "modulus": (1e6, "MPa"), "strain": (1.0, "-")}}
 
@@ -113,7 +112,7 @@ def parse_length(text: str, field: str) -> float:
         value = float(parts[0])
     except ValueError:
         raise InputError(field, text, "a number and a length unit, e.g. '0.01 in' or '0.25 mm'") from None
-    return value * U.factor(parts[1], "length", field)
+    return value * unit_factor(parts[1], "length", field)
 
 
 # --------------------------------------------------------------------------- output

@@ -18,8 +18,11 @@ every step, its equations, flags and inputs.
   :mod:`.cycle`, :mod:`.fits`; plots: :mod:`.plotting`; files: :mod:`.output`; command line: :mod:`.cli`
 """
 
-from .compliance import CellCompliance, compliance_from_record, fit_compliance, read_compliance_file
-from .config import GS_REPORT, PA, CellCalibration, MaterialProperties, ReductionConfig
+from virtual_lab.records import CellCalibration, CellCompliance
+
+from .calibration_record import compliance_from_record, read_compliance_file
+from .compliance import fit_compliance
+from .config import GS_REPORT, PA, MaterialProperties, ReductionConfig
 from .cycle import FATAL_KINDS, reduce_cycle
 from .fits import HypothesisFit, UniversalFit, fit_hypothesis, fit_universal, modulus_levels, t307_summary
 from .pipeline import CURVE_COLUMNS, CYCLE_COLUMNS, Reduction, reduce_file, reduce_record

@@ -41,11 +41,14 @@ from typing import Any, Mapping, Sequence
 
 from virtual_lab.errors import InputError
 
-from ._keys import KeyedMapping, number
-from .compliance import CellCompliance
+from virtual_lab.records import CALICHE_GRAVEL, CellCalibration, CellCompliance
+from virtual_lab.records.keyed import KeyedMapping, non_negative, number
+from virtual_lab.records.sheet import confining_from_keyed
 
-#: Specific gravity of the research material (report 99-1, Ch. IV, Tex-201-F).
-GS_REPORT = 2.653
+from .compliance import fit_compliance
+
+#: Specific gravity of the research material (report 99-1, Ch. IV, Tex-201-F), the default Gs.
+GS_REPORT = CALICHE_GRAVEL.specific_gravity
 #: Standard gravity [m/s^2] (unit weights from masses).
 GRAVITY = 9.80665
 #: Density of water [kg/m^3] used with Gs (specific gravity is relative to water at 4 °C).
@@ -60,81 +63,6 @@ DELAY_MODES = ("ignore", "correct")
 FRICTION_MODELS = ("velocity", "branch")
 STRAIN_REFERENCES = ("initial", "current")
 EQ11_MODULI = ("secant", "resilient")
-
-
-def _nonneg(field_: str, value: Any, *, positive: bool = False) -> float:
-    x = number(value, field_)
-    if x < 0 or (positive and x == 0):
-        raise InputError(field_, value, f"a finite number {'>' if positive else '>='} 0")
-    return x
-
-
-@dataclass(frozen=True)
-class CellCalibration:
-    """What stands between the ram load cell and the specimen (report 99-1, Ch. IV, Fig 4.7).
-
-    The load cell sits on the ram piston and reads the ram force F_ram; the specimen carries
-
-        F_dev = max(F_ram + W − σ3 A_p + F_f, 0)                                        (S1)
-
-    piston_area            : A_p, loading-piston area the cell pressure pushes out [m^2]
-    head_weight            : W, weight of piston, head and any dead-weight seating load the
-                             load cell does not see [N]
-    friction               : F_0, Coulomb friction of bushings and seal [N]
-    friction_per_pressure  : c_p, rise of the friction with cell pressure [N/Pa]
-    friction_velocity_band : v_b, the friction is −(F_0 + c_p σ3) clip(v / v_b, −1, 1) with v the
-                             head velocity [m/s] (``friction_model = "velocity"``)
-    source                 : where the values come from
-    """
-
-    piston_area: float = 0.0
-    head_weight: float = 0.0
-    friction: float = 0.0
-    friction_per_pressure: float = 0.0
-    friction_velocity_band: float = 1e-5
-    source: str = ""
-
-    UNITS = {"piston_area": "m^2", "head_weight": "N", "friction": "N", "friction_per_pressure": "N/Pa",
-             "friction_velocity_band": "m/s"}
-
-    def __post_init__(self):
-        for name in ("piston_area", "head_weight", "friction", "friction_per_pressure"):
-            object.__setattr__(self, name, _nonneg(f"cell.{name}", getattr(self, name)))
-        object.__setattr__(self, "friction_velocity_band",
-                           _nonneg("cell.friction_velocity_band", self.friction_velocity_band, positive=True))
-        if self.piston_area > 0.05:
-            raise InputError("cell.piston_area", self.piston_area, "an area <= 0.05 m^2 (inconsistent units?)")
-
-    @classmethod
-    def none(cls) -> "CellCalibration":
-        """No piston corrections: F_dev = F_ram (an ideal cell)."""
-        return cls(source="none (F_dev = F_ram)")
-
-    @classmethod
-    def from_mapping(cls, mapping: Mapping[str, Any], where: str = "cell") -> "CellCalibration":
-        """From ``{"piston diameter [in]": 1.0, "piston head weight [lbf]": 5.6, "friction force [lbf]": 0.45}``
-        (or ``"piston area [m^2]"``; optional ``"friction per pressure [N/Pa]"``,
-        ``"friction velocity band [m/s]"``, ``"source"``)."""
-        k = KeyedMapping(mapping, where)
-        area = k.quantity("piston area", "area", lo=0.0)
-        diameter = k.quantity("piston diameter", "length", lo=0.0)
-        if area is not None and diameter is not None:
-            raise InputError(f"{where}.piston area", area, "either the piston area or its diameter, not both")
-        if area is None:
-            area = 0.0 if diameter is None else math.pi * diameter**2 / 4.0
-        out = cls(piston_area=area,
-                  head_weight=k.quantity("piston head weight", "force", 0.0, lo=0.0),
-                  friction=k.quantity("friction force", "force", 0.0, lo=0.0),
-                  friction_per_pressure=k.quantity("friction per pressure", "force_per_pressure", 0.0, lo=0.0),
-                  friction_velocity_band=k.quantity("friction velocity band", "velocity", 1e-5, lo=0.0, lo_open=True),
-                  source=k.text("source", where) or where)
-        k.check_all_used()
-        return out
-
-    def describe(self) -> dict[str, Any]:
-        return {"piston area [m^2]": self.piston_area, "piston head weight [N]": self.head_weight,
-                "friction force [N]": self.friction, "friction per pressure [N/Pa]": self.friction_per_pressure,
-                "friction velocity band [m/s]": self.friction_velocity_band, "source": self.source}
 
 
 @dataclass(frozen=True)
@@ -156,17 +84,17 @@ class MaterialProperties:
 
     def __post_init__(self):
         if self.specific_gravity is not None:
-            gs = _nonneg("material.specific_gravity", self.specific_gravity, positive=True)
+            gs = non_negative("material.specific_gravity", self.specific_gravity, positive=True)
             if not 1.0 < gs < 10.0:
                 raise InputError("material.specific_gravity", gs, "1 < Gs < 10")
         if self.water_content is not None:
-            w = _nonneg("material.water_content", self.water_content)
+            w = non_negative("material.water_content", self.water_content)
             if w > 5.0:
                 raise InputError("material.water_content", w, "a ratio M_w/M_d <= 5 (a percentage given as a ratio?)")
         if self.dry_mass is not None:
-            _nonneg("material.dry_mass", self.dry_mass, positive=True)
-        _nonneg("material.water_density", self.water_density, positive=True)
-        _nonneg("material.gravity", self.gravity, positive=True)
+            non_negative("material.dry_mass", self.dry_mass, positive=True)
+        non_negative("material.water_density", self.water_density, positive=True)
+        non_negative("material.gravity", self.gravity, positive=True)
 
 
 @dataclass(frozen=True)
@@ -251,7 +179,7 @@ class ReductionConfig:
             raise InputError("config.material", self.material, "a MaterialProperties")
         for name, positive in (("shunt_tolerance", True), ("settle", False), ("min_pulse_fraction", True),
                                ("noise_factor", False), ("failure_strain", True), ("sigma3_tolerance", False)):
-            _nonneg(f"config.{name}", getattr(self, name), positive=positive)
+            non_negative(f"config.{name}", getattr(self, name), positive=positive)
         if not 0 < self.min_pulse_fraction < 1:
             raise InputError("config.min_pulse_fraction", self.min_pulse_fraction, "0 < fraction < 1")
         number(self.rest_ram_force, "config.rest_ram_force")
@@ -265,19 +193,19 @@ class ReductionConfig:
                     raise InputError(f"config.{name}", w, "(t0, t1) with t0 < t1 [s], or None")
                 object.__setattr__(self, name, (float(w[0]), float(w[1])))
         if self.paper_width is not None:
-            _nonneg("config.paper_width", self.paper_width, positive=True)
-        _nonneg("config.resolution_tolerance", self.resolution_tolerance, positive=True)
+            non_negative("config.paper_width", self.paper_width, positive=True)
+        non_negative("config.resolution_tolerance", self.resolution_tolerance, positive=True)
         rr = self.reading_resolution
         if isinstance(rr, Mapping):
             for ch, v in rr.items():
                 if not isinstance(ch, str):
                     raise InputError("config.reading_resolution", ch, "channel names (text) as keys")
-                _nonneg(f"config.reading_resolution.{ch}", v)
+                non_negative(f"config.reading_resolution.{ch}", v)
                 if v > MAX_RESOLUTION:
                     raise InputError(f"config.reading_resolution.{ch}", v, f"0 to {MAX_RESOLUTION:g} m of paper")
             object.__setattr__(self, "reading_resolution", {k: float(v) for k, v in rr.items()})
         elif rr is not None:
-            _nonneg("config.reading_resolution", rr)
+            non_negative("config.reading_resolution", rr)
             if rr > MAX_RESOLUTION:
                 raise InputError("config.reading_resolution", rr, f"0 to {MAX_RESOLUTION:g} m of paper "
                                                                   "(inches read as metres?)")
@@ -305,10 +233,11 @@ class ReductionConfig:
         if "cell" in doc:
             kwargs["cell"] = CellCalibration.from_mapping(doc["cell"], f"{where}.cell")
         if "compliance" in doc:
-            kwargs["compliance"] = CellCompliance.from_mapping(doc["compliance"], f"{where}.compliance")
+            kwargs["compliance"] = CellCompliance.from_mapping(doc["compliance"], f"{where}.compliance",
+                                                               fit=fit_compliance)
         if "confining" in doc:
             k = KeyedMapping(doc["confining"], f"{where}.confining")
-            kwargs["sigma3"] = sigma3_from_keyed(k, f"{where}.confining")
+            kwargs["sigma3"] = confining_from_keyed(k, f"{where}.confining")
             pc = k.text("pressure channel")
             if pc is not None:
                 kwargs["pressure_channel"] = pc
@@ -368,23 +297,3 @@ class ReductionConfig:
             if out[k] is not None:
                 out[k] = list(out[k])
         return out
-
-
-def sigma3_from_keyed(k: KeyedMapping, where: str):
-    """``"confining pressure [psi]"`` as a number, a list (per cycle) or a table {label: value}."""
-    for key_name in ("confining pressure", "sigma3"):
-        if not k.has(key_name):
-            continue
-        raw = k.raw(key_name)
-        key, unit, _ = k.items[key_name]
-        if unit is None:
-            raise InputError(f"{where}.{key}", raw, "a key with its unit in brackets, e.g. 'confining pressure [Pa]'")
-        from ._keys import unit_factor
-
-        f = unit_factor(unit, "pressure", f"{where}.{key}")
-        if isinstance(raw, Mapping):
-            return {str(lab): _nonneg(f"{where}.{key}.{lab}", v) * f for lab, v in raw.items()}
-        if isinstance(raw, (list, tuple)):
-            return [_nonneg(f"{where}.{key}[{i}]", v) * f for i, v in enumerate(raw)]
-        return _nonneg(f"{where}.{key}", raw) * f
-    return None

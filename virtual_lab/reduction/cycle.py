@@ -45,13 +45,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from virtual_lab.records import make_flag, parse_flag
+from virtual_lab.records import CellCalibration, CellCompliance, make_flag, parse_flag
 
 from . import calibration as K
 from . import signals as S
 from . import stresses as ST
-from .compliance import CellCompliance
-from .config import CellCalibration, ReductionConfig
+from .config import ReductionConfig
 
 FATAL_KINDS = ("not_reduced", "missing_channel", "bad_data", "trace_off_paper", "bad_units", "no_pulse", "no_rest",
                "no_confining_pressure")

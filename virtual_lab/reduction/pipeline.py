@@ -15,21 +15,21 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 import pandas as pd
 
 from virtual_lab.errors import InputError
-from virtual_lab.records import Record, read_record
+from virtual_lab.records import CellCalibration, CellCompliance, OperatorSheet, Record, operator_sheet, read_record
+from virtual_lab.records.keyed import split_key
 
 from . import calibration as K
 from . import fits as FI
 from . import signals as S
 from . import state as SS
-from ._keys import KeyedMapping, split_key
-from .compliance import CellCompliance
-from .config import GS_REPORT, CellCalibration, ReductionConfig, sigma3_from_keyed
+from .compliance import fit_compliance
+from .config import GS_REPORT, ReductionConfig
 from .cycle import FATAL_KINDS, ChannelCal, configured_resolution, reduce_cycle
 
 CYCLE_COLUMNS = [
@@ -165,74 +165,46 @@ def _channel_cal(ch) -> ChannelCal:
     return ChannelCal(ch.name, float(cal.sensitivity), float(cal.zero_offset), cal.shunt_step, delay)
 
 
-def _metadata_entry(md: dict, name: str):
-    for key, value in md.items():
-        if split_key(key)[0] == name:
-            return key, value
-    return None, None
-
-
-def _flat_cell(md: dict) -> dict:
-    """Flat metadata keys ``"cell <name> [unit]"`` (a digitised sheet's [record] table is flat)."""
-    out = {}
-    for key, value in md.items():
-        name, unit = split_key(key)
-        if name.startswith("cell ") and not name.startswith("cell compliance") and not isinstance(value, dict):
-            out[f"{name[5:]} [{unit}]" if unit is not None else name[5:]] = value
-    return out
-
-
-def resolve_cell(record: Record, cfg: ReductionConfig) -> CellCalibration:
-    """The cell calibration: config, else metadata ``"cell"`` (a table) or flat ``"cell <name> [unit]"`` keys."""
+def resolve_cell(sheet: OperatorSheet, cfg: ReductionConfig) -> CellCalibration:
+    """The cell calibration: config, else the operator sheet."""
     if cfg.cell is not None:
         return cfg.cell
-    md = record.start.metadata
-    key, value = _metadata_entry(md, "cell")
-    if key is not None and isinstance(value, dict):
-        return CellCalibration.from_mapping(value, f"metadata.{key}")
-    flat = _flat_cell(md)
-    if flat:
-        return CellCalibration.from_mapping(flat, "metadata (cell ...)")
+    if sheet.cell is not None:
+        return sheet.cell
     raise InputError("cell", None, "a cell calibration: metadata 'cell' {'piston diameter [m]': ..., "
                                    "'piston head weight [N]': ..., 'friction force [N]': ...} (or flat "
                                    "'cell piston diameter [in]' ... keys), ReductionConfig(cell=CellCalibration(...)), "
                                    "a [cell] table in --config, or CellCalibration.none() for no piston corrections")
 
 
-def resolve_compliance(record: Record, cfg: ReductionConfig, notes: list) -> CellCompliance:
-    """The static cell compliance: config, else metadata ``"cell compliance"`` (a table, or a number
-    with units [m/N] for a linear compliance), else none (noted)."""
+def resolve_compliance(sheet: OperatorSheet, cfg: ReductionConfig, notes: list) -> CellCompliance:
+    """The static cell compliance: config, else the operator sheet, else none (noted)."""
     if cfg.compliance is not None:
         return cfg.compliance
-    key, value = _metadata_entry(record.start.metadata, "cell compliance")
-    if key is None:
+    if sheet.compliance is None:
         notes.append("no cell-compliance calibration given: head movement taken as specimen shortening")
         return CellCompliance.none()
-    if isinstance(value, dict):
-        return CellCompliance.from_mapping(value, f"metadata.{key}")
-    C = KeyedMapping({key: value}, "metadata").quantity("cell compliance", "compliance", lo=0.0)
-    return CellCompliance.linear(C, f"metadata.{key}")
+    return sheet.compliance
 
 
-def resolve_basis(record: Record, cfg: ReductionConfig, notes: list) -> SS.SpecimenBasis:
+def resolve_basis(record: Record, sheet: OperatorSheet, cfg: ReductionConfig, notes: list) -> SS.SpecimenBasis:
+    """The specimen's initial state: dimensions from the record, soil constants from the config,
+    else the operator sheet (Gs: else the report's caliche gravel, noted)."""
     sp = record.start.specimen
     if sp is None:
         raise InputError("start.specimen", None, "the initial height and diameter of the specimen")
     if not 0.01 <= sp.height <= 2.0 or not 0.01 <= sp.diameter <= 1.0:
         raise InputError("start.specimen", (sp.height, sp.diameter),
                          "a height in [0.01, 2] m and a diameter in [0.01, 1] m (inconsistent units?)")
-    md = record.start.metadata
     mat = cfg.material
-    k = KeyedMapping({kk: v for kk, v in md.items() if split_key(kk)[0] in ("specific gravity", "water content")},
-                     "metadata")
     gs = mat.specific_gravity
     if gs is None:
-        gs = k.quantity("specific gravity", "dimensionless")
+        gs = sheet.specific_gravity
     if gs is None:
         gs = GS_REPORT
         notes.append(f"specific gravity Gs = {GS_REPORT} (report 99-1, Ch. IV) assumed")
-    w0 = mat.water_content if mat.water_content is not None else k.quantity("water content", "dimensionless")
-    dry = mat.dry_mass if mat.dry_mass is not None else sp.dry_mass
+    w0 = mat.water_content if mat.water_content is not None else sheet.water_content
+    dry = mat.dry_mass if mat.dry_mass is not None else sheet.dry_mass
     if dry is None:
         notes.append("no dry mass (Start.specimen.dry_mass or config): unit weights and saturation not computed")
     elif w0 is None:
@@ -241,7 +213,7 @@ def resolve_basis(record: Record, cfg: ReductionConfig, notes: list) -> SS.Speci
     return SS.SpecimenBasis(sp.height, sp.diameter, dry, float(gs), w0, mat.water_density, mat.gravity)
 
 
-def resolve_sigma3(record: Record, cfg: ReductionConfig, notes: list) -> np.ndarray:
+def resolve_sigma3(record: Record, sheet: OperatorSheet, cfg: ReductionConfig, notes: list) -> np.ndarray:
     """σ3 [Pa] per cycle (NaN where unknown)."""
     n = len(record.cycles)
     value = cfg.sigma3
@@ -262,17 +234,14 @@ def resolve_sigma3(record: Record, cfg: ReductionConfig, notes: list) -> np.ndar
                     out[i] = float(np.median(cal.to_quantity(x[np.isfinite(x)])))
             notes.append(f"σ3 from the pressure channel {pname!r} (median over each cycle)")
             return out
-        md = record.start.metadata
-        k = KeyedMapping({kk: v for kk, v in md.items() if split_key(kk)[0] in ("confining pressure", "sigma3")},
-                         "metadata")
-        value = sigma3_from_keyed(k, "metadata")
+        value = sheet.confining
         where = "metadata.confining pressure"
         if value is None:
             raise InputError("confining pressure", None,
                              "metadata 'confining pressure [Pa]' (a number, a list per cycle or {label: value}), "
                              "a channel of quantity 'pressure', or ReductionConfig(sigma3=...) / [confining] in "
                              "--config")
-    if isinstance(value, dict):
+    if isinstance(value, Mapping):
         return np.array([float(value[c.label]) if c.label in value else np.nan for c in record.cycles])
     if isinstance(value, (list, tuple, np.ndarray)):
         if len(value) != n:
@@ -307,15 +276,16 @@ def reduce_record(record: Record, config: ReductionConfig | None = None, source:
     load, defl = (dataclasses.replace(ch, resolution=S.reading_step(
         [c.traces[ch.name] for c in record.cycles if c.traces.get(ch.name) is not None]))
         if configured_resolution(cfg, ch.name) is None else ch for ch in (load, defl))
-    cell = resolve_cell(record, cfg)
-    comp = resolve_compliance(record, cfg, notes)
-    basis = resolve_basis(record, cfg, notes)
+    sheet = operator_sheet(record, fit=fit_compliance)
+    cell = resolve_cell(sheet, cfg)
+    comp = resolve_compliance(sheet, cfg, notes)
+    basis = resolve_basis(record, sheet, cfg, notes)
     hist, table = SS.history(record.readings, basis)
     if table.reps_h.size == 1:
         notes.append("no dial readings: the initial height is used, permanent strain not known")
     if table.reps_v.size == 1:
         notes.append("no burette readings: the initial volume is used for the section")
-    sig3 = resolve_sigma3(record, cfg, notes)
+    sig3 = resolve_sigma3(record, sheet, cfg, notes)
     if cfg.galvanometer_delay == "correct":
         notes.append(f"galvanometer delays corrected: load {load.delay * 1e3:.3f} ms, "
                      f"deflection {defl.delay * 1e3:.3f} ms")

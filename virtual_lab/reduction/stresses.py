@@ -36,7 +36,7 @@ import math
 
 import numpy as np
 
-from .config import CellCalibration
+from virtual_lab.records import CellCalibration
 
 SQRT2_3 = math.sqrt(2.0) / 3.0
 

@@ -17,7 +17,7 @@ from virtual_lab.reduction import (
 from virtual_lab.reduction import calibration as K
 from virtual_lab.reduction import state as SS
 from virtual_lab.reduction import stresses as ST
-from virtual_lab.reduction.compliance import read_compliance_file
+from virtual_lab.reduction.calibration_record import read_compliance_file
 from virtual_lab.reduction.config import PA
 
 IN = 0.0254

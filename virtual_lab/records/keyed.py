@@ -1,8 +1,9 @@
 """Values keyed with their units in brackets: ``"piston diameter [in]" = 1.0``.
 
-The reduction may import only ``virtual_lab.records`` (not pint), so it reads the same handful
-of exact unit factors the digitised-record files use (``virtual_lab.records._units``), plus
-areas (a length unit squared) and compliances (length per force).
+The operator's data sheet (:mod:`.sheet`), the reduction's config files and the metadata of a
+record carry numbers this way.  The units are read from the one unit table for parsing files
+(:mod:`._units`, exact factors, no pint), plus areas (a length unit squared), compliances
+(length per force), velocities and force per pressure.
 
 References
 ----------
@@ -16,7 +17,8 @@ import re
 from typing import Any, Mapping
 
 from virtual_lab.errors import InputError
-from virtual_lab.records import _units as U
+
+from . import _units
 
 _KEY = re.compile(r"^\s*(?P<name>[^\[\]]*?)\s*(\[(?P<unit>[^\[\]]*)\])?\s*$")
 
@@ -43,19 +45,19 @@ def unit_factor(unit: str, dimension: str, field: str) -> float:
     """Exact factor from ``unit`` to SI for ``dimension``; InputError naming ``field`` otherwise."""
     if dimension == "area":
         for suffix in ("^2", "2", "**2"):
-            if unit.endswith(suffix) and unit[: -len(suffix)] in U.UNITS["length"]:
-                return U.UNITS["length"][unit[: -len(suffix)]] ** 2
+            if unit.endswith(suffix) and unit[: -len(suffix)] in _units.UNITS["length"]:
+                return _units.UNITS["length"][unit[: -len(suffix)]] ** 2
         raise InputError(field, unit, "an area unit: m^2, mm^2, cm^2, in^2, ft^2")
     if dimension == "compliance":
-        return U.ratio_factor(unit, "length", "force", field)
+        return _units.ratio_factor(unit, "length", "force", field)
     if dimension == "force_per_pressure":
-        return U.ratio_factor(unit, "force", "pressure", field)
+        return _units.ratio_factor(unit, "force", "pressure", field)
     if dimension == "velocity":
         parts = unit.split("/")
-        if len(parts) == 2 and parts[0].strip() in U.UNITS["length"] and parts[1].strip() in U.UNITS["time"]:
-            return U.UNITS["length"][parts[0].strip()] / U.UNITS["time"][parts[1].strip()]
+        if len(parts) == 2 and parts[0].strip() in _units.UNITS["length"] and parts[1].strip() in _units.UNITS["time"]:
+            return _units.UNITS["length"][parts[0].strip()] / _units.UNITS["time"][parts[1].strip()]
         raise InputError(field, unit, "a velocity unit such as m/s, mm/s, in/s")
-    return U.factor(unit, dimension, field)
+    return _units.factor(unit, dimension, field)
 
 
 def number(value: Any, field: str) -> float:
@@ -146,3 +148,11 @@ class KeyedMapping:
         if unused:
             raise InputError(f"{self.where}.{unused[0]}", self.items[normalise(split_key(unused[0])[0])][2],
                              "a known key (misspelt?)")
+
+
+def non_negative(field: str, value: Any, *, positive: bool = False) -> float:
+    """A finite number >= 0 (> 0 with ``positive``); InputError naming ``field`` otherwise."""
+    x = number(value, field)
+    if x < 0 or (positive and x == 0):
+        raise InputError(field, value, f"a finite number {'>' if positive else '>='} 0")
+    return x
