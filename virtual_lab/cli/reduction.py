@@ -28,7 +28,8 @@ from ..records import unit_factor
 from ..reduction.calibration_record import read_compliance_file
 from ..reduction.config import ReductionConfig
 from ..reduction.output import json_document, load_record, output_files, write_all
-from ..reduction.pipeline import Reduction, reduce_record
+from ..reduction.pipeline import reduce_record
+from ..reduction.result import Reduction
 
 PROG = "virtual-lab"
 FORMATS = ("table", "csv", "json")

@@ -23,9 +23,11 @@ from virtual_lab.records import CellCalibration, CellCompliance
 from .calibration_record import compliance_from_record, read_compliance_file
 from .compliance import fit_compliance
 from .config import GS_REPORT, PA, MaterialProperties, ReductionConfig
-from .cycle import FATAL_KINDS, reduce_cycle
+from .cycle import reduce_cycle, run_stages
+from .cycle_state import FATAL_KINDS, CycleNotReduced
 from .fits import HypothesisFit, UniversalFit, fit_hypothesis, fit_universal, modulus_levels, t307_summary
-from .pipeline import CURVE_COLUMNS, CYCLE_COLUMNS, Reduction, reduce_file, reduce_record
+from .pipeline import reduce_file, reduce_record
+from .result import CURVE_COLUMNS, CYCLE_COLUMNS, Reduction
 from .truth import TruthComparison, compare_with_truth
 from .output import reduce_record_file
 

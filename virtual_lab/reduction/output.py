@@ -19,7 +19,8 @@ from virtual_lab.errors import InputError, VirtualLabError
 from virtual_lab.records import import_digitised, read_record
 
 from .config import ReductionConfig
-from .pipeline import Reduction, reduce_record
+from .pipeline import reduce_record
+from .result import Reduction
 
 
 def load_record(path: str):

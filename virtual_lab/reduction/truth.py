@@ -33,9 +33,9 @@ import pandas as pd
 from virtual_lab.errors import InputError
 from virtual_lab.records import Record
 
-from . import signals as S
-from .cycle import branch_quantities, pulse_windows
-from .pipeline import Reduction, _plain, json_key
+from . import signals
+from .quantities import BranchQuantities, Windows, branch_quantities, pulse_windows
+from .result import Reduction, _plain, json_key
 
 COMPARED = ["sigma3 [Pa]", "deviator peak [Pa]", "deviator rest [Pa]", "deviator cyclic [Pa]", "sigma1 peak [Pa]",
             "strain peak [-]", "resilient strain [-]", "permanent strain increment [-]", "permanent strain [-]",
@@ -69,24 +69,25 @@ class TruthComparison:
         return out
 
 
-def true_quantities(time, truth, settle: float, config=None) -> tuple[dict | None, object]:
-    """True per-cycle quantities of one cycle (None if its true force shows no pulse)."""
+def true_quantities(time, truth, settle: float) -> tuple[BranchQuantities | None, Windows | None]:
+    """True per-cycle quantities of one cycle, ``values`` with the true ``"permanent strain [-]"``
+    added, and the pulse's windows (None, None if its true force shows no pulse)."""
     t = np.asarray(time, float)
     n = t.size
     dt = float(np.median(np.diff(t))) if n > 1 else 0.0
     ns = int(math.ceil(settle / dt)) if dt > 0 else 0
     try:
-        pulse = S.detect_pulse(truth.force)
-    except S.PulseNotFound:
+        pulse = signals.detect_pulse(truth.force)
+    except signals.PulseNotFound:
         return None, None
     w = pulse_windows(n, pulse, ns)
     if not w.rest_before.any() or not w.rest_after.any():
         return None, None
     q = truth.sigma1 - truth.sigma3
     s3 = float(np.median(truth.sigma3))
-    vals = branch_quantities(q, truth.eps1, s3, w)
-    vals["permanent strain [-]"] = float(np.median(truth.eps1[w.rest_after]))
-    return vals, w
+    branch = branch_quantities(q, truth.eps1, s3, w)
+    branch.values["permanent strain [-]"] = float(np.median(truth.eps1[w.rest_after]))
+    return branch, w
 
 
 def compare_with_truth(record: Record, reduction: Reduction) -> TruthComparison:
@@ -105,7 +106,8 @@ def compare_with_truth(record: Record, reduction: Reduction) -> TruthComparison:
         red = reduction.cycles.iloc[i]
         tc = record.truth.cycles.get(i)
         row = {"cycle": i, "repetition": int(c.repetition), "reduced": bool(red["reduced"])}
-        tv, w = (true_quantities(c.time, tc, settle) if tc is not None else (None, None))
+        branch, w = (true_quantities(c.time, tc, settle) if tc is not None else (None, None))
+        tv = branch.values if branch is not None else None
         for q in COMPARED:
             r = float(red[q]) if red[q] is not None else math.nan
             tq = float(tv[q]) if tv is not None else math.nan
@@ -121,9 +123,9 @@ def compare_with_truth(record: Record, reduction: Reduction) -> TruthComparison:
         g = by_cycle.get(i)
         if tv is not None and g is not None:
             idx = np.searchsorted(c.time, g["time [s]"].to_numpy())
-            e_t = tv["_e"]
+            e_t = branch.strain
             q_t = tc.sigma1 - tc.sigma3
-            i_pk = tv["_peak"]
+            i_pk = branch.peak
             qb = np.maximum.accumulate(q_t[w.foot:i_pk + 1])
             eb = e_t[w.foot:i_pk + 1]
             qb_u, first = np.unique(qb, return_index=True)

@@ -23,7 +23,9 @@ from virtual_lab.records import write_record
 from virtual_lab.reduction import CellCalibration, CellCompliance, ReductionConfig, compare_with_truth, reduce_record
 from virtual_lab.cli import reduction as cli
 from virtual_lab.reduction import signals as S
-from virtual_lab.reduction.cycle import ChannelCal, reduce_cycle, resolution_bound
+from virtual_lab.reduction.cycle import reduce_cycle
+from virtual_lab.reduction.cycle_state import ChannelCal
+from virtual_lab.reduction.resolution import resolution_bound
 
 INCH = 0.0254
 Q = 0.01 * INCH  # the 1966 reading resolution [m of paper]
