@@ -63,11 +63,11 @@ class Block:
 sys.meta_path.insert(0, Block())
 for name in ('virtual_lab.rig', 'virtual_lab.hardware', 'virtual_lab.specimen'):
     sys.modules[name] = None
-import virtual_lab.reduction as r
+import virtual_lab.reduction as reduction
 import virtual_lab.cli.reduction, virtual_lab.reduction.plotting
 sys.path.insert(0, sys.argv[1])
 from reduction_builders import make_record
-red = r.reduce_record(make_record(2))
+red = reduction.reduce_record(make_record(2))
 assert red.cycles['reduced'].all()
 bad = [m for m in sys.modules if m.startswith(('virtual_lab.rig', 'virtual_lab.hardware', 'virtual_lab.specimen'))
        and sys.modules[m] is not None]

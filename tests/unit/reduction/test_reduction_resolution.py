@@ -22,7 +22,7 @@ from virtual_lab.errors import InputError
 from virtual_lab.records import write_record
 from virtual_lab.reduction import CellCalibration, CellCompliance, ReductionConfig, compare_with_truth, reduce_record
 from virtual_lab.cli import reduction as cli
-from virtual_lab.reduction import signals as S
+from virtual_lab.reduction import signals
 from virtual_lab.reduction.cycle import reduce_cycle
 from virtual_lab.reduction.cycle_state import ChannelCal
 from virtual_lab.reduction.resolution import resolution_bound
@@ -36,24 +36,24 @@ RIGS = Path(__file__).resolve().parents[3] / "rigs"
 def test_reading_step_finds_the_grid_of_a_read_trace():
     rng = np.random.default_rng(5)
     x = 0.0254 + Q * rng.integers(-40, 400, 300)  # readings on a grid with an offset zero line
-    assert S.reading_step(x) == pytest.approx(Q, rel=1e-9)
+    assert signals.reading_step(x) == pytest.approx(Q, rel=1e-9)
     x[[3, 70]] = np.nan  # unreadable samples are skipped
-    assert S.reading_step(x) == pytest.approx(Q, rel=1e-9)
+    assert signals.reading_step(x) == pytest.approx(Q, rel=1e-9)
     # a short trace that skips every other level looks read to 2q; pooled with the channel's
     # other traces (each on its own zero line) the step is q again
     coarse = 0.03 + Q * np.array([0, 0, 2, 4, 6, 8, 6, 2, 0, 0])
-    assert S.reading_step(coarse) == pytest.approx(2 * Q, rel=1e-9)
-    assert S.reading_step([coarse, 0.0317 + Q * np.array([0, 1, 2, 3, 3, 1])]) == pytest.approx(Q, rel=1e-9)
+    assert signals.reading_step(coarse) == pytest.approx(2 * Q, rel=1e-9)
+    assert signals.reading_step([coarse, 0.0317 + Q * np.array([0, 1, 2, 3, 3, 1])]) == pytest.approx(Q, rel=1e-9)
     # one mistyped reading off the grid does not hide the grid of a long trace
     x[10] += 0.37 * Q
-    assert S.reading_step(x) == pytest.approx(Q, rel=1e-9)
+    assert signals.reading_step(x) == pytest.approx(Q, rel=1e-9)
 
 
 def test_reading_step_of_a_continuous_trace_is_zero():
     rng = np.random.default_rng(6)
-    assert S.reading_step(0.03 + 1e-3 * rng.standard_normal(400)) == 0.0
-    assert S.reading_step(np.full(50, 0.03)) == 0.0  # one level: no step to see
-    assert S.reading_step(np.array([0.03, 0.03 + Q, 0.03 + 2.5 * Q])) == 0.0  # off the grid
+    assert signals.reading_step(0.03 + 1e-3 * rng.standard_normal(400)) == 0.0
+    assert signals.reading_step(np.full(50, 0.03)) == 0.0  # one level: no step to see
+    assert signals.reading_step(np.array([0.03, 0.03 + Q, 0.03 + 2.5 * Q])) == 0.0  # off the grid
 
 
 # --------------------------------------------------------------------------- compliance slope

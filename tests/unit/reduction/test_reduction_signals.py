@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from virtual_lab.reduction import signals as S
+from virtual_lab.reduction import signals
 
 T = np.arange(200) * 0.01  # a 2-s window read at 0.01-s timing lines
 
@@ -17,26 +17,26 @@ def trapezoid(t, start=0.1, rise=0.03, hold=0.14, fall=0.03):
 def test_robust_noise_of_gaussian_scatter_and_of_a_flat_trace():
     rng = np.random.default_rng(1)
     x = 0.5 + rng.normal(0, 1e-3, 20000)
-    assert S.robust_noise(x) == pytest.approx(1e-3, rel=0.03)
-    assert S.robust_noise(np.full(50, 3.0)) == 0.0
+    assert signals.robust_noise(x) == pytest.approx(1e-3, rel=0.03)
+    assert signals.robust_noise(np.full(50, 3.0)) == 0.0
     # a few pulse edges do not move it
     y = x.copy()
     y[5000:5200] += 1.0
-    assert S.robust_noise(y) == pytest.approx(1e-3, rel=0.03)
+    assert signals.robust_noise(y) == pytest.approx(1e-3, rel=0.03)
 
 
 def test_runs_and_merging():
     m = np.array([0, 1, 1, 0, 0, 1, 0, 1, 1, 1], bool)
-    s, e = S.runs(m)
+    s, e = signals.runs(m)
     assert s.tolist() == [1, 5, 7] and e.tolist() == [3, 6, 10]
-    s2, e2 = S.merge_runs(s, e, gap=1)
+    s2, e2 = signals.merge_runs(s, e, gap=1)
     assert s2.tolist() == [1, 5] and e2.tolist() == [3, 10]
 
 
 def test_trapezoid_pulse_foot_peak_end():
     """Rise 0.10→0.13 s, hold to 0.27 s, fall to 0.30 s: foot at 0.10, end at 0.30, peak on the hold."""
     x = 0.0254 + 0.02 * trapezoid(T)
-    p = S.detect_pulse(x)
+    p = signals.detect_pulse(x)
     assert T[p.foot] == pytest.approx(0.10)
     assert T[p.end] == pytest.approx(0.30)
     assert 0.13 - 1e-9 <= T[p.peak] <= 0.27 + 1e-9
@@ -47,26 +47,26 @@ def test_trapezoid_pulse_foot_peak_end():
 
 def test_pulse_is_found_wherever_it_starts():
     for start in (0.05, 0.237, 0.9):
-        p = S.detect_pulse(trapezoid(T, start))
+        p = signals.detect_pulse(trapezoid(T, start))
         assert T[p.foot] == pytest.approx(np.floor(start / 0.01 + 1e-9) * 0.01)
 
 
 def test_shunt_step_larger_than_the_pulse_is_told_apart_by_its_calibrated_height():
     shunt = 0.0566
     x = 0.0254 + 0.02 * trapezoid(T) + np.where((T >= 0.7) & (T < 0.8), shunt, 0.0)
-    p = S.detect_pulse(x, expected_step=shunt)
+    p = signals.detect_pulse(x, expected_step=shunt)
     assert T[p.foot] == pytest.approx(0.10)
     assert p.shunt is not None and T[p.shunt[0]] == pytest.approx(0.70)
     # without the calibration, the larger-area excursion (the 0.1 s shunt step) would win:
     # the calibrated step height is what tells them apart
-    q = S.detect_pulse(x)
+    q = signals.detect_pulse(x)
     assert T[q.foot] == pytest.approx(0.69)
 
 
 def test_pulse_with_the_height_of_the_shunt_step_is_still_found():
     shunt = 0.02
     x = 0.02 * trapezoid(T) + np.where((T >= 0.7) & (T < 0.8), shunt, 0.0)
-    p = S.detect_pulse(x, expected_step=shunt)
+    p = signals.detect_pulse(x, expected_step=shunt)
     assert T[p.foot] == pytest.approx(0.10)  # the larger excursion
     assert p.ambiguous and p.shunt is not None and T[p.shunt[0]] == pytest.approx(0.70)
 
@@ -76,7 +76,7 @@ def test_noisy_quantised_trace():
     q = 0.000254
     x = 0.0254 + 0.02 * trapezoid(T) + rng.normal(0, 0.0000762, T.size)
     x = 0.0254 + q * np.round((x - 0.0254) / q)
-    p = S.detect_pulse(x)
+    p = signals.detect_pulse(x)
     assert abs(T[p.foot] - 0.10) <= 0.011 and abs(T[p.end] - 0.30) <= 0.011
 
 
@@ -88,29 +88,29 @@ def test_noisy_quantised_trace():
     (np.full(3, 0.03), "readable samples"),
 ])
 def test_no_pulse_says_why(trace, why):
-    with pytest.raises(S.PulseNotFound, match=why):
-        S.detect_pulse(trace)
+    with pytest.raises(signals.PulseNotFound, match=why):
+        signals.detect_pulse(trace)
 
 
 def test_only_the_shunt_step_is_no_pulse():
     x = np.where((T >= 0.7) & (T < 0.8), 0.05, 0.0)
-    with pytest.raises(S.PulseNotFound, match="shunt"):
-        S.detect_pulse(x, expected_step=0.05)
+    with pytest.raises(signals.PulseNotFound, match="shunt"):
+        signals.detect_pulse(x, expected_step=0.05)
 
 
 def test_unreadable_samples_in_the_pulse():
     x = trapezoid(T)
     x[15] = np.nan
-    with pytest.raises(S.PulseNotFound, match="unreadable"):
-        S.detect_pulse(x)
+    with pytest.raises(signals.PulseNotFound, match="unreadable"):
+        signals.detect_pulse(x)
     y = trapezoid(T)
     y[150] = np.nan  # at rest: ignored
-    assert T[S.detect_pulse(y).foot] == pytest.approx(0.10)
+    assert T[signals.detect_pulse(y).foot] == pytest.approx(0.10)
 
 
 def test_search_window_restricts_the_pulse():
     x = trapezoid(T, 0.1) + 0.5 * trapezoid(T, 1.2)
-    p = S.detect_pulse(x, search=T > 1.0)
+    p = signals.detect_pulse(x, search=T > 1.0)
     assert T[p.foot] == pytest.approx(1.2)
 
 
@@ -118,15 +118,15 @@ def test_detect_step_measures_height_and_ratio():
     base = 0.1016 + np.where(T > 0.4, 1e-4, 0.0)  # a permanent offset after the pulse
     x = base + np.where((T >= 0.7) & (T < 0.8), 0.017 * 1.003, 0.0)
     allowed = T > 0.35
-    st = S.detect_step(x, 0.017, allowed, settle=2)
+    st = signals.detect_step(x, 0.017, allowed, settle=2)
     assert st.step == pytest.approx(0.017 * 1.003, rel=1e-12)
     assert st.ratio == pytest.approx(1.003, rel=1e-12)
     assert (T[st.start], T[st.stop]) == pytest.approx((0.70, 0.80))
-    assert S.detect_step(x, 0.05, allowed) is None  # nothing near 0.05
+    assert signals.detect_step(x, 0.05, allowed) is None  # nothing near 0.05
 
 
 def test_quiet_mask_widens_ranges():
-    q = S.quiet_mask(10, [(3, 5)], settle=2)
+    q = signals.quiet_mask(10, [(3, 5)], settle=2)
     assert q.tolist() == [True, True, False, False, False, False, False, True, True, True]
 
 

@@ -14,9 +14,9 @@ from virtual_lab.reduction import (
     CellCalibration, CellCompliance, MaterialProperties, ReductionConfig, fit_compliance, fit_hypothesis,
     fit_universal, modulus_levels, t307_summary,
 )
-from virtual_lab.reduction import calibration as K
-from virtual_lab.reduction import state as SS
-from virtual_lab.reduction import stresses as ST
+from virtual_lab.reduction import calibration
+from virtual_lab.reduction import state
+from virtual_lab.reduction import stresses
 from virtual_lab.reduction.calibration_record import read_compliance_file
 from virtual_lab.reduction.config import PA
 
@@ -27,33 +27,33 @@ LBF = 4.4482216152605
 # --------------------------------------------------------------------------- calibration
 def test_trace_to_quantity_inverts_the_calibration_sheet():
     x = np.array([0.0254, 0.0354])
-    assert K.trace_to_quantity(x, 8e-6, 0.0254).tolist() == pytest.approx([0.0, 1250.0])
-    assert K.trace_to_quantity(x, 8e-6, 0.0254, offset=10.0)[0] == 10.0
+    assert calibration.trace_to_quantity(x, 8e-6, 0.0254).tolist() == pytest.approx([0.0, 1250.0])
+    assert calibration.trace_to_quantity(x, 8e-6, 0.0254, offset=10.0)[0] == 10.0
     for bad in (0.0, -1e-6, math.nan):
         with pytest.raises(InputError, match="sensitivity"):
-            K.trace_to_quantity(x, bad, 0.0)
+            calibration.trace_to_quantity(x, bad, 0.0)
 
 
 def test_shunt_ratio_and_galvanometer_delay():
-    assert K.shunt_ratio(0.0502, 0.05) == pytest.approx(1.004)
+    assert calibration.shunt_ratio(0.0502, 0.05) == pytest.approx(1.004)
     with pytest.raises(InputError):
-        K.shunt_ratio(0.05, 0.0)
+        calibration.shunt_ratio(0.05, 0.0)
     # tau = 2 zeta / omega_n: 100 Hz, zeta 0.64 -> 2.037 ms
-    assert K.galvanometer_delay(100.0, 0.64) == pytest.approx(2 * 0.64 / (2 * math.pi * 100.0))
-    assert K.galvanometer_delay(None, 0.64) == 0.0
+    assert calibration.galvanometer_delay(100.0, 0.64) == pytest.approx(2 * 0.64 / (2 * math.pi * 100.0))
+    assert calibration.galvanometer_delay(None, 0.64) == 0.0
 
 
 def test_advance_reads_a_ramp_later():
     t = np.arange(100) * 1e-3
     x = 2.0 * t
-    assert K.advance(t, x, 5e-3)[:90] == pytest.approx(2.0 * (t[:90] + 5e-3))
+    assert calibration.advance(t, x, 5e-3)[:90] == pytest.approx(2.0 * (t[:90] + 5e-3))
 
 
 def test_delay_matches_the_phase_of_a_second_order_galvanometer():
     """A slow sine through H = wn^2/(wn^2 - w^2 + 2j z wn w) lags by ~ 2 z / wn."""
     wn, z, w = 2 * math.pi * 40.0, 0.64, 2 * math.pi * 1.0
     phase = math.atan2(2 * z * wn * w, wn**2 - w**2)
-    assert phase / w == pytest.approx(K.galvanometer_delay(40.0, 0.64), rel=2e-3)
+    assert phase / w == pytest.approx(calibration.galvanometer_delay(40.0, 0.64), rel=2e-3)
 
 
 # --------------------------------------------------------------------------- stresses
@@ -64,21 +64,21 @@ def test_deviator_force_piston_corrections():
     uplift = s3 * cell.piston_area
     F_ram = np.array([100.0, 2000.0, 2000.0, 2000.0])
     v = np.array([0.0, 1e-3, -1e-3, 5e-5])
-    Ff = ST.friction_force(cell, s3, head_velocity=v)
+    Ff = stresses.friction_force(cell, s3, head_velocity=v)
     assert Ff.tolist() == pytest.approx([0.0, -2.0, 2.0, -1.0])
-    F = ST.deviator_force(F_ram, s3, cell, Ff)
+    F = stresses.deviator_force(F_ram, s3, cell, Ff)
     assert F.tolist() == pytest.approx([max(100 + 24.9 - uplift, 0), 2000 + 24.9 - uplift - 2, 2000 + 24.9 - uplift + 2,
                                         2000 + 24.9 - uplift - 1])
-    assert ST.deviator_force(np.array([0.0]), s3, cell)[0] == 0.0  # the piston cannot pull
-    branch = ST.friction_force(cell, s3, branch=np.array([0, 1, -1]))
+    assert stresses.deviator_force(np.array([0.0]), s3, cell)[0] == 0.0  # the piston cannot pull
+    branch = stresses.friction_force(cell, s3, branch=np.array([0, 1, -1]))
     assert branch.tolist() == [0.0, -2.0, 2.0]
-    assert ST.friction_force(CellCalibration.none(), s3, head_velocity=v) == 0.0
+    assert stresses.friction_force(CellCalibration.none(), s3, head_velocity=v) == 0.0
 
 
 def test_stresses_strains_invariants():
-    assert ST.deviator_stress(np.array([1000.0]), 0.01)[0] == 1e5
-    assert ST.axial_strain(np.array([3e-4]), 1e-4, 0.2)[0] == pytest.approx(1e-3)
-    th, tau = ST.invariants(300e3, 100e3)
+    assert stresses.deviator_stress(np.array([1000.0]), 0.01)[0] == 1e5
+    assert stresses.axial_strain(np.array([3e-4]), 1e-4, 0.2)[0] == pytest.approx(1e-3)
+    th, tau = stresses.invariants(300e3, 100e3)
     assert th == 500e3 and tau == pytest.approx(math.sqrt(2) / 3 * 200e3)
 
 
@@ -148,14 +148,14 @@ def _basis(**kw):
     args = dict(height=0.3, diameter=0.15, dry_mass=10.0, specific_gravity=2.65, water_content=0.07,
                 water_density=1000.0, gravity=9.80665)
     args.update(kw)
-    return SS.SpecimenBasis(**args)
+    return state.SpecimenBasis(**args)
 
 
 def test_history_closed_forms():
     b = _basis()
     readings = [Reading(0, 1e-6, 0.0, 0.3, "zero"), Reading(100, 21e-6, 1e-6, 0.297, ""),
                 Reading(1000, None, None, 0.294, "")]
-    h, table = SS.history(readings, b)
+    h, table = state.history(readings, b)
     V0 = math.pi * 0.15**2 / 4 * 0.3
     dV = 20e-6 + 1e-6  # water and air since the zero reading
     row = h.iloc[1]
@@ -175,21 +175,21 @@ def test_history_closed_forms():
 
 
 def test_history_without_dry_mass_or_water_content_and_bad_units():
-    h, _ = SS.history([Reading(10, 1e-6, None, 0.299)], _basis(dry_mass=None))
+    h, _ = state.history([Reading(10, 1e-6, None, 0.299)], _basis(dry_mass=None))
     assert h["dry unit weight [N/m^3]"].isna().all()
-    h, _ = SS.history([Reading(10, 1e-6, None, 0.299)], _basis(water_content=None))
+    h, _ = state.history([Reading(10, 1e-6, None, 0.299)], _basis(water_content=None))
     assert np.isfinite(h["dry unit weight [N/m^3]"]).all() and h["degree of saturation [-]"].isna().all()
     with pytest.raises(InputError, match="dial_height"):
-        SS.history([Reading(10, None, None, 11.8)], _basis())  # inches read as metres
+        state.history([Reading(10, None, None, 11.8)], _basis())  # inches read as metres
     with pytest.raises(InputError, match="burette_water"):
-        SS.history([Reading(10, 0.01, None, None)], _basis())
+        state.history([Reading(10, 0.01, None, None)], _basis())
 
 
 def test_failure_at_five_percent_is_interpolated():
     h = pd.DataFrame({"repetition": [0, 1000, 2000, 4000], "permanent strain [-]": [0.0, 0.02, 0.04, 0.06]})
-    f = SS.failure(h, 0.05)
+    f = state.failure(h, 0.05)
     assert f["failed"] and f["repetition"] == pytest.approx(3000.0)
-    assert not SS.failure(h, 0.1)["failed"]
+    assert not state.failure(h, 0.1)["failed"]
 
 
 # --------------------------------------------------------------------------- fits
