@@ -101,24 +101,9 @@ class KeyedMapping:
         self.used.add(name)
         return self.items[name][2]
 
-    def quantity(self, name: str, dimension: str, default: float | None = None, *,
-                 lo: float | None = None, lo_open: bool = False) -> float | None:
-        """The value of ``name`` in SI (its bracketed unit converted), or ``default`` if absent."""
-        name = normalise(name)
-        if name not in self.items:
-            return default
-        self.used.add(name)
-        key, unit, value = self.items[name]
-        field = f"{self.where}.{key}"
-        if unit is None:
-            raise InputError(field, value, f"a key with its unit in brackets, e.g. '{name} [{SI_SPELLING[dimension]}]'")
-        x = number(value, field) * unit_factor(unit, dimension, field)
-        if lo is not None and (x <= lo if lo_open else x < lo):
-            raise InputError(field, value, f"a number {'>' if lo_open else '>='} {lo:g} {SI_SPELLING[dimension]}")
-        return x
-
-    def quantities(self, name: str, dimension: str) -> list[float] | None:
-        """A list of numbers with one unit (``"force [lbf]" = [0, 100, 200]``), in SI."""
+    def entry(self, name: str, dimension: str) -> tuple[str, str, Any] | None:
+        """``(field, unit, value)`` of ``name`` (marked used), None if absent; its key must carry a
+        unit (``dimension`` names the SI unit in the message)."""
         name = normalise(name)
         if name not in self.items:
             return None
@@ -127,6 +112,26 @@ class KeyedMapping:
         field = f"{self.where}.{key}"
         if unit is None:
             raise InputError(field, value, f"a key with its unit in brackets, e.g. '{name} [{SI_SPELLING[dimension]}]'")
+        return field, unit, value
+
+    def quantity(self, name: str, dimension: str, default: float | None = None, *,
+                 lo: float | None = None, lo_open: bool = False) -> float | None:
+        """The value of ``name`` in SI (its bracketed unit converted), or ``default`` if absent."""
+        found = self.entry(name, dimension)
+        if found is None:
+            return default
+        field, unit, value = found
+        x = number(value, field) * unit_factor(unit, dimension, field)
+        if lo is not None and (x <= lo if lo_open else x < lo):
+            raise InputError(field, value, f"a number {'>' if lo_open else '>='} {lo:g} {SI_SPELLING[dimension]}")
+        return x
+
+    def quantities(self, name: str, dimension: str) -> list[float] | None:
+        """A list of numbers with one unit (``"force [lbf]" = [0, 100, 200]``), in SI."""
+        found = self.entry(name, dimension)
+        if found is None:
+            return None
+        field, unit, value = found
         if not isinstance(value, (list, tuple)):
             raise InputError(field, value, "a list of numbers")
         f = unit_factor(unit, dimension, field)

@@ -45,14 +45,16 @@ SHEET_KEY = "operator sheet"
 Confining = float | tuple[float, ...] | Mapping[str, float] | None
 
 
-def _specific_gravity(field: str, value: Any) -> float:
+def check_specific_gravity(field: str, value: Any) -> float:
+    """A specific gravity of soil solids, 1 < Gs < 10; InputError naming ``field`` otherwise."""
     gs = non_negative(field, value, positive=True)
     if not 1.0 < gs < 10.0:
         raise InputError(field, value, "a specific gravity 1 < Gs < 10")
     return gs
 
 
-def _water_content(field: str, value: Any) -> float:
+def check_water_content(field: str, value: Any) -> float:
+    """A water content M_w/M_d in [0, 5] (a ratio); InputError naming ``field`` otherwise."""
     w = non_negative(field, value)
     if w > 5.0:
         raise InputError(field, value, "a ratio M_w/M_d in [0, 5] (a percentage given as a ratio?)")
@@ -81,8 +83,9 @@ class SoilData:
     source: str = ""
 
     def __post_init__(self):
-        object.__setattr__(self, "specific_gravity", _specific_gravity("soil.specific_gravity", self.specific_gravity))
-        object.__setattr__(self, "water_content", _water_content("soil.water_content", self.water_content))
+        object.__setattr__(self, "specific_gravity", check_specific_gravity("soil.specific_gravity",
+                                                                                 self.specific_gravity))
+        object.__setattr__(self, "water_content", check_water_content("soil.water_content", self.water_content))
         rho = non_negative("soil.dry_density", self.dry_density, positive=True)
         if rho > 2.0e4:
             raise InputError("soil.dry_density", self.dry_density, "a dry density in (0, 20000] kg/m^3 "
@@ -153,7 +156,7 @@ class OperatorSheet:
         if self.compliance is not None and not isinstance(self.compliance, CellCompliance):
             raise InputError("sheet.compliance", self.compliance, "a CellCompliance or None")
         object.__setattr__(self, "confining", _confining("sheet.confining", self.confining))
-        checks = {"specific_gravity": _specific_gravity, "water_content": _water_content,
+        checks = {"specific_gravity": check_specific_gravity, "water_content": check_water_content,
                   "dry_mass": lambda f, v: non_negative(f, v, positive=True),
                   "cylinder_modulus": lambda f, v: non_negative(f, v, positive=True)}
         for name, check in checks.items():
@@ -215,22 +218,20 @@ def _entry(metadata: Mapping[str, Any], name: str) -> tuple[str | None, Any]:
     return None, None
 
 
-def confining_from_keyed(k: KeyedMapping, where: str) -> Confining:
+def confining_from_keyed(k: KeyedMapping) -> Confining:
     """``"confining pressure [psi]"`` (or ``"sigma3 [...]"``) as a number, a list (per cycle) or a
     table {label: value}, in Pa; None if absent."""
     for key_name in ("confining pressure", "sigma3"):
-        if not k.has(key_name):
+        found = k.entry(key_name, "pressure")
+        if found is None:
             continue
-        raw = k.raw(key_name)
-        key, unit, _ = k.items[key_name]
-        if unit is None:
-            raise InputError(f"{where}.{key}", raw, "a key with its unit in brackets, e.g. 'confining pressure [Pa]'")
-        f = unit_factor(unit, "pressure", f"{where}.{key}")
+        field, unit, raw = found
+        f = unit_factor(unit, "pressure", field)
         if isinstance(raw, Mapping):
-            return {str(lab): non_negative(f"{where}.{key}.{lab}", v) * f for lab, v in raw.items()}
+            return {str(lab): non_negative(f"{field}.{lab}", v) * f for lab, v in raw.items()}
         if isinstance(raw, (list, tuple)):
-            return [non_negative(f"{where}.{key}[{i}]", v) * f for i, v in enumerate(raw)]
-        return non_negative(f"{where}.{key}", raw) * f
+            return [non_negative(f"{field}[{i}]", v) * f for i, v in enumerate(raw)]
+        return non_negative(field, raw) * f
     return None
 
 
@@ -248,7 +249,7 @@ def _from_block(block: Any, where: str, fit: CompliancePairFit | None) -> Operat
         cell=None if cell is None else CellCalibration.from_mapping(cell, f"{where}.cell"),
         compliance=None if compliance is None else CellCompliance.from_mapping(compliance, f"{where}.cell compliance",
                                                                                fit=fit),
-        confining=confining_from_keyed(k, where), **_scalars(k), source=k.text("source", "") or "")
+        confining=confining_from_keyed(k), **_scalars(k), source=k.text("source", "") or "")
     k.check_all_used()
     return out
 
@@ -281,7 +282,7 @@ def _from_loose_keys(metadata: Mapping[str, Any], fit: CompliancePairFit | None)
         compliance = CellCompliance.linear(C, f"metadata.{key}")
     sheet_names = ("confining pressure", "sigma3") + tuple(k.split(" [")[0] for k in _SCALAR_KEYS.values())
     k = KeyedMapping({kk: v for kk, v in metadata.items() if split_key(kk)[0] in sheet_names}, "metadata")
-    return OperatorSheet(cell=cell, compliance=compliance, confining=confining_from_keyed(k, "metadata"),
+    return OperatorSheet(cell=cell, compliance=compliance, confining=confining_from_keyed(k),
                          **_scalars(k), source="record metadata (loose keys, before the operator sheet)")
 
 

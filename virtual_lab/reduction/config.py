@@ -1,27 +1,28 @@
-"""Inputs of the reduction that a record may not carry: the cell, the compliance, the material.
+"""The choices of the reduction (``ReductionConfig``) and the soil inputs it may override.
 
-Where each input comes from (first found wins):
+Where each input comes from (first found wins): the ``ReductionConfig`` field, else the
+record's operator data sheet (``virtual_lab.records.operator_sheet``: an ``"operator sheet"``
+table in ``Start.metadata``, or the loose keys of older records; docs/records.md):
 
 =====================  ==========================================  =====================================
-input                  ReductionConfig field                       record (``Start.metadata`` key)
+input                  ReductionConfig field                       operator sheet of the record
 =====================  ==========================================  =====================================
-piston area, weight,   ``cell = CellCalibration(...)``             ``"cell"``: {"piston diameter [m]" or
-friction                                                           "piston area [m^2]", "piston head
-                                                                   weight [N]", "friction force [N]", ...}
-cell compliance        ``compliance = CellCompliance(...)``        ``"cell compliance"``: {"model": ...}
+piston area, weight,   ``cell = CellCalibration(...)``             ``cell`` (loose key ``"cell"``)
+friction
+cell compliance        ``compliance = CellCompliance(...)``        ``compliance`` (``"cell compliance"``)
 confining pressure σ3  ``sigma3`` (number, list per cycle,         a channel of quantity ``"pressure"``;
-                       {label: value})                             ``"confining pressure [Pa]"`` (number,
-                                                                   list per cycle, {label: value})
-specific gravity Gs    ``material.specific_gravity``               ``"specific gravity [-]"`` (default
-                                                                   2.653, report 99-1 Ch. IV)
-water content w0       ``material.water_content``                  ``"water content [-]"``
-dry mass               ``material.dry_mass``                       ``Start.specimen.dry_mass``
+                       {label: value})                             then ``confining``
+                                                                   (``"confining pressure [Pa]"``)
+specific gravity Gs    ``material.specific_gravity``               ``specific_gravity``, default 2.653
+                                                                   (``records.CALICHE_GRAVEL``)
+water content w0       ``material.water_content``                  ``water_content``
+dry mass               ``material.dry_mass``                       ``dry_mass`` (or ``Start.specimen``)
 =====================  ==========================================  =====================================
 
 A missing cell calibration is an error (``CellCalibration.none()`` says "no piston
 corrections" explicitly); a missing compliance means no correction (noted in the result);
-a missing σ3 is an error.  Values in a TOML config file or in metadata carry their units in
-brackets (SI, or in, lbf, psi, ... — the exact factors of ``virtual_lab.records``).
+a missing σ3 is an error.  Values in a TOML config file carry their units in brackets (SI, or
+in, lbf, psi, ... — the exact factors of ``virtual_lab.records``).
 
 References
 ----------
@@ -43,7 +44,7 @@ from virtual_lab.errors import InputError
 
 from virtual_lab.records import CALICHE_GRAVEL, CellCalibration, CellCompliance
 from virtual_lab.records.keyed import KeyedMapping, non_negative, number
-from virtual_lab.records.sheet import confining_from_keyed
+from virtual_lab.records.sheet import check_specific_gravity, check_water_content, confining_from_keyed
 
 from .compliance import fit_compliance
 
@@ -69,9 +70,9 @@ EQ11_MODULI = ("secant", "resilient")
 class MaterialProperties:
     """Soil properties for unit weight and degree of saturation.
 
-    specific_gravity : Gs of the solids [-]; None -> metadata ``"specific gravity [-]"``, else 2.653
-    water_content    : initial water content w0 = M_w / M_d [-]; None -> metadata ``"water content [-]"``
-    dry_mass         : M_d [kg]; None -> ``Start.specimen.dry_mass``
+    specific_gravity : Gs of the solids [-]; None -> the operator sheet, else 2.653
+    water_content    : initial water content w0 = M_w / M_d [-]; None -> the operator sheet
+    dry_mass         : M_d [kg]; None -> the operator sheet (or ``Start.specimen.dry_mass``)
     water_density    : ρ_w [kg/m^3]
     gravity          : g [m/s^2]
     """
@@ -84,13 +85,9 @@ class MaterialProperties:
 
     def __post_init__(self):
         if self.specific_gravity is not None:
-            gs = non_negative("material.specific_gravity", self.specific_gravity, positive=True)
-            if not 1.0 < gs < 10.0:
-                raise InputError("material.specific_gravity", gs, "1 < Gs < 10")
+            check_specific_gravity("material.specific_gravity", self.specific_gravity)
         if self.water_content is not None:
-            w = non_negative("material.water_content", self.water_content)
-            if w > 5.0:
-                raise InputError("material.water_content", w, "a ratio M_w/M_d <= 5 (a percentage given as a ratio?)")
+            check_water_content("material.water_content", self.water_content)
         if self.dry_mass is not None:
             non_negative("material.dry_mass", self.dry_mass, positive=True)
         non_negative("material.water_density", self.water_density, positive=True)
@@ -101,10 +98,10 @@ class MaterialProperties:
 class ReductionConfig:
     """Every choice of the reduction (defaults in brackets; see docs/reduction.md).
 
-    cell               : CellCalibration, None -> metadata ``"cell"`` (required somewhere)
-    compliance         : CellCompliance, None -> metadata ``"cell compliance"``, else no correction
+    cell               : CellCalibration, None -> the operator sheet (required somewhere)
+    compliance         : CellCompliance, None -> the operator sheet, else no correction
     sigma3             : confining pressure [Pa]: a number, a list (one per cycle) or {label: value};
-                         None -> pressure channel, then metadata ``"confining pressure [Pa]"``
+                         None -> pressure channel, then the operator sheet
     material           : MaterialProperties (Gs, w0, dry mass)
     channels           : {"load": name, "deflection": name}; None -> by name, else by quantity
     pressure_channel   : name of a cell-pressure channel to read σ3 from (None: the one of quantity
@@ -237,7 +234,7 @@ class ReductionConfig:
                                                                fit=fit_compliance)
         if "confining" in doc:
             k = KeyedMapping(doc["confining"], f"{where}.confining")
-            kwargs["sigma3"] = confining_from_keyed(k, f"{where}.confining")
+            kwargs["sigma3"] = confining_from_keyed(k)
             pc = k.text("pressure channel")
             if pc is not None:
                 kwargs["pressure_channel"] = pc

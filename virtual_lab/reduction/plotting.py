@@ -31,6 +31,17 @@ def _figure(rows=1, cols=1, size=(6.4, 4.4)):
     return fig, axes
 
 
+def _empty(ax, text: str = "no reduced cycle") -> None:
+    ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes)
+
+
+def _labels(ax, xlabel: str, ylabel: str, title: str) -> None:
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+
+
 def _log_if_wide(ax, reps):
     r = np.asarray(reps, float)
     r = r[np.isfinite(r) & (r > 0)]
@@ -44,7 +55,7 @@ def stress_strain(red):
     ax = ax[0, 0]
     cur = red.curves
     if cur.empty:
-        ax.text(0.5, 0.5, "no reduced cycle", ha="center", va="center", transform=ax.transAxes)
+        _empty(ax)
     else:
         cycles = np.unique(cur["cycle"].to_numpy())
         if cycles.size > MAX_CURVES:
@@ -64,10 +75,7 @@ def stress_strain(red):
                     label=f"σ3 = {key:g} kPa" if key not in seen else None)
             seen.add(key)
         ax.legend(fontsize=7)
-    ax.set_xlabel("axial strain [%]")
-    ax.set_ylabel("deviator stress σ1 − σ3 [kPa]")
-    ax.set_title("dynamic stress-strain curves (loading branch)")
-    ax.grid(True, alpha=0.3)
+    _labels(ax, "axial strain [%]", "deviator stress σ1 − σ3 [kPa]", "dynamic stress-strain curves (loading branch)")
     return fig
 
 
@@ -88,11 +96,8 @@ def modulus_sigma3(red):
                     label=f"Eq 1.1: K2 = {h.K2 / 1e6:.4g} MPa, K3 = {h.K3:.4g}")
         ax.legend(fontsize=7)
     else:
-        ax.text(0.5, 0.5, "no reduced cycle", ha="center", va="center", transform=ax.transAxes)
-    ax.set_xlabel("confining pressure σ3 [kPa]")
-    ax.set_ylabel("modulus [MPa]")
-    ax.set_title("modulus against confining pressure")
-    ax.grid(True, alpha=0.3)
+        _empty(ax)
+    _labels(ax, "confining pressure σ3 [kPa]", "modulus [MPa]", "modulus against confining pressure")
     return fig
 
 
@@ -105,14 +110,11 @@ def permanent_strain(red):
         ax.plot(h["repetition"], 100 * h["permanent strain [-]"], "o-", ms=3, label="dial readings")
         _log_if_wide(ax, h["repetition"])
     else:
-        ax.text(0.5, 0.5, "no dial readings", ha="center", va="center", transform=ax.transAxes)
+        _empty(ax, "no dial readings")
     crit = red.failure["criterion [-]"]
     ax.axhline(100 * crit, color="r", lw=0.8, ls="--", label=f"arbitrary failure ({100 * crit:g} %)")
-    ax.set_xlabel("repetitions")
-    ax.set_ylabel("permanent axial strain [%]")
-    ax.set_title("permanent strain against repetitions")
     ax.legend(fontsize=7)
-    ax.grid(True, alpha=0.3)
+    _labels(ax, "repetitions", "permanent axial strain [%]", "permanent strain against repetitions")
     return fig
 
 
@@ -127,7 +129,7 @@ def volume_saturation(red):
             ax.plot(h["repetition"], h[col] * f, "o-", ms=3)
             _log_if_wide(ax, h["repetition"])
         else:
-            ax.text(0.5, 0.5, "not computed (see the notes)", ha="center", va="center", transform=ax.transAxes)
+            _empty(ax, "not computed (see the notes)")
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel("repetitions")

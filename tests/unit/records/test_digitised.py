@@ -189,13 +189,7 @@ def test_zero_or_negative_sensitivity(tmp_path, value):
     ('"excitation [V]"', '"excitation"', "channels.load.excitation"),
     ('"shunt step [in]" = 0.5', '"shunt step [furlong]" = 0.5', "channels.load.shunt_step units"),
     ('"height [in]"', '"height [lb]"', "specimen.height units"),
-])
-def test_inconsistent_units_name_channel_and_field(tmp_path, old, new, field):
-    err = _sheet_error(tmp_path, SHEET.replace(old, new, 1))
-    assert err.field == f"bad.toml: {field}"
-
-
-@pytest.mark.parametrize("old, new, field", [
+    # other errors of the sheet
     ('quantity = "force"', 'quantity = "torque"', "channels.load.quantity"),
     ('"shunt step [in]" = 0.5\n', '', "channels.load.shunt_step"),
     ('"excitation [V]" = 6.0', '"excitation [V]" = -6.0', "channels.load.excitation"),
@@ -205,7 +199,7 @@ def test_inconsistent_units_name_channel_and_field(tmp_path, old, new, field):
     ('"galvanometer damping [-]" = 0.64', '"galvanometer damping [-]" = -1', "channels.load.galvanometer_damping"),
     ('format_version = 1', 'format_version = 2', "format_version"),
 ])
-def test_other_sheet_errors_name_the_field(tmp_path, old, new, field):
+def test_inconsistent_units_and_other_sheet_errors_name_channel_and_field(tmp_path, old, new, field):
     err = _sheet_error(tmp_path, SHEET.replace(old, new, 1))
     assert err.field == f"bad.toml: {field}"
 
