@@ -1,8 +1,10 @@
 """The few unit conversions the digitised-record files need.
 
 ``virtual_lab.records`` may import only numpy, h5py and pandas, so it cannot use pint (or
-``virtual_lab.units``). Digitised oscillograph records and their calibration sheets come in a
-handful of units; this table holds them, each as the exact factor to the SI unit.
+``virtual_lab.units``). Digitised oscillograph records, their calibration sheets, the operator's
+data sheet and the reduction's config files come in a handful of units; this table holds them,
+each as the exact factor to the SI unit (from ``virtual_lab.constants``): the one unit table for
+parsing files (read through :mod:`.keyed`).
 
 References
 ----------
@@ -18,15 +20,16 @@ import numpy as np
 
 from virtual_lab.errors import InputError
 
+from ..constants import FOOT, POUND_MASS
 from ..constants import INCH as _IN
 from ..constants import POUND_FORCE as _LBF
 
 #: dimension -> {unit spelling: factor to the SI unit}. The first spelling of each dimension is SI.
 UNITS: dict[str, dict[str, float]] = {
-    "length": {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "in": _IN, "ft": 0.3048},
+    "length": {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "in": _IN, "ft": FOOT},
     "force": {"N": 1.0, "kN": 1e3, "lb": _LBF, "lbf": _LBF, "kip": 1e3 * _LBF},
     "pressure": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "psi": _LBF / _IN**2, "ksi": 1e3 * _LBF / _IN**2},
-    "mass": {"kg": 1.0, "g": 1e-3, "lb": 0.45359237},
+    "mass": {"kg": 1.0, "g": 1e-3, "lb": POUND_MASS},
     "volume": {"m3": 1.0, "m^3": 1.0, "cm3": 1e-6, "cm^3": 1e-6, "cc": 1e-6, "ml": 1e-6,
                "in3": _IN**3, "in^3": _IN**3},
     "voltage": {"V": 1.0, "mV": 1e-3},

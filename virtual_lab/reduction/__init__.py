@@ -8,14 +8,20 @@ functions) — never the rig, the hardware or the specimen (a test enforces this
 a digitised 1966 record and a synthetic one by the same code.  docs/reduction.md describes
 every step, its equations, flags and inputs.
 
-- :func:`reduce_record`, :func:`reduce_file` -> :class:`Reduction` (DataFrames);
-  :func:`reduce_record_file` writes a run file's reduction into a report folder
-- :class:`ReductionConfig`, :class:`CellCalibration`, :class:`MaterialProperties` (inputs)
-- :class:`CellCompliance`, :func:`fit_compliance`, :func:`compliance_from_record`,
-  :func:`read_compliance_file` (static cell calibration)
+- :func:`reduce_record` (a Record, options by keyword), :func:`reduce_file` -> :class:`Reduction`
+  (DataFrames, ``to_pandas()``, ``plot()``); :func:`reduce_record_file` writes a run file's
+  reduction into a report folder
+- :class:`ReductionConfig`, :class:`MaterialProperties` (inputs; the cell calibration and the
+  compliance, :class:`CellCalibration` and :class:`CellCompliance`, are data of
+  ``virtual_lab.records``, read from the record's operator sheet)
+- :func:`fit_compliance` (fits, at the bottom), :func:`compliance_from_record`,
+  :func:`read_compliance_file` (the calibration-from-record workflow, above the pipeline)
 - :func:`compare_with_truth` (synthetic records: truth and relative errors)
-- step functions: :mod:`.signals`, :mod:`.calibration`, :mod:`.stresses`, :mod:`.state`,
-  :mod:`.cycle`, :mod:`.fits`; plots: :mod:`.plotting`; files: :mod:`.output`; command line: :mod:`.cli`
+- one cycle: :func:`run_stages` over the stages of :mod:`.stages` (a typed
+  :class:`~.cycle_state.CycleState`; :class:`CycleNotReduced` caught in one place),
+  :func:`reduce_cycle`; step functions: :mod:`.signals`, :mod:`.calibration`, :mod:`.stresses`,
+  :mod:`.quantities`, :mod:`.resolution`, :mod:`.state`, :mod:`.fits`; plots: :mod:`.plotting`;
+  files: :mod:`.output`.  The command line is ``virtual_lab.cli.reduction``.
 """
 
 from virtual_lab.records import CellCalibration, CellCompliance
@@ -34,7 +40,8 @@ from .output import reduce_record_file
 __all__ = [
     "reduce_record", "reduce_file", "reduce_record_file", "Reduction", "ReductionConfig", "CellCalibration", "MaterialProperties",
     "CellCompliance", "fit_compliance", "compliance_from_record", "read_compliance_file",
-    "compare_with_truth", "TruthComparison", "reduce_cycle", "fit_hypothesis", "fit_universal",
+    "compare_with_truth", "TruthComparison", "reduce_cycle", "run_stages", "CycleNotReduced", "fit_hypothesis",
+    "fit_universal",
     "modulus_levels", "t307_summary", "HypothesisFit", "UniversalFit",
     "CYCLE_COLUMNS", "CURVE_COLUMNS", "FATAL_KINDS", "GS_REPORT", "PA",
 ]
