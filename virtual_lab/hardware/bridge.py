@@ -72,12 +72,19 @@ References
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
 
 import numpy as np
 
 from virtual_lab.errors import InputError
+from virtual_lab.hardware.validation import (
+    check_bool,
+    check_choice,
+    check_finite,
+    check_ranges,
+    finite_result,
+    scalar_or_array,
+)
 
 __all__ = [
     "BridgeParams",
@@ -88,8 +95,6 @@ __all__ = [
     "linear_bridge_ratio",
     "poisson_full_bridge_ratio",
     "lead_attenuation",
-    "check_ranges",
-    "finite_array",
 ]
 
 ARM_SIGNS = np.array([1.0, -1.0, 1.0, -1.0])
@@ -98,67 +103,6 @@ ARM_SIGNS = np.array([1.0, -1.0, 1.0, -1.0])
 MAX_GAUGE_STRAIN = 0.1
 """Largest |strain| [-] a gauge arm accepts: foil gauges fail at a few percent; the limit also
 keeps every arm resistance > 0 for GF <= 5 (GF x 0.1 < 1)."""
-
-
-# --------------------------------------------------------------------------- helpers
-def check_ranges(params) -> None:
-    """Validate the numeric fields listed in ``type(params).RANGES``.
-
-    Tuple fields are checked element by element (field name ``name[i]``). Non-finite values,
-    booleans and non-numbers are rejected. Raises ``InputError`` naming the field.
-    """
-    units = getattr(type(params), "UNITS", {})
-    for name, (lo, hi) in type(params).RANGES.items():
-        value = getattr(params, name)
-        items = list(enumerate(value)) if isinstance(value, tuple) else [(None, value)]
-        for i, v in items:
-            label = name if i is None else f"{name}[{i}]"
-            allowed = f"[{lo}, {hi}] {units.get(name, '')}".rstrip()
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
-                raise InputError(label, v, f"a real number in {allowed}")
-            fv = float(v)
-            if not math.isfinite(fv) or (lo is not None and fv < lo) or (hi is not None and fv > hi):
-                raise InputError(label, v, allowed)
-
-
-def check_choice(name: str, value, choices) -> None:
-    """Raise ``InputError`` unless ``value`` is one of ``choices``."""
-    try:
-        ok = not isinstance(value, bool) and value in choices
-    except TypeError:  # unhashable value tested against a dict
-        ok = False
-    if not ok:
-        raise InputError(name, value, f"one of {tuple(choices)}")
-
-
-def check_bool(name: str, value) -> None:
-    if not isinstance(value, (bool, np.bool_)):
-        raise InputError(name, value, "True or False")
-
-
-def finite_array(name: str, x, *, positive: bool = False) -> np.ndarray:
-    """``x`` as a float array; ``InputError`` naming ``name`` if it is not finite (or not > 0)."""
-    try:
-        arr = np.asarray(x, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(name, x, "a real number or array of real numbers") from None
-    if not np.all(np.isfinite(arr)):
-        raise InputError(name, x, "finite values (no NaN or inf)")
-    if positive and not np.all(arr > 0.0):
-        raise InputError(name, x, "values > 0")
-    return arr
-
-
-def finite_result(name: str, value, x: np.ndarray) -> np.ndarray:
-    """Raise ``InputError`` naming ``name`` if a computed result overflowed to inf/NaN."""
-    if not np.all(np.isfinite(x)):
-        raise InputError(name, value, "values small enough for a finite result")
-    return x
-
-
-def scalar_or_array(x: np.ndarray):
-    """Return a 0-d array as a numpy scalar, any other array unchanged."""
-    return x[()] if x.ndim == 0 else x
 
 
 # --------------------------------------------------------------------------- functions
@@ -173,7 +117,7 @@ def bridge_ratio(r1, r2, r3, r4):
     -------
     e_out / V_b = (R1 R3 - R2 R4) / ((R1+R2)(R3+R4)) [V/V]
     """
-    r = [finite_array(f"r{i + 1}", v, positive=True) for i, v in enumerate((r1, r2, r3, r4))]
+    r = [check_finite(f"r{i + 1}", v, positive=True) for i, v in enumerate((r1, r2, r3, r4))]
     r1, r2, r3, r4 = np.broadcast_arrays(*r)
     out = (r1 * r3 - r2 * r4) / ((r1 + r2) * (r3 + r4))
     return scalar_or_array(out)
@@ -185,7 +129,7 @@ def linear_bridge_ratio(strains, gauge_factor):
     strains : array (..., 4) of arm strains [-].
     """
     eps = _strain_array(strains)
-    gf = finite_array("gauge_factor", gauge_factor, positive=True)
+    gf = check_finite("gauge_factor", gauge_factor, positive=True)
     return scalar_or_array(gf * (eps @ ARM_SIGNS) / 4.0)
 
 
@@ -196,9 +140,9 @@ def poisson_full_bridge_ratio(axial_strain, gauge_factor, poisson_ratio):
 
     axial_strain : signed axial strain eps (tension > 0) [-]; gauge_factor [-]; poisson_ratio [-].
     """
-    eps = finite_array("axial_strain", axial_strain)
-    gf = float(finite_array("gauge_factor", gauge_factor, positive=True))
-    nu = float(finite_array("poisson_ratio", poisson_ratio))
+    eps = check_finite("axial_strain", axial_strain)
+    gf = float(check_finite("gauge_factor", gauge_factor, positive=True))
+    nu = float(check_finite("poisson_ratio", poisson_ratio))
     den = 1.0 + gf * eps * (1.0 - nu) / 2.0
     if not np.all(den > 0.0) or not np.all(gf * eps > -1.0) or not np.all(gf * nu * eps < 1.0):
         raise InputError("axial_strain", axial_strain, "strains for which every arm resistance stays > 0")
@@ -211,15 +155,15 @@ def lead_attenuation(bridge_resistance, lead_resistance):
     bridge_resistance : bridge input resistance R_b [ohm] (> 0);
     lead_resistance   : resistance of each excitation conductor R_L [ohm] (>= 0).
     """
-    rb = finite_array("bridge_resistance", bridge_resistance, positive=True)
-    rl = finite_array("lead_resistance", lead_resistance)
+    rb = check_finite("bridge_resistance", bridge_resistance, positive=True)
+    rl = check_finite("lead_resistance", lead_resistance)
     if np.any(rl < 0.0):
         raise InputError("lead_resistance", lead_resistance, ">= 0 ohm")
     return scalar_or_array(rb / (rb + 2.0 * rl))
 
 
 def _strain_array(strains, name: str = "strains") -> np.ndarray:
-    eps = finite_array(name, strains)
+    eps = check_finite(name, strains)
     if eps.ndim == 0 or eps.shape[-1] != 4:
         raise InputError(name, getattr(strains, "shape", strains), "an array whose last axis has length 4 (arms R1..R4)")
     return eps
@@ -324,7 +268,7 @@ class Bridge:
     # -- arms
     def apparent_strain(self, temperature_change):
         """Apparent strain of each gauge for a temperature change [K] -> [-]."""
-        dT = finite_array("temperature_change", temperature_change)
+        dT = check_finite("temperature_change", temperature_change)
         return scalar_or_array(self.params.apparent_strain_per_kelvin * dT)
 
     def _y(self, strains, temperature_change) -> np.ndarray:
@@ -362,7 +306,7 @@ class Bridge:
 
     def ratio_from_resistances(self, resistances):
         """Eq. (5) for given arm resistances (..., 4) [ohm] -> e_out / V_ex [V/V]."""
-        r = finite_array("resistances", resistances, positive=True)
+        r = check_finite("resistances", resistances, positive=True)
         if r.ndim == 0 or r.shape[-1] != 4:
             raise InputError("resistances", r.shape, "an array whose last axis has length 4")
         return scalar_or_array(self._ratio_y(r / self._rref - 1.0))
@@ -386,7 +330,7 @@ class Bridge:
 
     def output(self, strains, excitation, temperature_change=0.0):
         """Open-circuit output voltage e_out [V] for excitation V_ex [V] (> 0, broadcastable)."""
-        v = finite_array("excitation", excitation, positive=True)
+        v = check_finite("excitation", excitation, positive=True)
         out = np.asarray(self.ratio(strains, temperature_change)) * v
         return scalar_or_array(finite_result("excitation", excitation, out))
 
@@ -420,16 +364,16 @@ class IdealBridge(Bridge):
     fidelity = "ideal"
 
     def apparent_strain(self, temperature_change):
-        dT = finite_array("temperature_change", temperature_change)
+        dT = check_finite("temperature_change", temperature_change)
         return scalar_or_array(np.zeros_like(dT))
 
     def ratio(self, strains, temperature_change=0.0):
         eps = _strain_array(strains)
-        finite_array("temperature_change", temperature_change)
+        check_finite("temperature_change", temperature_change)
         return scalar_or_array(self.params.gauge_factor * (eps @ ARM_SIGNS) / 4.0)
 
     def ratio_from_resistances(self, resistances):
-        r = finite_array("resistances", resistances, positive=True)
+        r = check_finite("resistances", resistances, positive=True)
         if r.ndim == 0 or r.shape[-1] != 4:
             raise InputError("resistances", r.shape, "an array whose last axis has length 4")
         return scalar_or_array(((r / self._r0 - 1.0) @ ARM_SIGNS) / 4.0)
@@ -446,8 +390,8 @@ class IdealBridge(Bridge):
         return scalar_or_array(np.ones(shape))
 
 
-FIDELITIES = {"full": Bridge, "ideal": IdealBridge}
-"""Fidelity names: ``"full"`` (every modelled effect) or ``"ideal"``."""
+VERSIONS = {"full": Bridge, "ideal": IdealBridge}
+"""The bridge's versions: ``"full"`` (every modelled effect) or ``"ideal"``."""
 
 
 class GaugedParams:
@@ -491,7 +435,7 @@ class BridgeTransducer:
 
     def _excitation(self, excitation):
         v = self.params.excitation if excitation is None else excitation
-        return finite_array("excitation", v, positive=True)
+        return check_finite("excitation", v, positive=True)
 
     def output(self, x, excitation=None, temperature_change=0.0):
         """Output voltage [V]; excitation [V] defaults to ``params.excitation``; broadcasts."""
@@ -499,7 +443,7 @@ class BridgeTransducer:
 
     def ratio_sensitivity(self, x=0.0):
         """d(e_out/V_ex)/dx at x (exact bridge derivative) [1 per unit of x]."""
-        d = finite_array(self.MEASURAND, x)
+        d = check_finite(self.MEASURAND, x)
         direction = np.broadcast_to(self._unit_arm_strains(), d.shape + (4,))
         return self.bridge.ratio_derivative(self.arm_strains(d), direction)
 
@@ -510,5 +454,5 @@ class BridgeTransducer:
 
 def make_bridge(params: BridgeParams | None = None, fidelity: str = "full") -> Bridge:
     """Bridge of the named fidelity: ``"full"`` (Eq. 5) or ``"ideal"`` (Eq. 3)."""
-    check_choice("fidelity", fidelity, FIDELITIES)
-    return FIDELITIES[fidelity](params)
+    check_choice("fidelity", fidelity, VERSIONS)
+    return VERSIONS[fidelity](params)

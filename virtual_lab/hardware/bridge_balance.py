@@ -77,11 +77,12 @@ from scipy.signal import lfilter
 
 from virtual_lab.errors import InputError
 from virtual_lab.events import Event
-from virtual_lab.hardware.bridge import (
-    Bridge,
+from virtual_lab.hardware.bridge import Bridge
+from virtual_lab.hardware.validation import (
+    as_generator,
     check_choice,
+    check_finite,
     check_ranges,
-    finite_array,
     finite_result,
     scalar_or_array,
 )
@@ -109,24 +110,15 @@ the excitation per step at the rig file's sigma = 5e-4, tau = 1800 s."""
 
 def shunt_fraction(arm_resistance, calibration_resistance):
     """Fractional change of an arm shunted by R_cal, Eq. (5): -R / (R + R_cal) [-]."""
-    r = finite_array("arm_resistance", arm_resistance, positive=True)
-    rc = finite_array("calibration_resistance", calibration_resistance, positive=True)
+    r = check_finite("arm_resistance", arm_resistance, positive=True)
+    rc = check_finite("calibration_resistance", calibration_resistance, positive=True)
     return scalar_or_array(-r / (r + rc))
 
 
 def shunt_equivalent_strain(arm_resistance, calibration_resistance, gauge_factor):
     """Strain of the shunted arm's gauge equivalent to the shunt: -R / (GF (R + R_cal)) [-]."""
-    gf = finite_array("gauge_factor", gauge_factor, positive=True)
+    gf = check_finite("gauge_factor", gauge_factor, positive=True)
     return scalar_or_array(np.asarray(shunt_fraction(arm_resistance, calibration_resistance)) / gf)
-
-
-def as_generator(rng, *, needed_for: str) -> np.random.Generator:
-    """A ``numpy.random.Generator`` from a Generator or an integer seed; InputError otherwise."""
-    if isinstance(rng, np.random.Generator):
-        return rng
-    if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool) and rng >= 0:
-        return np.random.default_rng(int(rng))
-    raise InputError("rng", rng, f"a numpy.random.Generator or a seed >= 0 (needed for {needed_for})")
 
 
 @dataclass(frozen=True)
@@ -195,7 +187,7 @@ class BridgeBalanceParams:
 
 
 def _times(times) -> np.ndarray:
-    t = finite_array("times", times)
+    t = check_finite("times", times)
     if t.ndim != 1:
         raise InputError("times", np.shape(times), "a 1-D array of times [s]")
     if t.size > 1 and np.any(np.diff(t) < 0.0):
@@ -230,7 +222,7 @@ class BridgeBalanceUnit:
         gen = as_generator(rng, needed_for="the excitation drift (drift_rms > 0)")
         if grid_step is None:
             return v * (1.0 + self._ou(t, gen))
-        h = float(finite_array("grid_step", grid_step, positive=True))
+        h = float(check_finite("grid_step", grid_step, positive=True))
         if not h <= p.drift_time_constant:
             raise InputError("grid_step", h, f"0 < grid_step <= drift_time_constant = {p.drift_time_constant} s")
         j0 = math.floor(t[0] / h + 1e-9)
@@ -263,7 +255,7 @@ class BridgeBalanceUnit:
     def balance(self, offset_ratio) -> tuple[float, list[Event]]:
         """Balance setting b [V/V] nulling the initial ratio ``offset_ratio`` [V/V], Eq. (3),
         and the events (``"balance_out_of_range"`` if |offset| > balance_range)."""
-        r0 = float(finite_array("offset_ratio", offset_ratio))
+        r0 = float(check_finite("offset_ratio", offset_ratio))
         p = self.params
         q = p.balance_resolution
         with np.errstate(over="ignore", invalid="ignore"):  # huge offsets clip to the range
@@ -287,10 +279,10 @@ class BridgeBalanceUnit:
         ratio : transducer output per volt r(t) [V/V]; excitation : V(t) [V] (array from
         ``excitation`` or scalar; default the regulated excitation); balance_setting : b [V/V].
         """
-        r = finite_array("ratio", ratio)
+        r = check_finite("ratio", ratio)
         v = self.params.regulated_excitation if excitation is None else excitation
-        v = finite_array("excitation", v, positive=True)
-        b = float(finite_array("balance_setting", balance_setting))
+        v = check_finite("excitation", v, positive=True)
+        b = float(check_finite("balance_setting", balance_setting))
         try:
             with np.errstate(over="ignore", invalid="ignore"):  # overflow is caught just below
                 out = v * (r - b) / self.params.attenuation
@@ -332,18 +324,18 @@ class BridgeBalanceUnit:
     def calibration_step_voltage(self, bridge: Bridge, excitation=None):
         """Height of the calibration step in the signal, V dr_cal / A [V]."""
         v = self.params.regulated_excitation if excitation is None else excitation
-        v = finite_array("excitation", v, positive=True)
+        v = check_finite("excitation", v, positive=True)
         return scalar_or_array(v * self.calibration_ratio(bridge) / self.params.attenuation)
 
     def add_calibration_step(self, times, volts, t0, t1, bridge: Bridge, excitation=None) -> np.ndarray:
         """Copy of the signal ``volts`` [V] (same shape as ``times`` [s]) with the calibration
         step added for t0 <= t < t1 [s]. ``excitation`` [V]: scalar or array like ``times``."""
         t = _times(times)
-        u = finite_array("volts", volts)
+        u = check_finite("volts", volts)
         if u.shape != t.shape:
             raise InputError("volts", u.shape, f"the shape of times {t.shape}")
-        t0 = float(finite_array("t0", t0))
-        t1 = float(finite_array("t1", t1))
+        t0 = float(check_finite("t0", t0))
+        t1 = float(check_finite("t1", t1))
         if t1 <= t0:
             raise InputError("t1", t1, f"> t0 = {t0} s")
         step = np.broadcast_to(self.calibration_step_voltage(bridge, excitation), t.shape)
@@ -362,7 +354,7 @@ class IdealBridgeBalanceUnit(BridgeBalanceUnit):
         return np.full(t.shape, self.params.nominal_excitation)
 
     def balance(self, offset_ratio) -> tuple[float, list[Event]]:
-        return float(finite_array("offset_ratio", offset_ratio)), []
+        return float(check_finite("offset_ratio", offset_ratio)), []
 
     def output(self, ratio, excitation=None, balance_setting=0.0):
         v = self.params.nominal_excitation if excitation is None else excitation
@@ -373,11 +365,11 @@ class IdealBridgeBalanceUnit(BridgeBalanceUnit):
         return super().calibration_step_voltage(bridge, v)
 
 
-FIDELITIES = {"full": BridgeBalanceUnit, "ideal": IdealBridgeBalanceUnit}
-"""Fidelity names: ``"full"`` (every modelled effect) or ``"ideal"``."""
+VERSIONS = {"full": BridgeBalanceUnit, "ideal": IdealBridgeBalanceUnit}
+"""The versions (virtual_lab.hardware.registry): ``"full"`` (every modelled effect) or ``"ideal"``."""
 
 
 def make_bridge_balance(params: BridgeBalanceParams | None = None, fidelity: str = "full") -> BridgeBalanceUnit:
     """Bridge balance unit of the named fidelity, ``"full"`` or ``"ideal"``."""
-    check_choice("fidelity", fidelity, FIDELITIES)
-    return FIDELITIES[fidelity](params)
+    check_choice("fidelity", fidelity, VERSIONS)
+    return VERSIONS[fidelity](params)

@@ -47,7 +47,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from virtual_lab.errors import InputError
-from virtual_lab.hardware.bridge import check_choice, check_ranges, finite_array, finite_result, scalar_or_array
+from virtual_lab.hardware.validation import (
+    as_generator,
+    check_choice,
+    check_finite,
+    check_ranges,
+    finite_result,
+    scalar_or_array,
+)
 
 __all__ = ["BuretteParams", "Burette", "IdealBurette", "make_burette", "quantise"]
 
@@ -57,19 +64,11 @@ PHASES = ("water", "air")
 
 def quantise(value, resolution):
     """Nearest integer multiple of ``resolution`` (round half to even), Eq. (2)."""
-    v = finite_array("value", value)
-    q = float(finite_array("resolution", resolution, positive=True))
+    v = check_finite("value", value)
+    q = float(check_finite("resolution", resolution, positive=True))
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is caught just below
         out = q * np.round(v / q)
     return scalar_or_array(finite_result("value", value, out))
-
-
-def _generator(rng) -> np.random.Generator:
-    if isinstance(rng, np.random.Generator):
-        return rng
-    if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool) and rng >= 0:
-        return np.random.default_rng(int(rng))
-    raise InputError("rng", rng, "a numpy.random.Generator or a seed >= 0 (needed for reader_error > 0)")
 
 
 @dataclass(frozen=True)
@@ -130,11 +129,11 @@ class Burette:
         """Apparent volume from a temperature change dT [K] since the zero reading [m^3]:
         beta V_line dT (water, Eq. 1) or V_a dT / T_ref (air, Eq. 3)."""
         check_choice("phase", phase, PHASES)
-        dT = finite_array("temperature_change", temperature_change)
+        dT = check_finite("temperature_change", temperature_change)
         p = self.params
         if phase == "water":
             return scalar_or_array(p.water_expansion * p.line_volume * dT)
-        v = finite_array("true_volume_change", true_volume_change)
+        v = check_finite("true_volume_change", true_volume_change)
         if np.any(p.reference_temperature + dT <= 0.0):
             raise InputError("temperature_change", temperature_change, f"> -{p.reference_temperature} K")
         return scalar_or_array(v * dT / p.reference_temperature)
@@ -144,7 +143,7 @@ class Burette:
         p = self.params
         if p.reader_error == 0.0:
             return np.zeros(shape)
-        gen = _generator(rng)
+        gen = as_generator(rng, needed_for="reader_error > 0")
         if p.reader_error_distribution == "uniform":
             return gen.uniform(-p.reader_error, p.reader_error, size=shape)
         return gen.normal(0.0, p.reader_error, size=shape)
@@ -154,8 +153,8 @@ class Burette:
         zero reading; ``rng`` (Generator or seed) needed only when reader_error > 0.
         ``phase`` = "water" (Eqs. 1-2) or "air" (Eqs. 3, 2)."""
         check_choice("phase", phase, PHASES)
-        v = finite_array("true_volume_change", true_volume_change)
-        dT = finite_array("temperature_change", temperature_change)
+        v = check_finite("true_volume_change", true_volume_change)
+        dT = check_finite("temperature_change", temperature_change)
         try:
             v, dT = np.broadcast_arrays(v, dT)
         except ValueError:
@@ -171,7 +170,7 @@ class Burette:
     def readings(self, water, air, temperature_change=0.0, rng=None):
         """(water reading, air reading) [m^3]; the water errors are drawn before the air ones."""
         if self.params.reader_error > 0.0:
-            rng = _generator(rng)  # one stream for both, also when a seed is given
+            rng = as_generator(rng, needed_for="reader_error > 0")  # one stream for both, also when a seed is given
         return (self.reading(water, temperature_change, rng, phase="water"),
                 self.reading(air, temperature_change, rng, phase="air"))
 
@@ -184,16 +183,16 @@ class IdealBurette(Burette):
 
     def reading(self, true_volume_change, temperature_change=0.0, rng=None, *, phase="water"):
         check_choice("phase", phase, PHASES)
-        finite_array("temperature_change", temperature_change)
-        v = finite_array("true_volume_change", true_volume_change)
+        check_finite("temperature_change", temperature_change)
+        v = check_finite("true_volume_change", true_volume_change)
         return scalar_or_array(v.copy())
 
 
-FIDELITIES = {"full": Burette, "ideal": IdealBurette}
-"""Fidelity names: ``"full"`` (every modelled effect) or ``"ideal"``."""
+VERSIONS = {"full": Burette, "ideal": IdealBurette}
+"""The versions (virtual_lab.hardware.registry): ``"full"`` (every modelled effect) or ``"ideal"``."""
 
 
 def make_burette(params: BuretteParams | None = None, fidelity: str = "full") -> Burette:
     """Burette of the named fidelity, ``"full"`` or ``"ideal"``."""
-    check_choice("fidelity", fidelity, FIDELITIES)
-    return FIDELITIES[fidelity](params)
+    check_choice("fidelity", fidelity, VERSIONS)
+    return VERSIONS[fidelity](params)

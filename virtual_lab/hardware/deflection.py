@@ -56,17 +56,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from virtual_lab.errors import InputError
-from virtual_lab.hardware.bridge import (
-    BridgeTransducer,
-    GaugedParams,
-    IdealBridge,
-    check_bool,
-    check_choice,
-    check_ranges,
-    MAX_GAUGE_STRAIN,
-    finite_array,
-    scalar_or_array,
-)
+from virtual_lab.hardware.bridge import MAX_GAUGE_STRAIN, BridgeTransducer, GaugedParams, IdealBridge
+from virtual_lab.hardware.validation import check_bool, check_choice, check_finite, check_ranges, scalar_or_array
 
 __all__ = [
     "DeflectionParams",
@@ -86,10 +77,10 @@ def cantilever_surface_strain(tip_deflection, length, thickness, position=0.0):
     eps = 3 t w (L - x) / (2 L^3); at the root (x = 0) eps = 3 t w / (2 L^2).
     tip_deflection w [m], length L [m], thickness t [m], position x from the root [m], 0 <= x <= L.
     """
-    w = finite_array("tip_deflection", tip_deflection)
-    length = float(finite_array("length", length, positive=True))
-    t = float(finite_array("thickness", thickness, positive=True))
-    x = finite_array("position", position)
+    w = check_finite("tip_deflection", tip_deflection)
+    length = float(check_finite("length", length, positive=True))
+    t = float(check_finite("thickness", thickness, positive=True))
+    x = check_finite("position", position)
     if np.any(x < 0.0) or np.any(x > length):
         raise InputError("position", position, f"[0, {length}] m (between root and tip)")
     return scalar_or_array(3.0 * t * w * (length - x) / (2.0 * length**3))
@@ -97,11 +88,11 @@ def cantilever_surface_strain(tip_deflection, length, thickness, position=0.0):
 
 def cantilever_tip_force(tip_deflection, length, thickness, width, youngs_modulus):
     """End load for a tip deflection, Eq. (1): P = 3 E I w / L^3, I = b t^3/12 [N]."""
-    w = finite_array("tip_deflection", tip_deflection)
-    length = float(finite_array("length", length, positive=True))
-    t = float(finite_array("thickness", thickness, positive=True))
-    b = float(finite_array("width", width, positive=True))
-    e = float(finite_array("youngs_modulus", youngs_modulus, positive=True))
+    w = check_finite("tip_deflection", tip_deflection)
+    length = float(check_finite("length", length, positive=True))
+    t = float(check_finite("thickness", thickness, positive=True))
+    b = float(check_finite("width", width, positive=True))
+    e = float(check_finite("youngs_modulus", youngs_modulus, positive=True))
     return scalar_or_array(3.0 * e * (b * t**3 / 12.0) * w / length**3)
 
 
@@ -192,7 +183,7 @@ class DeflectionTransducer(BridgeTransducer):
     # -- mechanics
     def tip_deflection(self, head_movement):
         """Blade tip deflection w = w_0 + f d [m] for head movement d [m]."""
-        d = finite_array("head_movement", head_movement)
+        d = check_finite("head_movement", head_movement)
         p = self.params
         return scalar_or_array(p.preload_deflection + p.tip_fraction * d)
 
@@ -243,11 +234,11 @@ class IdealDeflectionTransducer(DeflectionTransducer):
     _bridge_class = IdealBridge
 
 
-FIDELITIES = {"full": DeflectionTransducer, "ideal": IdealDeflectionTransducer}
-"""Fidelity names: ``"full"`` (every modelled effect) or ``"ideal"``."""
+VERSIONS = {"full": DeflectionTransducer, "ideal": IdealDeflectionTransducer}
+"""The versions (virtual_lab.hardware.registry): ``"full"`` (every modelled effect) or ``"ideal"``."""
 
 
 def make_deflection_transducer(params: DeflectionParams | None = None, fidelity: str = "full") -> DeflectionTransducer:
     """Deflection transducer of the named fidelity, ``"full"`` or ``"ideal"``."""
-    check_choice("fidelity", fidelity, FIDELITIES)
-    return FIDELITIES[fidelity](params)
+    check_choice("fidelity", fidelity, VERSIONS)
+    return VERSIONS[fidelity](params)

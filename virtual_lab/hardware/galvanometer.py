@@ -123,9 +123,11 @@ import scipy.linalg
 import scipy.signal
 
 from virtual_lab.errors import InputError
+from virtual_lab.hardware.validation import check_choice, check_ranges
 
 __all__ = [
-    "FIDELITIES",
+    "MODES",
+    "VERSIONS",
     "GalvanometerParams",
     "Galvanometer",
     "IdealGalvanometer",
@@ -135,40 +137,14 @@ __all__ = [
     "ramp_response",
     "sine_amplitude_ratio",
     "sine_phase",
-    "check_ranges",
     "check_uniform_time",
 ]
 
-FIDELITIES = ("full", "static", "ideal")
+#: the response modes of :meth:`Galvanometer.respond` (full dynamics, static gain, ideal)
+MODES = ("full", "static", "ideal")
 
 #: relative tolerance on the spacing of a "uniformly sampled" time vector
 UNIFORM_RTOL = 1e-6
-
-
-def check_ranges(obj: Any, prefix: str = "") -> None:
-    """Validate the float fields of a parameter dataclass against its ``RANGES``.
-
-    Each field listed in ``obj.RANGES`` must be a finite real number within the inclusive
-    range ``(lo, hi)`` (``None`` for unbounded); a field whose default is ``None`` may be
-    ``None`` (optional). Raises :class:`InputError` naming the field as ``prefix + name``
-    (e.g. ``"channels[3].zero_position"``).
-    """
-    for f in fields(obj):
-        if f.name not in obj.RANGES:
-            continue
-        name = prefix + f.name
-        value = getattr(obj, f.name)
-        if value is None and f.default is None:
-            continue
-        lo, hi = obj.RANGES[f.name]
-        unit = obj.UNITS.get(f.name, "")
-        allowed = f"a finite number in [{lo}, {hi}] {unit}".rstrip()
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-            raise InputError(name, value, allowed)
-        if not math.isfinite(float(value)):
-            raise InputError(name, value, allowed)
-        if (lo is not None and value < lo) or (hi is not None and value > hi):
-            raise InputError(name, value, allowed)
 
 
 def check_uniform_time(t: Any, name: str = "t") -> tuple[np.ndarray, float]:
@@ -425,8 +401,7 @@ def discretise(natural_frequency: float, damping_ratio: float, dt: float) -> Dis
 
 
 def _check_fidelity(fidelity: str) -> str:
-    if fidelity not in FIDELITIES:
-        raise InputError("fidelity", fidelity, f"one of {FIDELITIES}")
+    check_choice("fidelity", fidelity, MODES)
     return fidelity
 
 
@@ -578,3 +553,16 @@ class IdealGalvanometer:
     def sine_phase(self, frequency: Any) -> np.ndarray:
         """0 at every frequency [rad]."""
         return np.zeros_like(np.asarray(frequency, dtype=float))
+
+
+def _version(mode: str):
+    def build(params: GalvanometerParams | None = None) -> Galvanometer:
+        return Galvanometer(params, fidelity=mode)
+
+    build.__name__ = build.__qualname__ = f"{mode}_galvanometer"
+    build.__doc__ = f"A :class:`Galvanometer` responding at fidelity {mode!r}."
+    return build
+
+
+#: the galvanometer's versions (virtual_lab.hardware.registry): one per response mode
+VERSIONS = {mode: _version(mode) for mode in MODES}

@@ -68,15 +68,20 @@ resistance Δp_op/Q of the turbulent orifice there, so ``orifice="linear"`` with
 enters is either compressed or displaces the ram: a softer specimen takes more oil per pascal,
 so the pulse rises more slowly (in the turbulent regime too).
 
-*Four stations on one supply* (`simulate_stations`): a pump holds p_pump; a shared supply line
-of linear resistance R_line and volume V_line (bulk modulus K_line) feeds a header at p_h
-(one more state: (V_line/K_line) dp_h/dt = (p_pump − p_h)/R_line − Σ Q_supply,i). Each station's
-regulator is an ideal pressure-reducing valve, p_s,i = min(p_set,i, p_h): it cannot raise the
-pressure; when p_h drops below a setting the event ``regulator_starved`` is reported.
-Without a supply description each station has its regulator pressure at all times.
+*Solvers* (``RamHydraulics(..., solver=)``, :meth:`RamHydraulics.drive`, the rig's
+``[rig] hydraulic_solver``): ``"trapezoid"`` integrates the ODE above by the implicit trapezoidal
+rule at the sample times, compiled (numba; a scalar Newton iteration per step, A-stable and second
+order: against Radau at rtol 1e-9 it agrees to 1.6e-5 of the peak force at 10 kHz, dt = 0.1 ms
+against the ~1.7 ms chamber time constant, and to 4.0e-4 at 2 kHz during the rise; the
+speed-error study measures what reaches the reduced modulus); ``"radau"`` is scipy's stiff
+solver at ``rtol`` (the reference).  Both evaluate the same compiled right-hand side
+(:func:`ram_velocity`); the trapezoid needs the load path as a :class:`LoadPath` (a C² cubic
+spline of the specimen's loading branch with its analytic tangent).  The null version is the
+ideal servo below.
 
-Null version (``fidelity="ideal"`` or `IdealRamHydraulics`): the ram force follows the command
-instantly, F = s(t) p_set A; pressure s p_set; displacement from F(x) = F; flow A dx/dt.
+Null version (``fidelity="ideal"`` or `IdealRamHydraulics`, an ideal servo): the ram force follows
+the command instantly, F = s(t) p_set A; pressure s p_set; displacement from F(x) = F; flow
+A dx/dt (:meth:`RamHydraulics.drive` leaves the ram's motion out: displacement 0).
 
 Defaults (all assumed unless cited; the report gives no hydraulic figures, and RR 27-3 is not
 at hand)
@@ -103,18 +108,21 @@ Wood, A. B. (1930) A Textbook of Sound, Bell, London (sound speed / compressibil
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Callable, ClassVar, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Callable, ClassVar
 
+import numba as nb
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicSpline
 from scipy.optimize import brentq
 
 from ..errors import InputError, VirtualLabError
 from ..events import Event
-from .timer import _check_fidelity, _validate_ranges
+from .validation import check_choice, check_finite, check_ranges
 
 ORIFICE_MODELS = ("turbulent", "linear")
+SOLVERS = ("trapezoid", "radau")
 _MIN_ABS_PRESSURE = 1.0e3  # [Pa] floor of the absolute pressure in K_eff (no cavitation model)
 
 
@@ -190,69 +198,68 @@ class HydraulicParams:
     }
 
     def __post_init__(self):
-        _validate_ranges(self)
-
-
-@dataclass(frozen=True)
-class SupplyParams:
-    """Shared supply of the four stations.
-
-    pump_pressure     : pump (relief-valve) pressure p_pump [Pa]; default 6.895e6 (1000 psi), assumed.
-    line_resistance   : linear resistance of the shared supply line R_line [Pa s/m³]; default
-                        2e9 (a 0.3 MPa drop at 1.5e-4 m³/s, all four rams filling), assumed.
-    line_volume       : oil volume of the line and header V_line [m³]; default 5e-4, assumed.
-    line_bulk_modulus : K_line [Pa]; default 1.5e9 (as the oil), assumed.
-    """
-
-    pump_pressure: float = 6.895e6
-    line_resistance: float = 2.0e9
-    line_volume: float = 5.0e-4
-    line_bulk_modulus: float = 1.5e9
-
-    UNITS: ClassVar[dict] = {"pump_pressure": "Pa", "line_resistance": "Pa*s/m^3", "line_volume": "m^3",
-                             "line_bulk_modulus": "Pa"}
-    RANGES: ClassVar[dict] = {"pump_pressure": (0.0, 1.0e8), "line_resistance": (1.0e3, 1.0e15),
-                              "line_volume": (1.0e-9, 10.0), "line_bulk_modulus": (1.0e6, 1.0e12)}
-
-    def __post_init__(self):
-        _validate_ranges(self)
+        check_ranges(self)
 
 
 # ----------------------------------------------------------------------------- physics functions
 
-def _finite(name, value) -> np.ndarray:
-    a = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(a)):
-        raise InputError(name, value, "finite numbers")
-    return a
+@nb.njit(cache=True)
+def _g(dp, dpt, linear):
+    """g(Δp) of the orifice law (module docstring): square root outside the laminar band,
+    linear inside (``linear``: linear everywhere)."""
+    if linear or abs(dp) < dpt:
+        return dp / math.sqrt(dpt)
+    return math.copysign(math.sqrt(abs(dp)), dp)
 
 
-def _q_turbulent(dp: float, area: float, cd: float, rho: float, dpt: float) -> float:
-    """Scalar orifice law with laminar band (the ODE right-hand side's fast path)."""
-    if abs(dp) >= dpt:
-        g = math.copysign(math.sqrt(abs(dp)), dp)
-    else:
-        g = dp / math.sqrt(dpt)
-    return cd * area * math.sqrt(2.0 / rho) * g
+@nb.njit(cache=True)
+def _series_area(opening, port, restrictor):
+    """Effective area of the valve port (opening · A_v) and the restrictor in series [m²]."""
+    a1 = opening * port
+    if a1 <= 0.0:
+        return 0.0
+    return a1 * restrictor / math.sqrt(a1 * a1 + restrictor * restrictor)
 
 
-def _q_linear(dp: float, area: float, cd: float, rho: float, dpt: float) -> float:
-    return cd * area * math.sqrt(2.0 / rho) * dp / math.sqrt(dpt)
+@nb.njit(cache=True)
+def _k_eff(p, K_oil, air, patm, n):
+    """Effective bulk modulus [Pa] at gauge pressure p (Wood / series formula)."""
+    p_abs = max(p + patm, _MIN_ABS_PRESSURE)
+    if air == 0.0:
+        return K_oil
+    r = (patm / p_abs) ** (1.0 / n)
+    a = air * r / ((1.0 - air) + air * r)
+    return 1.0 / ((1.0 - a) / K_oil + a / (n * p_abs))
 
 
-def _area_scalar(p: "HydraulicParams", opening: float) -> float:
-    a1, a2 = opening * p.valve_port_area, p.restrictor_area
-    return 0.0 if a1 <= 0.0 else a1 * a2 / math.sqrt(a1 * a1 + a2 * a2)
+#: layout of the parameter vector of :func:`ram_velocity` (:func:`ram_constants`)
+_PRM = ("ram_area", "chamber_volume", "valve_port_area", "restrictor_area", "discharge_coefficient", "oil_density",
+        "oil_bulk_modulus", "air_fraction", "polytropic_index", "transition_pressure", "atmospheric_pressure",
+        "regulator_pressure")
 
 
-def _k_eff_scalar(pressure: float, p: "HydraulicParams") -> float:
-    p_abs = max(pressure + p.atmospheric_pressure, _MIN_ABS_PRESSURE)
-    a0 = p.air_fraction
-    if a0 == 0.0:
-        return p.oil_bulk_modulus
-    r = (p.atmospheric_pressure / p_abs) ** (1.0 / p.polytropic_index)
-    a = a0 * r / ((1.0 - a0) + a0 * r)
-    return 1.0 / ((1.0 - a) / p.oil_bulk_modulus + a / (p.polytropic_index * p_abs))
+def ram_constants(params: "HydraulicParams", x0: float = 0.0, stroke_volume: bool = True,
+                  orifice: str = "turbulent") -> np.ndarray:
+    """The parameter vector of :func:`ram_velocity`: the station's parameters, the reference
+    displacement x0 [m] of the chamber volume, whether the stroke changes it, the orifice law."""
+    return np.array([getattr(params, k) for k in _PRM] + [float(x0), 1.0 if stroke_volume else 0.0,
+                                                          1.0 if orifice == "linear" else 0.0], float)
+
+
+@nb.njit(cache=True)
+def ram_velocity(x, s, F, k, prm):
+    """dx/dt [m/s] of the ram (module docstring): displacement x [m], valve opening s [-], load
+    force F [N] and tangent stiffness k >= 0 [N/m] at x, parameters ``prm`` (:func:`ram_constants`)."""
+    A, V0, port, restr, cd, rho = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5]
+    K_oil, air, n, dpt, patm, preg = prm[6], prm[7], prm[8], prm[9], prm[10], prm[11]
+    x0, stroke, linear = prm[12], prm[13], prm[14] != 0.0
+    p = F / A
+    root = cd * math.sqrt(2.0 / rho)
+    Qs = root * _series_area(s, port, restr) * _g(preg - p, dpt, linear)
+    Qe = root * _series_area(1.0 - s, port, restr) * _g(p, dpt, linear)
+    V = max(V0 + A * (x - x0) * stroke, 1e-3 * V0)
+    K = _k_eff(p, K_oil, air, patm, n)
+    return (Qs - Qe) / (A + V * k / (K * A))
 
 
 def orifice_flow(dp, area, discharge_coefficient: float, density: float, transition_pressure: float):
@@ -260,8 +267,8 @@ def orifice_flow(dp, area, discharge_coefficient: float, density: float, transit
 
     dp [Pa] (array), area [m²] (array, >= 0), density [kg/m³], transition_pressure Δp_t [Pa].
     """
-    dp = _finite("dp", dp)
-    area = _finite("area", area)
+    dp = check_finite("dp", dp)
+    area = check_finite("area", area)
     sq = math.sqrt(transition_pressure)
     adp = np.abs(dp)
     g = np.where(adp >= transition_pressure, np.sign(dp) * np.sqrt(adp), dp / sq)
@@ -271,8 +278,8 @@ def orifice_flow(dp, area, discharge_coefficient: float, density: float, transit
 def linear_orifice_flow(dp, area, discharge_coefficient: float, density: float, transition_pressure: float):
     """Linearised orifice, Q = Δp / R_hyd with R_hyd = √(ρ Δp_t/2)/(C_d A): the laminar band
     extended to every Δp [m³/s]."""
-    dp = _finite("dp", dp)
-    area = _finite("area", area)
+    dp = check_finite("dp", dp)
+    area = check_finite("area", area)
     return discharge_coefficient * area * math.sqrt(2.0 / density) * dp / math.sqrt(transition_pressure)
 
 
@@ -300,7 +307,7 @@ def path_area(params: HydraulicParams, opening):
 
 def air_volume_fraction(pressure, params: HydraulicParams):
     """Gas volume fraction α(p) [-] at gauge pressure p [Pa] (polytropic compression of α_0)."""
-    p_abs = np.maximum(_finite("pressure", pressure) + params.atmospheric_pressure, _MIN_ABS_PRESSURE)
+    p_abs = np.maximum(check_finite("pressure", pressure) + params.atmospheric_pressure, _MIN_ABS_PRESSURE)
     a0 = params.air_fraction
     r = (params.atmospheric_pressure / p_abs) ** (1.0 / params.polytropic_index)
     return a0 * r / ((1.0 - a0) + a0 * r)
@@ -309,7 +316,7 @@ def air_volume_fraction(pressure, params: HydraulicParams):
 def effective_bulk_modulus(pressure, params: HydraulicParams):
     """Effective bulk modulus of oil with entrained air (Wood / series formula) [Pa] at gauge
     pressure p [Pa]: 1/K_eff = (1 − α)/K_oil + α/(n p_abs)."""
-    p_abs = np.maximum(_finite("pressure", pressure) + params.atmospheric_pressure, _MIN_ABS_PRESSURE)
+    p_abs = np.maximum(check_finite("pressure", pressure) + params.atmospheric_pressure, _MIN_ABS_PRESSURE)
     a = air_volume_fraction(pressure, params)
     return 1.0 / ((1.0 - a) / params.oil_bulk_modulus + a / (params.polytropic_index * p_abs))
 
@@ -514,6 +521,91 @@ def _check_time(t) -> np.ndarray:
     return t
 
 
+# ----------------------------------------------------------------------------- the load path
+
+class LoadPath:
+    """Force [N] of the load path (specimen + cell + load cell) against ram displacement [m]:
+    a C² natural cubic spline through the points (x, F) (x increasing from 0), linear beyond its
+    ends, with its analytic tangent stiffness — the stiff ODE needs a smooth right-hand side."""
+
+    def __init__(self, x, F):
+        x = check_finite("load_path.x", x)
+        F = check_finite("load_path.F", F)
+        if x.ndim != 1 or x.size < 2 or F.shape != x.shape or not np.all(np.diff(x) > 0):
+            raise InputError("load_path", f"{x.size} points", "at least two points (x increasing, F at each) [m, N]")
+        self.x_end = float(x[-1])
+        self.spline = CubicSpline(x, F, bc_type="natural")
+        self.dspline = self.spline.derivative()
+        self.F_end = float(F[-1])
+        self.k_end = float(self.dspline(self.x_end))
+        self.k_0 = float(self.dspline(0.0))
+
+    def __call__(self, x):
+        x = np.asarray(x, float)
+        inside = self.spline(np.clip(x, 0.0, self.x_end))
+        return np.where(x > self.x_end, self.F_end + self.k_end * (x - self.x_end), np.where(x < 0, self.k_0 * x, inside))
+
+    def tangent(self, x):
+        x = np.asarray(x, float)
+        inside = self.dspline(np.clip(x, 0.0, self.x_end))
+        return np.maximum(np.where(x > self.x_end, self.k_end, np.where(x < 0, self.k_0, inside)), 0.0)
+
+
+@nb.njit(cache=True)
+def _spline(x, xb, c, x_end, F_end, k_end, k_0):
+    """Force and tangent (>= 0) of a :class:`LoadPath` at x: its cubic pieces, linear outside."""
+    if x > x_end:
+        return F_end + k_end * (x - x_end), k_end
+    if x < 0.0:
+        return k_0 * x, k_0
+    j = np.searchsorted(xb, x) - 1
+    if j < 0:
+        j = 0
+    if j > xb.size - 2:
+        j = xb.size - 2
+    h = x - xb[j]
+    F = ((c[0, j] * h + c[1, j]) * h + c[2, j]) * h + c[3, j]
+    k = (3.0 * c[0, j] * h + 2.0 * c[1, j]) * h + c[2, j]
+    return F, max(k, 0.0)
+
+
+@nb.njit(cache=True)
+def _rate_on_path(x, s, prm, xb, c, spl):
+    F, k = _spline(x, xb, c, spl[0], spl[1], spl[2], spl[3])
+    return ram_velocity(x, s, F, k, prm)
+
+
+@nb.njit(cache=True)
+def _trapezoid(t, s_vals, prm, xb, c, spl):
+    """Ram displacement at the sample times t (from x = 0), valve opening s_vals at t: the
+    implicit trapezoidal rule, one Newton iteration per step with an explicit predictor."""
+    n_t = t.size
+    x = np.zeros(n_t)
+    xn = 0.0
+    f_n = _rate_on_path(xn, s_vals[0], prm, xb, c, spl)
+    for i in range(1, n_t):
+        dt = t[i] - t[i - 1]
+        s1 = s_vals[i]
+        # Newton on g(y) = y − x_n − dt/2 (f_n + f(y))
+        y = xn + dt * f_n
+        for _ in range(30):
+            fy = _rate_on_path(y, s1, prm, xb, c, spl)
+            h = 1e-9 * max(abs(y), 1e-9)
+            dfy = (_rate_on_path(y + h, s1, prm, xb, c, spl) - fy) / h
+            gy = y - xn - 0.5 * dt * (f_n + fy)
+            dg = 1.0 - 0.5 * dt * dfy
+            if dg <= 0.0:
+                dg = 1.0
+            step = gy / dg
+            y -= step
+            if abs(step) <= 1e-13 * max(abs(y), 1e-12):
+                break
+        xn = y
+        f_n = _rate_on_path(xn, s1, prm, xb, c, spl)
+        x[i] = xn
+    return x
+
+
 # ----------------------------------------------------------------------------- results
 
 @dataclass(frozen=True, eq=False)
@@ -538,142 +630,89 @@ class HydraulicResponse:
 
 
 @dataclass(frozen=True, eq=False)
-class StationsResponse:
-    """Several stations on one supply: ``stations`` (HydraulicResponse each), ``header_pressure`` [Pa]
-    (None without a supply description), ``events``."""
+class RamDrive:
+    """What :meth:`RamHydraulics.drive` gives the loading chain: ram force [N] and ram
+    displacement [m] at the sample times, and the events of the solve."""
 
-    t: np.ndarray
-    stations: tuple
-    header_pressure: np.ndarray | None
-    events: tuple = field(default_factory=tuple)
+    ram_force: np.ndarray
+    displacement: np.ndarray
+    events: tuple = ()
 
 
 # ----------------------------------------------------------------------------- engine
 
-def _integrate(t, commands, loads, plist, supply, orifice, x0, stroke_volume, rtol, atol, method):
-    n = len(plist)
+def _integrate(t, command, load, p, orifice, x0, stroke_volume, rtol, atol, method) -> HydraulicResponse:
     flow_fn = orifice_flow if orifice == "turbulent" else linear_orifice_flow
-    q_fn = _q_turbulent if orifice == "turbulent" else _q_linear
-    A = np.array([p.ram_area for p in plist])
-    pset = np.array([p.regulator_pressure for p in plist])
-    header = supply is not None
+    prm = ram_constants(p, x0, stroke_volume, orifice)
 
-    def station_terms(i, x, s, ps):
-        p_i = plist[i]
-        F = loads[i].force(x)
-        p = F / p_i.ram_area
-        cd, rho, dpt = p_i.discharge_coefficient, p_i.oil_density, p_i.transition_pressure
-        Qs = q_fn(ps - p, _area_scalar(p_i, s), cd, rho, dpt)
-        Qe = q_fn(p, _area_scalar(p_i, 1.0 - s), cd, rho, dpt)
-        return p, Qs, Qe
-
-    def make_rhs(segs):
+    def make_rhs(seg):
         def rhs(tt, y):
-            dy = np.empty_like(y)
-            ps_all = np.minimum(pset, y[n]) if header else pset
             if not np.all(np.isfinite(y)):
                 raise VirtualLabError(f"hydraulics state became non-finite at t = {tt} s: {y}")
-            q_total = 0.0
-            for i in range(n):
-                x = y[i]
-                s = segs[i](tt)
-                p, Qs, Qe = station_terms(i, x, s, ps_all[i])
-                q_total += Qs
-                p_i = plist[i]
-                kt = max(loads[i].tangent(x), 0.0)
-                V = p_i.chamber_volume + (A[i] * (x - x0[i]) if stroke_volume else 0.0)
-                V = max(V, 1.0e-3 * p_i.chamber_volume)
-                K = _k_eff_scalar(p, p_i)
-                dy[i] = (Qs - Qe) / (A[i] + V * kt / (K * A[i]))
-            if header:
-                dy[n] = (supply.line_bulk_modulus / supply.line_volume) * (
-                    (supply.pump_pressure - y[n]) / supply.line_resistance - q_total)
-            return dy
+            x = float(y[0])
+            return np.array([ram_velocity(x, seg(tt), load.force(x), max(load.tangent(x), 0.0), prm)])
         return rhs
 
     t0, t1 = float(t[0]), float(t[-1])
-    bps = [t0, t1]
-    for c in commands:
-        b = c.breakpoints
-        bps.extend(b[(b > t0) & (b < t1)].tolist())
-    bounds = np.unique(np.array(bps))
-
-    y = np.array(list(x0) + ([supply.pump_pressure] if header else []), dtype=float)
-    atol_v = np.full(y.size, float(atol))
-    if header:
-        atol_v[n] = 1.0e-3  # [Pa]
-    Y = np.empty((y.size, t.size))
+    b = command.breakpoints
+    bounds = np.unique(np.array([t0, t1] + b[(b > t0) & (b < t1)].tolist()))
+    y = np.array([float(x0)])
+    atol_v = np.full(1, float(atol))
+    X = np.empty(t.size)
     f_peak = 0.0
     for j in range(bounds.size - 1):
         a, b = float(bounds[j]), float(bounds[j + 1])
         last = j == bounds.size - 2
         mask = (t >= a) & ((t <= b) if last else (t < b))
         te = np.unique(np.concatenate([t[mask], [b]]))
-        segs = [c.segment(a, b) for c in commands]
-        # With every valve shut to supply over the segment the rams only exhaust: once the
-        # force has decayed below 1e-9 of its peak the state is at rest to far below any
-        # instrument's resolution, and the rest of the segment is that state (saves the
-        # solver the long laminar tail).
-        exhausting = (not header) and all(sg(a) == 0.0 and sg(b) == 0.0 and sg(0.5 * (a + b)) == 0.0 for sg in segs)
+        seg = command.segment(a, b)
+        # With the valve shut to supply over the segment the ram only exhausts: once the force
+        # has decayed below 1e-9 of its peak the state is at rest to far below any instrument's
+        # resolution, and the rest of the segment is that state (saves the solver the long
+        # laminar tail).
         events = None
-        if exhausting and f_peak > 0.0:
+        if seg(a) == 0.0 and seg(b) == 0.0 and seg(0.5 * (a + b)) == 0.0 and f_peak > 0.0:
             thresh = 1.0e-9 * f_peak
 
             def settled(tt, yy):
-                return max(abs(loads[i].force(yy[i])) for i in range(n)) - thresh
+                return abs(load.force(yy[0])) - thresh
 
             settled.terminal = True
             settled.direction = -1
             events = settled
-        sol = solve_ivp(make_rhs(segs), (a, b), y, method=method, t_eval=te, rtol=rtol, atol=atol_v, events=events)
+        sol = solve_ivp(make_rhs(seg), (a, b), y, method=method, t_eval=te, rtol=rtol, atol=atol_v, events=events)
         if not sol.success:
             raise VirtualLabError(f"hydraulics ODE solver failed on [{a}, {b}] s: {sol.message}")
         # te is sorted and ends with b; the masked output times come first
         tm = t[mask]
-        got = sol.t.size
         idx = np.searchsorted(te, tm)
-        Ym = np.empty((y.size, tm.size))
-        done = idx < got
-        Ym[:, done] = sol.y[:, idx[done]]
+        done = idx < sol.t.size
+        Xm = np.empty(tm.size)
+        Xm[done] = sol.y[0, idx[done]]
         if not np.all(done):  # stopped at rest: hold the settled state
             y_end = sol.y_events[0][-1] if sol.status == 1 and sol.y_events and len(sol.y_events[0]) else sol.y[:, -1]
-            Ym[:, ~done] = y_end[:, None]
+            Xm[~done] = y_end[0]
             y = np.array(y_end, float)
         else:
             y = sol.y[:, -1].copy()
-        Y[:, mask] = Ym
-        f_peak = max(f_peak, max(float(np.max(np.abs(loads[i].force_array(Ym[i])))) if Ym.size else 0.0 for i in range(n)))
+        X[mask] = Xm
+        f_peak = max(f_peak, float(np.max(np.abs(load.force_array(Xm)))) if Xm.size else 0.0)
 
-    # outputs
-    ph = Y[n] if header else None
-    responses, events = [], []
-    for i in range(n):
-        p_i = plist[i]
-        s = commands[i].at(t)
-        ps = np.minimum(p_i.regulator_pressure, ph) if header else np.full(t.size, p_i.regulator_pressure)
-        x = Y[i]
-        F = loads[i].force_array(x)
-        p = F / p_i.ram_area
-        Qs = flow_fn(ps - p, path_area(p_i, s), p_i.discharge_coefficient, p_i.oil_density, p_i.transition_pressure)
-        Qe = flow_fn(p, path_area(p_i, 1.0 - s), p_i.discharge_coefficient, p_i.oil_density, p_i.transition_pressure)
-        ev = []
-        kt = loads[i].tangent_array(x)
-        if np.any(kt < 0):
-            k = int(np.argmax(kt < 0))
-            ev.append(Event("load_path_softening", time=float(t[k]), step=k,
-                            values={"station": i, "displacement": float(x[k]), "tangent_stiffness": float(kt[k])},
+    s = command.at(t)
+    ps = np.full(t.size, p.regulator_pressure)
+    F = load.force_array(X)
+    pressure = F / p.ram_area
+    Qs = flow_fn(ps - pressure, path_area(p, s), p.discharge_coefficient, p.oil_density, p.transition_pressure)
+    Qe = flow_fn(pressure, path_area(p, 1.0 - s), p.discharge_coefficient, p.oil_density, p.transition_pressure)
+    events = []
+    kt = load.tangent_array(X)
+    if np.any(kt < 0):
+        k = int(np.argmax(kt < 0))
+        events.append(Event("load_path_softening", time=float(t[k]), step=k,
+                            values={"station": 0, "displacement": float(X[k]), "tangent_stiffness": float(kt[k])},
                             detail="negative tangent stiffness of the load path clipped to zero"))
-        if header and np.any(ph < p_i.regulator_pressure):
-            k = int(np.argmax(ph < p_i.regulator_pressure))
-            ev.append(Event("regulator_starved", time=float(t[k]), step=k,
-                            values={"station": i, "header_pressure": float(ph[k]),
-                                    "regulator_pressure": p_i.regulator_pressure},
-                            detail="supply header below the regulator setting"))
-        events.extend(ev)
-        responses.append(HydraulicResponse(t=t, pressure=p, ram_force=F, displacement=x, flow=Qs - Qe,
-                                           supply_flow=Qs, exhaust_flow=Qe, valve_opening=s,
-                                           supply_pressure=ps, events=tuple(ev)))
-    return responses, ph, events
+    return HydraulicResponse(t=t, pressure=pressure, ram_force=F, displacement=X, flow=Qs - Qe, supply_flow=Qs,
+                             exhaust_flow=Qe, valve_opening=s, supply_pressure=ps, events=tuple(events))
 
 
 def _ideal(t, command: _Command, load: _Load, p: HydraulicParams, x0: float) -> HydraulicResponse:
@@ -693,31 +732,39 @@ def _ideal(t, command: _Command, load: _Load, p: HydraulicParams, x0: float) -> 
 
 
 def _check_solver(orifice, rtol, atol, method):
-    if orifice not in ORIFICE_MODELS:
-        raise InputError("orifice", orifice, " or ".join(repr(o) for o in ORIFICE_MODELS))
+    check_choice("orifice", orifice, ORIFICE_MODELS)
     if not (1e-13 <= rtol <= 1e-2):
         raise InputError("rtol", rtol, "[1e-13, 1e-2]")
     if not (0 < atol <= 1e-3):
         raise InputError("atol", atol, "(0, 1e-3] m")
-    if method not in ("Radau", "BDF", "LSODA"):
-        raise InputError("method", method, "'Radau', 'BDF' or 'LSODA' (stiff-capable)")
+    check_choice("method", method, ("Radau", "BDF", "LSODA"))
 
 
 class RamHydraulics:
     """One station: regulator, solenoid valve ports, restrictor, ram chamber with aerated oil, ram.
 
-    fidelity : "full" (ODE model) or "ideal" (ram force = s(t) p_set A instantly).
+    fidelity : "full" (ODE model) or "ideal" (the ideal servo: ram force = s(t) p_set A instantly).
     orifice  : "turbulent" (square-root law with laminar band) or "linear" (laminar law everywhere,
                first-order rise with τ = `rise_time_constant`).
+    solver, rtol : how :meth:`drive` integrates the full model: "trapezoid" (compiled, at the
+               sample times) or "radau" (scipy's stiff solver at relative tolerance ``rtol``).
     """
 
     def __init__(self, params: HydraulicParams | None = None, fidelity: str = "full",
-                 orifice: str = "turbulent"):
+                 orifice: str = "turbulent", solver: str = "radau", rtol: float = 1e-6):
         self.params = params if params is not None else HydraulicParams()
-        self.fidelity = _check_fidelity(fidelity)
-        if orifice not in ORIFICE_MODELS:
-            raise InputError("orifice", orifice, " or ".join(repr(o) for o in ORIFICE_MODELS))
-        self.orifice = orifice
+        check_choice("fidelity", fidelity, VERSIONS)
+        check_choice("orifice", orifice, ORIFICE_MODELS)
+        check_choice("solver", solver, SOLVERS)
+        if solver == "trapezoid" and orifice != "turbulent":
+            raise InputError("solver", solver, "radau with the linear orifice (the trapezoid solves the turbulent one)")
+        self.fidelity, self.orifice, self.solver, self.rtol = fidelity, orifice, solver, float(rtol)
+
+    def with_solver(self, solver: str, rtol: float = 1e-6) -> "RamHydraulics":
+        """The same station integrated by ``solver`` at ``rtol`` (the ideal servo has none: itself)."""
+        if self.fidelity == "ideal":
+            return self
+        return RamHydraulics(self.params, self.fidelity, self.orifice, solver, rtol)
 
     def time_constant(self, stiffness: float, pressure: float = 0.0) -> float:
         """Linearised rise time constant τ = R_hyd C_total [s] for a linear load of stiffness [N/m]."""
@@ -725,7 +772,8 @@ class RamHydraulics:
 
     def simulate(self, t, command, load_stiffness, *, x0: float = 0.0, stroke_volume: bool = True,
                  rtol: float = 1e-6, atol: float = 1e-12, method: str = "Radau") -> HydraulicResponse:
-        """Chamber pressure, ram force, ram displacement and valve flow at times ``t`` [s].
+        """Chamber pressure, ram force, ram displacement and valve flow at times ``t`` [s] (the
+        scipy solver; :meth:`drive` is the rig's entry).
 
         command        : valve opening s [-] — a `timer.ValveSchedule`, an array on ``t``
                          (linear between samples), a constant, or a callable t -> s. Schedules
@@ -746,52 +794,46 @@ class RamHydraulics:
         if self.fidelity == "ideal":
             return _ideal(t, cmd, load, self.params, x0)
         _check_solver(self.orifice, rtol, atol, method)
-        res, _, _ = _integrate(t, [cmd], [load], [self.params], None, self.orifice, [float(x0)],
-                               stroke_volume, rtol, atol, method)
-        return res[0]
+        return _integrate(t, cmd, load, self.params, self.orifice, float(x0), stroke_volume, rtol, atol, method)
+
+    def drive(self, t, opening, load_path: LoadPath | None, regulator_pressure: float | None = None) -> RamDrive:
+        """Ram force [N] and displacement [m] at the uniform sample times ``t`` [s] for the valve
+        opening ``opening`` (a schedule or an array on t), the load path (a :class:`LoadPath`;
+        unused by the ideal servo) and the regulator setting [Pa] (default: the parameters').
+        The ideal servo's ram force follows the command, its motion is not modelled (0)."""
+        t = _check_time(t)
+        p = self.params if regulator_pressure is None else replace(self.params, regulator_pressure=regulator_pressure)
+        cmd = _Command(opening, t, "opening")
+        if self.fidelity == "ideal":
+            F = cmd.at(t) * p.regulator_pressure * p.ram_area
+            return RamDrive(np.asarray(F, float), np.zeros_like(t))
+        if not isinstance(load_path, LoadPath):
+            raise InputError("load_path", load_path, "a LoadPath (the load path of the full hydraulics)")
+        if self.solver == "radau":
+            res = _integrate(t, cmd, _Load(load_path, "load_path"), p, self.orifice, 0.0, True, self.rtol, 1e-12,
+                             "Radau")
+            return RamDrive(np.asarray(res.ram_force, float), np.asarray(res.displacement, float), res.events)
+        sp = load_path.spline
+        spl = np.array([load_path.x_end, load_path.F_end, load_path.k_end, load_path.k_0], float)
+        x = _trapezoid(np.ascontiguousarray(t, dtype=float), np.ascontiguousarray(cmd.at(t), dtype=float),
+                       ram_constants(p), np.ascontiguousarray(sp.x, dtype=float),
+                       np.ascontiguousarray(sp.c, dtype=float), spl)
+        return RamDrive(np.asarray(load_path(x), float), x)
 
 
 class IdealRamHydraulics(RamHydraulics):
-    """Null hydraulics: the ram force follows the commanded force s(t) p_set A instantly."""
+    """Null hydraulics (the ideal servo): the ram force follows the commanded force s(t) p_set A
+    instantly."""
 
-    def __init__(self, params: HydraulicParams | None = None):
-        super().__init__(params, fidelity="ideal")
+    def __init__(self, params: HydraulicParams | None = None, orifice: str = "turbulent"):
+        super().__init__(params, fidelity="ideal", orifice=orifice)
+
+
+#: the hydraulics' versions (virtual_lab.hardware.registry)
+VERSIONS = {"full": RamHydraulics, "ideal": IdealRamHydraulics}
 
 
 def simulate(t, command, load_stiffness, params: HydraulicParams | None = None, *,
              fidelity: str = "full", orifice: str = "turbulent", **kwargs) -> HydraulicResponse:
     """One station: `RamHydraulics(params, fidelity, orifice).simulate(t, command, load_stiffness, ...)`."""
     return RamHydraulics(params, fidelity=fidelity, orifice=orifice).simulate(t, command, load_stiffness, **kwargs)
-
-
-def simulate_stations(t, commands: Sequence, load_stiffnesses: Sequence,
-                      station_params: Sequence[HydraulicParams] | HydraulicParams | None = None,
-                      supply: SupplyParams | None = None, *, orifice: str = "turbulent",
-                      x0: Sequence[float] | None = None, stroke_volume: bool = True,
-                      rtol: float = 1e-6, atol: float = 1e-12, method: str = "Radau") -> StationsResponse:
-    """Up to four stations integrated together on one shared supply (see module docstring).
-
-    commands, load_stiffnesses : one per station (as in `RamHydraulics.simulate`).
-    station_params             : one HydraulicParams per station, or one for all.
-    supply                     : shared pump and line; None -> every regulator fully supplied.
-    """
-    t = _check_time(t)
-    n = len(commands)
-    if not 1 <= n <= 4:
-        raise InputError("commands", n, "1 to 4 stations (the unit has four)")
-    if len(load_stiffnesses) != n:
-        raise InputError("load_stiffnesses", len(load_stiffnesses), f"one per station ({n})")
-    if station_params is None or isinstance(station_params, HydraulicParams):
-        plist = [station_params or HydraulicParams()] * n
-    else:
-        plist = list(station_params)
-        if len(plist) != n:
-            raise InputError("station_params", len(plist), f"one per station ({n})")
-    x0 = [0.0] * n if x0 is None else [float(v) for v in x0]
-    if len(x0) != n:
-        raise InputError("x0", len(x0), f"one per station ({n})")
-    _check_solver(orifice, rtol, atol, method)
-    cmds = [_Command(c, t, f"commands[{i}]") for i, c in enumerate(commands)]
-    loads = [_Load(k, f"load_stiffnesses[{i}]") for i, k in enumerate(load_stiffnesses)]
-    res, ph, ev = _integrate(t, cmds, loads, plist, supply, orifice, x0, stroke_volume, rtol, atol, method)
-    return StationsResponse(t=t, stations=tuple(res), header_pressure=ph, events=tuple(ev))

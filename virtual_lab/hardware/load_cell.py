@@ -53,27 +53,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from virtual_lab.errors import InputError
-from virtual_lab.hardware.bridge import (
-    BridgeTransducer,
-    GaugedParams,
-    IdealBridge,
-    check_bool,
-    check_choice,
-    check_ranges,
-    MAX_GAUGE_STRAIN,
-    finite_array,
-    scalar_or_array,
-)
+from virtual_lab.hardware.bridge import MAX_GAUGE_STRAIN, BridgeTransducer, GaugedParams, IdealBridge
+from virtual_lab.hardware.validation import check_bool, check_choice, check_finite, check_ranges, scalar_or_array
 
-__all__ = ["LoadCellParams", "LoadCell", "IdealLoadCell", "make_load_cell", "tube_area"]
+__all__ = ["LoadCellParams", "LoadCell", "LinearLoadCell", "IdealLoadCell", "make_load_cell", "tube_area"]
 
 INCH = 0.0254  # [m]
 
 
 def tube_area(outer_diameter, inner_diameter):
     """Cross-section of a tube, Eq. (1): pi (D_o^2 - D_i^2)/4 [m^2]."""
-    do = finite_array("outer_diameter", outer_diameter, positive=True)
-    di = finite_array("inner_diameter", inner_diameter)
+    do = check_finite("outer_diameter", outer_diameter, positive=True)
+    di = check_finite("inner_diameter", inner_diameter)
     if np.any(di < 0.0) or np.any(di >= do):
         raise InputError("inner_diameter", inner_diameter, "0 <= inner_diameter < outer_diameter")
     return scalar_or_array(np.pi * (do**2 - di**2) / 4.0)
@@ -158,17 +149,17 @@ class LoadCell(BridgeTransducer):
 
     def axial_strain(self, force):
         """Axial strain -F/(E A), Eq. (2) [-]; force [N], compression > 0."""
-        f = finite_array("force", force)
+        f = check_finite("force", force)
         return scalar_or_array(-f / self.axial_stiffness)
 
     def hoop_strain(self, force):
         """Hoop (Poisson) strain +nu F/(E A), Eq. (3) [-]."""
-        f = finite_array("force", force)
+        f = check_finite("force", force)
         return scalar_or_array(self.params.poisson_ratio * f / self.axial_stiffness)
 
     def arm_strains(self, force) -> np.ndarray:
         """Strains of bridge arms 1..4 (hoop, axial, hoop, axial), shape (..., 4) [-]."""
-        f = finite_array("force", force)
+        f = check_finite("force", force)
         unit = np.array([self.params.poisson_ratio, -1.0, self.params.poisson_ratio, -1.0])
         eps = f[..., None] * unit / self.axial_stiffness
         if np.any(np.abs(eps) > MAX_GAUGE_STRAIN):
@@ -188,11 +179,37 @@ class IdealLoadCell(LoadCell):
     _bridge_class = IdealBridge
 
 
-FIDELITIES = {"full": LoadCell, "ideal": IdealLoadCell}
-"""Fidelity names: ``"full"`` (every modelled effect) or ``"ideal"``."""
+class LinearLoadCell(LoadCell):
+    """The load cell with its bridge's non-linearity switched off: the exact cell's small-signal
+    ratio sensitivity at zero force (leads included), applied to every force,
+    e_out/V = (d(e_out/V)/dF at 0) F.  What the exact bridge adds on top of it is the
+    non-linearity k(1 − ν)/(2 + 4R_L/R) of Eq. (5); same interface as ``LoadCell``."""
+
+    fidelity = "linear"
+
+    def __init__(self, params=None):
+        super().__init__(params)
+        self._sensitivity = float(LoadCell.ratio_sensitivity(self))
+
+    def ratio(self, x, temperature_change=0.0):
+        f = check_finite("force", x)
+        self.arm_strains(f)  # the gauges' strain limit, as the exact cell
+        out = self._sensitivity * f
+        dT = check_finite("temperature_change", temperature_change)
+        if np.any(dT != 0.0):  # the zero shift of an uncompensated bridge
+            out = out + self.bridge.ratio(np.zeros(4), dT)
+        return scalar_or_array(out)
+
+    def ratio_sensitivity(self, x=0.0):
+        return scalar_or_array(np.full(np.shape(check_finite("force", x)), self._sensitivity))
+
+
+VERSIONS = {"full": LoadCell, "linear": LinearLoadCell, "ideal": IdealLoadCell}
+"""The versions (virtual_lab.hardware.registry): ``"full"`` (every modelled effect), ``"linear"``
+(the exact cell's zero-force sensitivity, no bridge non-linearity) or ``"ideal"``."""
 
 
 def make_load_cell(params: LoadCellParams | None = None, fidelity: str = "full") -> LoadCell:
-    """Load cell of the named fidelity, ``"full"`` or ``"ideal"``."""
-    check_choice("fidelity", fidelity, FIDELITIES)
-    return FIDELITIES[fidelity](params)
+    """Load cell of the named fidelity, ``"full"``, ``"linear"`` or ``"ideal"``."""
+    check_choice("fidelity", fidelity, VERSIONS)
+    return VERSIONS[fidelity](params)

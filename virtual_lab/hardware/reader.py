@@ -52,7 +52,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from virtual_lab.errors import InputError
-from virtual_lab.hardware.galvanometer import check_ranges
+from virtual_lab.hardware.validation import as_generator, check_ranges
 from virtual_lab.hardware.visicorder import INCH, PaperRecord
 
 __all__ = ["ReaderParams", "ReadTrace", "Reader", "IdealReader"]
@@ -106,14 +106,6 @@ class ReadTrace:
     counts: np.ndarray | None
     off_paper: np.ndarray
     resolution: float
-
-
-def _as_generator(rng: Any) -> np.random.Generator:
-    if isinstance(rng, np.random.Generator):
-        return rng
-    if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool) and rng >= 0:
-        return np.random.default_rng(int(rng))
-    raise InputError("rng", rng, "a numpy.random.Generator or a non-negative integer seed (reader error is on)")
 
 
 def _check_record(record: Any) -> None:
@@ -173,7 +165,7 @@ class Reader:
         _check_record(record)
         p = self.params
         numbers = _select_channels(record, channels)
-        gen = _as_generator(rng) if p.error_sigma > 0.0 else None
+        gen = as_generator(rng, needed_for="the reader error, error_sigma > 0") if p.error_sigma > 0.0 else None
         times = self.reading_times(record)
         along = record.paper_speed * (times - record.time[0])
         width = record.paper_width
@@ -198,7 +190,15 @@ class Reader:
 
 
 class IdealReader:
-    """Null reader: every recorded sample, exactly (no resolution, no reader error)."""
+    """Null reader: every recorded sample, exactly (no resolution, no reader error).
+
+    params : accepted (the interface of :class:`Reader`) and kept; an ideal reader uses none.
+    """
+
+    def __init__(self, params: ReaderParams | None = None):
+        if params is not None and not isinstance(params, ReaderParams):
+            raise InputError("params", params, "a ReaderParams or None")
+        self.params = params
 
     def __repr__(self) -> str:
         return "IdealReader()"
@@ -223,3 +223,7 @@ class IdealReader:
                 resolution=0.0,
             )
         return out
+
+
+#: the reader's versions (virtual_lab.hardware.registry)
+VERSIONS = {"full": Reader, "ideal": IdealReader}

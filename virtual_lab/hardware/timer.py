@@ -55,43 +55,13 @@ Granular Materials, Research Report 27-3, Texas Transportation Institute.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 
 from ..errors import InputError
-
-FIDELITIES = ("ideal", "full")
-
-
-def _validate_ranges(obj) -> None:
-    """Check every field of a parameter dataclass against its class-level RANGES."""
-    for f in fields(obj):
-        value = getattr(obj, f.name)
-        lo, hi = obj.RANGES.get(f.name, (None, None))
-        try:
-            v = float(value)
-        except (TypeError, ValueError):
-            raise InputError(f.name, value, "a real number") from None
-        allowed = f"[{lo if lo is not None else '-inf'}, {hi if hi is not None else 'inf'}] {obj.UNITS.get(f.name, '')}".strip()
-        if not math.isfinite(v) or (lo is not None and v < lo) or (hi is not None and v > hi):
-            raise InputError(f.name, value, allowed)
-
-
-def _check_fidelity(fidelity: str) -> str:
-    if fidelity not in FIDELITIES:
-        raise InputError("fidelity", fidelity, " or ".join(repr(f) for f in FIDELITIES))
-    return fidelity
-
-
-def _as_rng(rng) -> np.random.Generator:
-    if isinstance(rng, np.random.Generator):
-        return rng
-    if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
-        return np.random.default_rng(int(rng))
-    raise InputError("rng", rng, "a numpy.random.Generator or an int seed")
-
+from .validation import as_generator, check_choice, check_ranges
 
 def synchronous_speed(line_frequency: float = 60.0, poles: int = 2) -> float:
     """Speed of a synchronous motor, ω = 4 π f / poles [rad/s].
@@ -139,7 +109,7 @@ class TimerParams:
     }
 
     def __post_init__(self):
-        _validate_ranges(self)
+        check_ranges(self)
 
     @property
     def period(self) -> float:
@@ -180,7 +150,8 @@ class CamTimer:
 
     def __init__(self, params: TimerParams | None = None, fidelity: str = "full"):
         self.params = params if params is not None else TimerParams()
-        self.fidelity = _check_fidelity(fidelity)
+        check_choice("fidelity", fidelity, TIMER_VERSIONS)
+        self.fidelity = fidelity
 
     @property
     def period(self) -> float:
@@ -221,7 +192,7 @@ class CamTimer:
         if self._jittered:
             if rng is None:
                 raise InputError("rng", rng, "a numpy.random.Generator or an int seed when switch_jitter > 0")
-            e = _as_rng(rng).standard_normal((n, 2)) * p.switch_jitter
+            e = as_generator(rng, needed_for="the switch jitter").standard_normal((n, 2)) * p.switch_jitter
             bound = 0.25 * min(p.dwell_fraction, 1.0 - p.dwell_fraction) * T
             e = np.clip(e, -bound, bound)
             on = np.maximum(on + e[:, 0], 0.0)
@@ -247,6 +218,21 @@ class CamTimer:
     def command(self, t, rng=None) -> np.ndarray:
         """Solenoid command (1.0 on, 0.0 off) at times ``t`` [s], as floats [-]."""
         return self.switch(t, rng=rng).astype(float)
+
+    def pulse(self, start: float, on_time: float, rng=None) -> tuple[float, float]:
+        """Closing and opening time [s] of the microswitch for one recorded pulse: the cam
+        closes at ``start`` [s] plus the switch jitter of this pulse, one uniform draw on
+        [−switch_jitter, switch_jitter] from ``rng`` (needed when the jitter is active), and
+        opens ``on_time`` [s] later.  (The rig records one pulse per cycle; :meth:`edges`
+        describes a free-running timer with normal jitter on both edges.)"""
+        for name, v in (("start", start), ("on_time", on_time)):
+            if not (math.isfinite(v) and v >= 0):
+                raise InputError(name, v, "[0, inf) s")
+        jitter = self.params.switch_jitter
+        on = start
+        if self._jittered:
+            on = start + as_generator(rng, needed_for="the switch jitter").uniform(-jitter, jitter)
+        return on, on + on_time
 
 
 class IdealCamTimer(CamTimer):
@@ -335,7 +321,7 @@ class ValveParams:
     RANGES: ClassVar[dict] = {"dead_time": (0.0, 1.0), "opening_time": (0.0, 1.0), "closing_time": (0.0, 1.0)}
 
     def __post_init__(self):
-        _validate_ranges(self)
+        check_ranges(self)
 
 
 class SolenoidValve:
@@ -346,7 +332,8 @@ class SolenoidValve:
 
     def __init__(self, params: ValveParams | None = None, fidelity: str = "full"):
         self.params = params if params is not None else ValveParams()
-        self.fidelity = _check_fidelity(fidelity)
+        check_choice("fidelity", fidelity, VALVE_VERSIONS)
+        self.fidelity = fidelity
 
     def _times(self) -> tuple[float, float, float]:
         if self.fidelity == "ideal":
@@ -422,7 +409,8 @@ class IdealSolenoidValve(SolenoidValve):
         super().__init__(params, fidelity="ideal")
 
 
-def command_schedule(timer: CamTimer, valve: SolenoidValve, t_end: float, rng=None) -> ValveSchedule:
-    """Valve opening schedule of a station up to ``t_end`` [s]: timer edges through the valve."""
-    on, off = timer.edges(t_end, rng=rng)
-    return valve.schedule(on, off, t_end)
+#: the timer's versions (virtual_lab.hardware.registry)
+TIMER_VERSIONS = {"full": CamTimer, "ideal": IdealCamTimer}
+#: the solenoid valve's versions
+VALVE_VERSIONS = {"full": SolenoidValve, "ideal": IdealSolenoidValve}
+

@@ -90,17 +90,10 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import InputError
-from .timer import _check_fidelity, _validate_ranges
+from .validation import check_choice, check_finite, check_ranges
 
 FRICTION_MODELS = ("regularised", "sign")
 _IN = 0.0254  # [m]
-
-
-def _arr(name: str, value) -> np.ndarray:
-    a = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(a)):
-        raise InputError(name, value, "finite numbers")
-    return a
 
 
 @dataclass(frozen=True)
@@ -174,7 +167,7 @@ class TriaxialCellParams:
     }
 
     def __post_init__(self):
-        _validate_ranges(self)
+        check_ranges(self)
         if self.bedding_compliance > self.frame_compliance:
             raise InputError("bedding_compliance", self.bedding_compliance,
                              f"[0, frame_compliance = {self.frame_compliance}] m/N (it is part of it)")
@@ -193,9 +186,9 @@ class TriaxialCell:
     def __init__(self, params: TriaxialCellParams | None = None, fidelity: str = "full",
                  friction_model: str = "regularised"):
         self.params = params if params is not None else TriaxialCellParams()
-        self.fidelity = _check_fidelity(fidelity)
-        if friction_model not in FRICTION_MODELS:
-            raise InputError("friction_model", friction_model, " or ".join(repr(m) for m in FRICTION_MODELS))
+        check_choice("fidelity", fidelity, VERSIONS)
+        check_choice("friction_model", friction_model, FRICTION_MODELS)
+        self.fidelity = fidelity
         self.friction_model = friction_model
 
     @property
@@ -216,15 +209,15 @@ class TriaxialCell:
 
     def uplift(self, cell_pressure) -> np.ndarray:
         """Upward force of the cell pressure on the piston, p_cell A_p [N]; p_cell [Pa]."""
-        p = _arr("cell_pressure", cell_pressure)
+        p = check_finite("cell_pressure", cell_pressure)
         if self.ideal:
             return np.zeros_like(p)
         return p * self.piston_area
 
     def friction(self, piston_velocity, cell_pressure=0.0) -> np.ndarray:
         """Friction force on the piston [N] (downward positive), opposing the velocity [m/s]."""
-        v = _arr("piston_velocity", piston_velocity)
-        p = _arr("cell_pressure", cell_pressure)
+        v = check_finite("piston_velocity", piston_velocity)
+        p = check_finite("cell_pressure", cell_pressure)
         if self.ideal:
             return np.zeros(np.broadcast(v, p).shape)
         P = self.params
@@ -238,7 +231,7 @@ class TriaxialCell:
     def membrane_force(self, axial_strain) -> np.ndarray:
         """Axial force carried by the membrane, π D t_m E_m ε1 [N] (Henkel & Gilbert 1952);
         axial strain ε1 [-], compression positive."""
-        e = _arr("axial_strain", axial_strain)
+        e = check_finite("axial_strain", axial_strain)
         if self.ideal:
             return np.zeros_like(e)
         P = self.params
@@ -252,9 +245,9 @@ class TriaxialCell:
         membrane's share). Arrays broadcast. A negative result means the piston would lift off
         the head unless a seating load holds it. Ideal cell: returns ram_force.
         """
-        F = _arr("ram_force", ram_force)
-        p = _arr("cell_pressure", cell_pressure)
-        v = _arr("piston_velocity", piston_velocity)
+        F = check_finite("ram_force", ram_force)
+        p = check_finite("cell_pressure", cell_pressure)
+        v = check_finite("piston_velocity", piston_velocity)
         if self.ideal:
             return np.broadcast_to(F, np.broadcast(F, p, v).shape).astype(float)
         out = F + self.params.piston_head_weight - self.uplift(p) + self.friction(v, p)
@@ -264,13 +257,13 @@ class TriaxialCell:
 
     def deviator_stress(self, deviator_force) -> np.ndarray:
         """σ1 − σ3 = F_dev / A_s [Pa] on the initial area."""
-        return _arr("deviator_force", deviator_force) / self.specimen_area
+        return check_finite("deviator_force", deviator_force) / self.specimen_area
 
     # ------------------------------------------------------------------ compliance
 
     def static_deflection(self, force) -> np.ndarray:
         """Static cell deflection δ_s = C_f F + δ_seat F⁺/(F⁺ + F_seat) [m]; force [N]."""
-        F = _arr("force", force)
+        F = check_finite("force", force)
         if self.ideal:
             return np.zeros_like(F)
         P = self.params
@@ -279,7 +272,7 @@ class TriaxialCell:
 
     def dynamic_deflection(self, force_rate) -> np.ndarray:
         """Rate-dependent part a static calibration misses, δ_d = −C_b τ_b dF/dt [m]; rate [N/s]."""
-        r = _arr("force_rate", force_rate)
+        r = check_finite("force_rate", force_rate)
         if self.ideal:
             return np.zeros_like(r)
         return -self.params.bedding_compliance * self.params.bedding_time * r
@@ -296,8 +289,8 @@ class TriaxialCell:
         starts relaxed (δ_b = C_b F(t0)). Over a step h with force rate r = ΔF/h:
         δ_b(t+h) = C_b (F(t+h) − r τ_b) + (δ_b(t) − C_b (F(t) − r τ_b)) exp(−h/τ_b).
         """
-        t = _arr("t", t)
-        F = _arr("force", force)
+        t = check_finite("t", t)
+        F = check_finite("force", force)
         if t.ndim != 1 or F.shape != t.shape or t.size < 1:
             raise InputError("force", F.shape, f"a 1-D array of the shape of t {t.shape}")
         if np.any(np.diff(t) <= 0):
@@ -330,3 +323,7 @@ class IdealTriaxialCell(TriaxialCell):
 
     def __init__(self, params: TriaxialCellParams | None = None):
         super().__init__(params, fidelity="ideal")
+
+
+#: the cell's versions (virtual_lab.hardware.registry)
+VERSIONS = {"full": TriaxialCell, "ideal": IdealTriaxialCell}

@@ -29,7 +29,10 @@ galvanometers and an unbounded paper: no clipping, no events). An
 fidelity. ``galvanometer_fidelity=`` (``"full"``, ``"static"`` or ``"ideal"``) sets the
 galvanometers' response on its own: the record's fidelity then governs the paper only
 (``"ideal"``: unbounded, otherwise clipped at the edges), so an ideal paper can carry the
-galvanometers' full dynamics.
+galvanometers' full dynamics; ``galvanometer_fidelity="own"``: each galvanometer responds at
+its own fidelity.  The rig builds its paper from :data:`VERSIONS` (``"full"`` bounded, ``"ideal"``
+unbounded, galvanometers at their own fidelity) and adds its channels with
+:meth:`Visicorder.with_channels`.
 
 Not modelled: paper-speed error and jitter (the paper speed is exact), paper shrinkage in
 developing, timing-line width, trace-to-trace optical crosstalk, the trace width's effect
@@ -70,13 +73,8 @@ import numpy as np
 
 from virtual_lab.errors import InputError
 from virtual_lab.events import Event
-from virtual_lab.hardware.galvanometer import (
-    FIDELITIES,
-    Galvanometer,
-    IdealGalvanometer,
-    check_ranges,
-    check_uniform_time,
-)
+from virtual_lab.hardware.galvanometer import MODES, Galvanometer, IdealGalvanometer, check_uniform_time
+from virtual_lab.hardware.validation import check_ranges
 
 __all__ = [
     "MAX_CHANNELS",
@@ -99,6 +97,8 @@ TIMING_LINE_INTERVALS = (0.01, 0.1)
 HEAVY_LINE_EVERY = 10
 
 _STEP_RTOL = 1e-9
+#: ``galvanometer_fidelity`` that leaves each galvanometer at its own fidelity
+OWN = "own"
 
 
 def _in_steps(value: float, steps: tuple[float, ...]) -> bool:
@@ -322,12 +322,16 @@ class Visicorder:
                                  f"[0, {self.params.paper_width}] m (on the paper)")
             checked[int(number)] = ch
         self.channels: dict[int, Channel] = dict(sorted(checked.items()))
-        if fidelity not in FIDELITIES:
-            raise InputError("fidelity", fidelity, f"one of {FIDELITIES}")
+        if fidelity not in MODES:
+            raise InputError("fidelity", fidelity, f"one of {MODES}")
         self.fidelity = fidelity
-        if galvanometer_fidelity is not None and galvanometer_fidelity not in FIDELITIES:
-            raise InputError("galvanometer_fidelity", galvanometer_fidelity, f"None or one of {FIDELITIES}")
+        if galvanometer_fidelity is not None and galvanometer_fidelity not in MODES + (OWN,):
+            raise InputError("galvanometer_fidelity", galvanometer_fidelity, f"None, {OWN!r} or one of {MODES}")
         self.galvanometer_fidelity = galvanometer_fidelity
+
+    def with_channels(self, channels: Mapping[int, Channel]) -> "Visicorder":
+        """The same recorder (settings and fidelities) with these channels."""
+        return Visicorder(channels, self.params, fidelity=self.fidelity, galvanometer_fidelity=self.galvanometer_fidelity)
 
     def __repr__(self) -> str:
         galvo = "" if self.galvanometer_fidelity is None else f", galvanometer_fidelity={self.galvanometer_fidelity!r}"
@@ -343,9 +347,11 @@ class Visicorder:
         unless the recorder has its own ``galvanometer_fidelity``. Returns a :class:`PaperRecord`.
         """
         fidelity = self.fidelity if fidelity is None else fidelity
-        if fidelity not in FIDELITIES:
-            raise InputError("fidelity", fidelity, f"one of {FIDELITIES}")
+        if fidelity not in MODES:
+            raise InputError("fidelity", fidelity, f"one of {MODES}")
         galvo_fidelity = fidelity if self.galvanometer_fidelity is None else self.galvanometer_fidelity
+        if galvo_fidelity == OWN:
+            galvo_fidelity = None  # each galvanometer's own
         t, _ = check_uniform_time(t)
         if not isinstance(inputs, Mapping):
             raise InputError("inputs", inputs, "a mapping channel number -> volts array")
@@ -395,3 +401,17 @@ class Visicorder:
             events=events,
             fidelity=fidelity,
         )
+
+
+def _version(paper: str):
+    def build(params: VisicorderParams | None = None) -> Visicorder:
+        return Visicorder({}, params, fidelity=paper, galvanometer_fidelity=OWN)
+
+    build.__name__ = build.__qualname__ = f"{paper}_visicorder"
+    build.__doc__ = (f"A :class:`Visicorder` without channels, paper at fidelity {paper!r}, galvanometers at "
+                     "their own fidelity (add the channels with ``with_channels``).")
+    return build
+
+
+#: the recorder's versions (virtual_lab.hardware.registry): a bounded paper or the null, unbounded one
+VERSIONS = {"full": _version("full"), "ideal": _version("ideal")}

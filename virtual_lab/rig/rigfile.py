@@ -1,4 +1,6 @@
-"""Rig description files (TOML): every value with its unit and its source.
+"""Rig description files (TOML): every value with its unit and its source; the typed
+:class:`RigSpec` they load into (:meth:`RigSpec.replace` a value, :meth:`RigSpec.to_text` writes
+the spec back as a rig file).
 
 A rig file has one table per component; each parameter is an inline table
 ``name = { value = 500, unit = "psi", source = "assumed: ..." }`` (``unit = ""`` for a
@@ -6,13 +8,16 @@ dimensionless number; booleans and names take no unit).  Loading validates every
 unknown tables or keys, a parameter without ``value`` or ``source``, a unit of the wrong
 dimension, an out-of-range value — each is an :class:`~virtual_lab.errors.InputError`
 naming the key path (``hydraulics.regulator_pressure``), the value and what is allowed.
-Values are converted to SI with pint; the parameter dataclasses of
-``virtual_lab.hardware`` (their ``UNITS`` and ``RANGES``) are the schema.
+Values are converted to SI with pint; the parameter dataclasses of ``virtual_lab.hardware``
+(their ``UNITS`` and ``RANGES``) are the schema, and the versions of
+``virtual_lab.hardware.registry`` the names the ``[fidelity]`` table accepts.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import json
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -20,17 +25,19 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError, VirtualLabError
+from ..hardware import registry
 from ..hardware.bridge_balance import BridgeBalanceParams
 from ..hardware.burette import BuretteParams
 from ..hardware.deflection import DeflectionParams
 from ..hardware.galvanometer import GalvanometerParams
-from ..hardware.hydraulics import HydraulicParams
+from ..hardware.hydraulics import SOLVERS, HydraulicParams
 from ..hardware.load_cell import LoadCellParams
 from ..hardware.reader import ReaderParams
 from ..hardware.timer import TimerParams, ValveParams
 from ..hardware.triaxial_cell import TriaxialCellParams
+from ..hardware.validation import check_choice, check_ranges
 from ..hardware.visicorder import VisicorderParams
-from ..units import registry
+from ..units import registry as unit_registry
 
 
 @dataclass(frozen=True)
@@ -47,10 +54,7 @@ class TraceParams:
     RANGES = {"zero_position": (0.0, 0.5), "trace_width": (1e-6, 0.005)}
 
     def __post_init__(self):
-        for k, (lo, hi) in self.RANGES.items():
-            v = getattr(self, k)
-            if not (lo <= v <= hi):
-                raise InputError(k, v, f"{lo} <= {k} <= {hi} [m]")
+        check_ranges(self)
 
 
 @dataclass(frozen=True)
@@ -71,15 +75,10 @@ class RigParams:
     hydraulic_rtol: float = 1e-6
     UNITS = {"internal_rate": "Hz", "specimen_points": "", "hydraulic_solver": "", "hydraulic_rtol": ""}
     RANGES = {"internal_rate": (100.0, 1e6), "specimen_points": (4, 100_000), "hydraulic_rtol": (1e-13, 1e-2)}
-    SOLVERS = ("trapezoid", "radau")
 
     def __post_init__(self):
-        if self.hydraulic_solver not in self.SOLVERS:
-            raise InputError("hydraulic_solver", self.hydraulic_solver, "one of " + ", ".join(self.SOLVERS))
-        for k, (lo, hi) in self.RANGES.items():
-            v = getattr(self, k)
-            if not (lo <= v <= hi):
-                raise InputError(k, v, f"{lo} <= {k} <= {hi}")
+        check_choice("hydraulic_solver", self.hydraulic_solver, SOLVERS)
+        check_ranges(self)
 
 
 #: table name -> parameter dataclass (a dotted name is a nested table)
@@ -102,49 +101,104 @@ SCHEMA: dict[str, type] = {
     "burette": BuretteParams,
 }
 
-#: components whose fidelity the [fidelity] table may set, and the names each accepts
-FIDELITY_CHOICES: dict[str, tuple[str, ...]] = {
-    "timer": ("full", "ideal"),
-    "valve": ("full", "ideal"),
-    "hydraulics": ("full", "ideal"),
-    "cell": ("full", "ideal"),
-    "load_cell": ("full", "ideal"),
-    "deflection": ("full", "ideal"),
-    "balance": ("full", "ideal"),
-    "galvanometer": ("full", "static", "ideal"),
-    "visicorder": ("full", "ideal"),
-    "reader": ("full", "ideal"),
-    "burette": ("full", "ideal"),
-}
-
 META_KEYS = {"name", "description"}
 
 
-@dataclass
+@dataclass(frozen=True)
 class RigSpec:
-    """A validated rig file: parameters per component, fidelities, metadata and the text."""
+    """A validated rig file: the parameters of each table (``params``: table -> parameter
+    dataclass, SI), the version of each component (``fidelity``), name, description, the source
+    of every value, and the text it was read from.
+
+    Immutable: :meth:`replace` and :meth:`with_fidelity` return a changed copy, validated as the
+    file is; :attr:`text` is the file's own text, or for a changed copy its :meth:`to_text`.
+    Specs are equal when their contents are (whatever their texts and paths).
+    """
 
     name: str
     description: str
     params: dict[str, Any]
     fidelity: dict[str, str]
     sources: dict[str, str] = field(default_factory=dict)
-    text: str = ""
-    path: str = ""
+    file_text: str | None = field(default=None, compare=False, repr=False)
+    path: str = field(default="", compare=False)
+
+    @functools.cached_property
+    def text(self) -> str:
+        """The rig file text: as read, or :meth:`to_text` for a changed spec."""
+        return self.file_text if self.file_text is not None else self.to_text()
 
     def with_fidelity(self, **changes: str) -> "RigSpec":
+        """A copy with components at other versions, e.g. ``with_fidelity(galvanometer="static")``."""
         fid = dict(self.fidelity)
         for k, v in changes.items():
-            _check_fidelity(k, v)
+            registry.check_version(k, v)
             fid[k] = v
-        return dataclasses.replace(self, fidelity=fid)
+        return dataclasses.replace(self, fidelity=fid, file_text=None)
+
+    def replace(self, key: str, value, source: str | None = None) -> "RigSpec":
+        """A copy with one value changed.  ``key``: ``table.field`` (``"rig.internal_rate"``,
+        ``"balance.load.drift_rms"``) or ``fidelity.<component>``; ``value`` in SI (the unit of
+        the parameter's ``UNITS``), validated as the rig file is (InputError naming ``key``);
+        ``source``: where the value comes from (default: that it was replaced, and the old value)."""
+        if not isinstance(key, str) or "." not in key:
+            raise InputError("key", key, "a dotted name table.field, e.g. rig.internal_rate")
+        table, name = key.rsplit(".", 1)
+        if table == "fidelity":
+            return self.with_fidelity(**{name: value})
+        if table not in SCHEMA:
+            raise InputError(key, value, "a key of one of the tables " + ", ".join(SCHEMA) + " or fidelity")
+        cls = SCHEMA[table]
+        fields_ = {f.name: f for f in dataclasses.fields(cls)}
+        if name not in fields_:
+            raise InputError(key, value, "one of " + ", ".join(f"{table}.{f}" for f in fields_))
+        old = self.params[table]
+        f = fields_[name]
+        unit = cls.UNITS.get(name, "")
+        if isinstance(value, (tuple, list)):
+            value = [v.item() if hasattr(v, "item") else v for v in value]
+        elif hasattr(value, "item") and not isinstance(value, (bool, str)):
+            value = value.item()  # a numpy scalar
+        entry = {"value": value, "source": source or f"replaced by RigSpec.replace (was {getattr(old, name)!r})"}
+        if not isinstance(value, (bool, str)):
+            entry["unit"] = unit
+        default = f.default if f.default is not dataclasses.MISSING else None
+        kwargs = {k: getattr(old, k) for k in fields_}
+        kwargs[name] = _convert(key, entry, unit, default)
+        params = {**self.params, table: _construct(table, cls, kwargs, {name: entry})}
+        return dataclasses.replace(self, params=params, sources={**self.sources, key: entry["source"]}, file_text=None)
+
+    def to_text(self) -> str:
+        """The spec as a rig file (values in SI with their units and sources) that
+        :func:`parse_rig_text` reads back to an equal spec."""
+        lines = ["# rig file written by virtual_lab.rig.rigfile.RigSpec.to_text (values in SI)",
+                 f"name = {_toml_string(self.name)}", f"description = {_toml_string(self.description)}"]
+        for table, cls in SCHEMA.items():
+            lines += ["", f"[{table}]"]
+            for f in dataclasses.fields(cls):
+                value = getattr(self.params[table], f.name)
+                if value is None:
+                    continue  # an optional parameter not given
+                source = _toml_string(self.sources.get(f"{table}.{f.name}", "unknown"))
+                if isinstance(value, bool):
+                    lines.append(f"{f.name} = {{ value = {'true' if value else 'false'}, source = {source} }}")
+                elif isinstance(value, str):
+                    lines.append(f"{f.name} = {{ value = {_toml_string(value)}, source = {source} }}")
+                else:
+                    shown = ("[" + ", ".join(map(_toml_number, value)) + "]" if isinstance(value, tuple)
+                             else _toml_number(value))
+                    unit = _toml_string(cls.UNITS.get(f.name, ""))
+                    lines.append(f"{f.name} = {{ value = {shown}, unit = {unit}, source = {source} }}")
+        lines += ["", "[fidelity]"] + [f"{k} = {_toml_string(v)}" for k, v in self.fidelity.items()]
+        return "\n".join(lines) + "\n"
 
 
-def _check_fidelity(component: str, value: str):
-    if component not in FIDELITY_CHOICES:
-        raise InputError(f"fidelity.{component}", value, "a component among " + ", ".join(FIDELITY_CHOICES))
-    if value not in FIDELITY_CHOICES[component]:
-        raise InputError(f"fidelity.{component}", value, "one of " + ", ".join(FIDELITY_CHOICES[component]))
+def _toml_string(text) -> str:
+    return json.dumps(str(text), ensure_ascii=False)  # JSON's string escapes are TOML's basic-string escapes
+
+
+def _toml_number(value) -> str:
+    return str(value) if isinstance(value, int) else repr(float(value))  # repr: the shortest exact form
 
 
 def _convert(path: str, entry: Any, si_unit: str, default: Any):
@@ -183,7 +237,7 @@ def _convert(path: str, entry: Any, si_unit: str, default: Any):
             out.append(v)
             continue
         try:
-            ureg = registry()
+            ureg = unit_registry()
             q = ureg.Quantity(float(v), unit or "dimensionless")
             out.append(float(q.to(si_unit or "dimensionless").magnitude))
         except Exception as exc:  # pint raises several error types
@@ -213,6 +267,13 @@ def _build(table_path: str, cls: type, table: Any):
     for name, f in fields_.items():
         if name not in kwargs and not (f.default is None):
             raise InputError(f"{table_path}.{name}", None, "a value (every parameter of the rig is given, with its source)")
+    return _construct(table_path, cls, kwargs, table)
+
+
+def _construct(table_path: str, cls: type, kwargs: dict, table: dict):
+    """``cls(**kwargs)``, its InputError named by the key path, with the value as ``table`` (the
+    file's entries) gives it and the allowed range in SI."""
+    units = getattr(cls, "UNITS", {})
     try:
         return cls(**kwargs)
     except InputError as exc:
@@ -244,7 +305,7 @@ def parse_rig_text(text: str, path: str = "<string>") -> RigSpec:
         raise InputError(path, "TOML", f"valid TOML ({exc})") from None
     params: dict[str, Any] = {}
     sources: dict[str, str] = {}
-    fidelity = {k: "full" for k in FIDELITY_CHOICES}
+    fidelity = {k: "full" for k in registry.COMPONENTS}
     meta = {"name": Path(path).stem, "description": ""}
     for name, val in _tables(doc):
         if name in META_KEYS:
@@ -255,7 +316,7 @@ def parse_rig_text(text: str, path: str = "<string>") -> RigSpec:
             if not isinstance(val, dict):
                 raise InputError("fidelity", val, "a table component = \"full\" | \"static\" | \"ideal\"")
             for comp, fv in val.items():
-                _check_fidelity(comp, fv)
+                registry.check_version(comp, fv)
                 fidelity[comp] = fv
         elif name in SCHEMA:
             params[name] = _build(name, SCHEMA[name], val)
@@ -267,6 +328,19 @@ def parse_rig_text(text: str, path: str = "<string>") -> RigSpec:
     if missing:
         raise InputError(missing[0], None, "a table (every component of the rig is described)")
     return RigSpec(meta["name"], meta["description"], params, fidelity, sources, text, str(path))
+
+
+def build_components(spec: RigSpec, tables=None) -> dict[str, Any]:
+    """The hardware of a rig spec, built in one loop from ``virtual_lab.hardware.registry``: table
+    -> component at the spec's version of it, for every table of ``tables`` (default: all of
+    :data:`SCHEMA`) that is a component (``balance.load`` is a ``balance``; ``rig`` and the
+    ``trace`` tables are settings, not components)."""
+    out = {}
+    for table in SCHEMA if tables is None else tables:
+        component = table.split(".")[0]
+        if component in registry.COMPONENTS:
+            out[table] = registry.build(component, spec.fidelity[component], spec.params[table])
+    return out
 
 
 def load_rig(path: str | Path) -> RigSpec:

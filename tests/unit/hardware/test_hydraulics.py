@@ -15,7 +15,6 @@ from virtual_lab.hardware.hydraulics import (
     HydraulicParams,
     IdealRamHydraulics,
     RamHydraulics,
-    SupplyParams,
     effective_bulk_modulus,
     hydraulic_resistance,
     laminar_resistance,
@@ -24,10 +23,14 @@ from virtual_lab.hardware.hydraulics import (
     ram_area,
     rise_time_constant,
     simulate,
-    simulate_stations,
     total_capacitance,
 )
-from virtual_lab.hardware.timer import CamTimer, IdealSolenoidValve, SolenoidValve, command_schedule
+from virtual_lab.hardware.timer import CamTimer, IdealSolenoidValve, SolenoidValve
+
+def command_schedule(timer, valve, t_end):
+    """The valve opening of a free-running timer up to t_end [s]: its edges through the valve."""
+    return valve.schedule(*timer.edges(t_end), t_end)
+
 
 K_SPECIMEN = 8.4e6  # [N/m] 6 x 12-in granular specimen at ~20 ksi resilient modulus
 K_DUMMY = 1.0e9  # [N/m] steel-pipe dummy cell
@@ -150,33 +153,12 @@ def test_same_inputs_give_bit_identical_outputs():
     np.testing.assert_array_equal(a.flow, b.flow)
 
 
-def test_four_stations_share_the_supply_line_drop():
-    s = command_schedule(CamTimer(), IdealSolenoidValve(), 0.4)
-    t = np.linspace(0.0, 0.4, 81)
-    supply = SupplyParams()
-    one = simulate_stations(t, [s], [K_SPECIMEN], supply=supply)
-    four = simulate_stations(t, [s] * 4, [K_SPECIMEN] * 4, supply=supply)
-    drop1 = supply.pump_pressure - one.header_pressure.min()
-    drop4 = supply.pump_pressure - four.header_pressure.min()
-    assert 3.0 * drop1 < drop4 < 4.0 * drop1 * 1.001
-    assert four.events == ()
-    # a regulator set near the pump pressure is starved while the four rams fill
-    hi = HydraulicParams(regulator_pressure=6.7e6)
-    starved = simulate_stations(t, [s] * 4, [K_SPECIMEN] * 4, hi, supply)
-    assert {e.kind for e in starved.events} == {"regulator_starved"}
-    # without a supply description, stations run on their regulators alone
-    free = simulate_stations(t, [s], [K_SPECIMEN])
-    assert free.header_pressure is None
-    np.testing.assert_allclose(free.stations[0].ram_force, simulate(t, s, K_SPECIMEN).ram_force, rtol=1e-12, atol=0)
-
-
 def test_bad_input_raises_naming_the_field():
     t = np.linspace(0.0, 0.1, 11)
     cases = [
         (lambda: HydraulicParams(air_fraction=0.6), "air_fraction"),
         (lambda: HydraulicParams(ram_area=-1.0), "ram_area"),
         (lambda: HydraulicParams(regulator_pressure=float("nan")), "regulator_pressure"),
-        (lambda: SupplyParams(line_resistance=0.0), "line_resistance"),
         (lambda: simulate(t, 1.5, K_SPECIMEN), "command"),
         (lambda: simulate(t, np.ones(5), K_SPECIMEN), "command"),
         (lambda: simulate(t, 1.0, -K_SPECIMEN), "load_stiffness"),
@@ -184,7 +166,6 @@ def test_bad_input_raises_naming_the_field():
         (lambda: simulate(t, 1.0, K_SPECIMEN, orifice="laminar"), "orifice"),
         (lambda: simulate(t, 1.0, K_SPECIMEN, method="RK45"), "method"),
         (lambda: RamHydraulics(fidelity="exact"), "fidelity"),
-        (lambda: simulate_stations(t, [1.0] * 5, [K_SPECIMEN] * 5), "commands"),
         (lambda: total_capacitance(HydraulicParams(), 0.0), "stiffness"),
     ]
     for make, name in cases:

@@ -19,10 +19,14 @@ from virtual_lab.hardware.timer import (
     TimerParams,
     ValveParams,
     ValveSchedule,
-    command_schedule,
     synchronous_speed,
     timer_params_for,
 )
+
+
+def command_schedule(timer, valve, t_end):
+    """The valve opening of a free-running timer up to t_end [s]: its edges through the valve."""
+    return valve.schedule(*timer.edges(t_end), t_end)
 
 
 def test_default_cycle_is_the_reports_0p2_on_1p8_off():

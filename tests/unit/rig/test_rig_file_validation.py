@@ -10,7 +10,8 @@ import pytest
 from rig_testing import IDEAL, PSI, tti_text
 
 from virtual_lab.errors import InputError
-from virtual_lab.rig.rigfile import FIDELITY_CHOICES, SCHEMA, load_rig, parse_rig_text
+from virtual_lab.hardware.registry import COMPONENTS
+from virtual_lab.rig.rigfile import SCHEMA, load_rig, parse_rig_text
 
 REGULATOR = ('regulator_pressure = { value = 500, unit = "psi", source = "assumed: regulator setting giving '
              '~1000 lb on a 2-in ram (Ch IV: adjustable regulator per station)" }')
@@ -45,7 +46,7 @@ def error_of(text: str) -> InputError:
 def test_the_shipped_rig_files_are_valid():
     spec = parse_rig_text(tti_text(), "tti-1966.toml")
     assert set(spec.params) == set(SCHEMA)
-    assert spec.fidelity == {k: "full" for k in FIDELITY_CHOICES}
+    assert spec.fidelity == {k: "full" for k in COMPONENTS}
     assert spec.params["hydraulics"].regulator_pressure == pytest.approx(500 * PSI, rel=1e-12)
     assert spec.params["cell"].piston_diameter == pytest.approx(0.0254, rel=1e-12)
     assert spec.text == tti_text()
@@ -83,13 +84,13 @@ CASES = [
      "hydraulics.regulator_pressure.unit", ["None", "convertible to 'Pa'"]),
     ("out of range (rig)",
      broken(RATE, 'internal_rate = { value = 50, unit = "Hz"'),
-     "rig.internal_rate", ["'50 Hz'", "100.0 <= internal_rate <= 1000000.0"]),
+     "rig.internal_rate", ["'50 Hz'", "[100.0, 1000000.0] Hz"]),
     ("out of range (Radau rtol)",
      broken(RTOL, 'hydraulic_rtol = { value = 0.1, unit = "", source = "assumed" }'),
-     "rig.hydraulic_rtol", ["'0.1'", "1e-13 <= hydraulic_rtol <= 0.01", "dimensionless"]),
+     "rig.hydraulic_rtol", ["'0.1'", "[1e-13, 0.01]", "dimensionless"]),
     ("zero Radau rtol",
      broken(RTOL, 'hydraulic_rtol = { value = 0.0, unit = "", source = "assumed" }'),
-     "rig.hydraulic_rtol", ["'0.0'", "1e-13 <= hydraulic_rtol <= 0.01"]),
+     "rig.hydraulic_rtol", ["'0.0'", "[1e-13, 0.01]"]),
     ("Radau rtol with a unit",
      broken(RTOL, 'hydraulic_rtol = { value = 1e-6, unit = "s", source = "assumed" }'),
      "rig.hydraulic_rtol.unit", ["'s'", "convertible to 'dimensionless'"]),

@@ -175,7 +175,7 @@ def test_galvanometers_full_on_the_ideal_rig_change_the_traces(ideal_spec, ideal
     rig0, ideal = ideal_cycle
     assert rig0.spec.fidelity["galvanometer"] == "ideal" == rig0.spec.fidelity["visicorder"]
     rig = make_rig(ideal_spec.with_fidelity(galvanometer="full"), seed=7)
-    assert rig.paper_fidelity == "ideal"
+    assert rig.measurement.paper.fidelity == "ideal"  # the paper unbounded, the galvanometers full
     dyn = rig.record_cycle(DEVIATOR)
     for k in TRUTH_FIELDS:
         assert getattr(dyn.truth, k).tobytes() == getattr(ideal.truth, k).tobytes()

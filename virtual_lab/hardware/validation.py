@@ -1,0 +1,103 @@
+"""Input checks shared by the hardware components and the rig: ranges, finite arrays, choices.
+
+Every check raises :class:`~virtual_lab.errors.InputError` naming the field, the value and what
+is allowed; nothing here returns NaN or inf.  A parameter dataclass declares its limits in a
+class-level ``RANGES`` (field -> (lo, hi), ``None`` for unbounded) and its units in ``UNITS``;
+:func:`check_ranges` checks every listed field (tuples element by element, a field whose default
+is ``None`` may be ``None``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import fields
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["check_range", "check_ranges", "check_finite", "check_choice", "check_bool", "finite_result",
+           "scalar_or_array", "as_generator"]
+
+
+def _allowed(lo, hi, unit: str) -> str:
+    low = "-inf" if lo is None else lo
+    high = "inf" if hi is None else hi
+    return f"[{low}, {high}] {unit}".rstrip()
+
+
+def check_range(field: str, value, lo=None, hi=None, unit: str = ""):
+    """``value`` if it is a real number (not a bool) in [lo, hi] (``None``: unbounded);
+    InputError(field, value, "[lo, hi] unit") otherwise."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(field, value, f"a real number in {_allowed(lo, hi, unit)}")
+    v = float(value)
+    if not math.isfinite(v) or (lo is not None and v < lo) or (hi is not None and v > hi):
+        raise InputError(field, value, _allowed(lo, hi, unit))
+    return value
+
+
+def check_ranges(params, prefix: str = "") -> None:
+    """Check the fields of a parameter dataclass listed in its ``RANGES`` (see the module
+    docstring); the field is named ``prefix + name`` (``name[i]`` for a tuple element)."""
+    cls = type(params)
+    units = getattr(cls, "UNITS", {})
+    optional = {f.name for f in fields(params) if f.default is None}
+    for name, (lo, hi) in cls.RANGES.items():
+        value = getattr(params, name)
+        if value is None and name in optional:
+            continue
+        items = list(enumerate(value)) if isinstance(value, tuple) else [(None, value)]
+        for i, v in items:
+            label = prefix + (name if i is None else f"{name}[{i}]")
+            check_range(label, v, lo, hi, units.get(name, ""))
+
+
+def check_finite(field: str, x, *, positive: bool = False) -> np.ndarray:
+    """``x`` as a float array; InputError naming ``field`` if it is not finite (or not > 0)."""
+    try:
+        arr = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(field, x, "a real number or array of real numbers") from None
+    if not np.all(np.isfinite(arr)):
+        raise InputError(field, x, "finite values (no NaN or inf)")
+    if positive and not np.all(arr > 0.0):
+        raise InputError(field, x, "values > 0")
+    return arr
+
+
+def finite_result(field: str, value, x: np.ndarray) -> np.ndarray:
+    """``x`` if every element is finite; InputError naming the input ``field`` that made an
+    overflowing result otherwise."""
+    if not np.all(np.isfinite(x)):
+        raise InputError(field, value, "values small enough for a finite result")
+    return x
+
+
+def check_choice(field: str, value, choices) -> None:
+    """InputError unless ``value`` is one of ``choices`` (a bool never is)."""
+    try:
+        ok = not isinstance(value, bool) and value in choices
+    except TypeError:  # an unhashable value tested against a dict
+        ok = False
+    if not ok:
+        raise InputError(field, value, f"one of {tuple(choices)}")
+
+
+def check_bool(field: str, value) -> None:
+    if not isinstance(value, (bool, np.bool_)):
+        raise InputError(field, value, "True or False")
+
+
+def scalar_or_array(x: np.ndarray):
+    """A 0-d array as a numpy scalar, any other array unchanged."""
+    return x[()] if x.ndim == 0 else x
+
+
+def as_generator(rng, *, needed_for: str = "a random draw") -> np.random.Generator:
+    """A ``numpy.random.Generator`` from a Generator or an integer seed >= 0; InputError otherwise."""
+    if isinstance(rng, np.random.Generator):
+        return rng
+    if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool) and rng >= 0:
+        return np.random.default_rng(int(rng))
+    raise InputError("rng", rng, f"a numpy.random.Generator or a seed >= 0 (needed for {needed_for})")

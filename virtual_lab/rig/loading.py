@@ -1,0 +1,181 @@
+"""The loading chain of one cycle: timer → solenoid valve → hydraulics → triaxial cell → specimen.
+
+::
+
+    timer cam (pulse edges, switch jitter) → valve opening s(t) (or a servo's haversine demand)
+    → ram force F_ram(t), coupled to the load path (specimen loading branch + cell + load cell),
+      plus the seating load held through the ram
+    → cell: F_dev = F_ram + W − p A_p + friction(v) → specimen: σ1 = σ3 + F_dev/A → ε1(t), ε3(t)
+    → head movement = specimen shortening + cell compliance (static + bedding lag)
+
+:meth:`LoadingChain.run` returns a :class:`~virtual_lab.rig.history.LoadHistory`; the specimen
+(:class:`~virtual_lab.rig.cell_specimen.CellSpecimen`) is left in its state after the cycle.
+The specimen is solved at ``specimen_points`` deviator levels along the loading and unloading
+branches (one compiled stress path each) and its strain interpolated along the pulse by a
+monotone cubic (PCHIP) in the force; the hydraulics see the specimen's loading branch as a
+spline of force against ram displacement (``hardware.hydraulics.LoadPath``), solved on a
+snapshot of the specimen.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError
+from ..hardware.hydraulics import IdealRamHydraulics, LoadPath, RamHydraulics
+from ..hardware.timer import CamTimer, SolenoidValve
+from ..hardware.triaxial_cell import TriaxialCell
+from ._pchip import pchip
+from .cell_specimen import CellSpecimen, specimen_failure
+from .history import LoadHistory
+
+PULSE_START = 0.1  # [s] the cam closes 0.1 s into the recorded window (rest level before the pulse)
+SHAPES = ("square", "haversine")
+
+
+class LoadingChain:
+    """Timer, valve, hydraulics and cell around a specimen.
+
+    timer, valve, hydraulics, cell : the components (``virtual_lab.hardware.registry`` versions)
+    load_cell_stiffness : axial stiffness of the load cell in the load path [N]
+    rig : the ``[rig]`` settings (internal rate, specimen points, hydraulic solver and rtol)
+    """
+
+    def __init__(self, timer: CamTimer, valve: SolenoidValve, hydraulics: RamHydraulics, cell: TriaxialCell,
+                 load_cell_stiffness: float, rig):
+        self.timer, self.valve, self.cell = timer, valve, cell
+        self.hydraulics = hydraulics.with_solver(rig.hydraulic_solver, rig.hydraulic_rtol)
+        self.servo = IdealRamHydraulics(hydraulics.params)  # the servo valve of a haversine pulse
+        self.load_cell_stiffness = float(load_cell_stiffness)
+        self.rate = float(rig.internal_rate)
+        self.specimen_points = int(rig.specimen_points)
+
+    # ------------------------------------------------------------------ settings of a cycle
+    def rest_deviator(self, sigma3: float, contact_force: float | None = None) -> float:
+        """Deviator force on the specimen at rest [N]: piston weight − uplift (clamped at zero when
+        the uplift would lift the piston) plus the seating load held through the ram, if any."""
+        rest = max(self.cell.force_on_specimen(0.0, sigma3, 0.0).item(), 0.0)
+        return rest if contact_force is None else rest + contact_force
+
+    def regulator_for(self, deviator: float, sigma3: float, area0: float) -> float:
+        """Regulator pressure [Pa] that adds the cyclic deviator stress ``deviator`` [Pa] to the rest
+        deviator: the ram adds ``deviator`` and, where the uplift exceeds the weight, first makes
+        up the difference."""
+        W = self.cell.force_on_specimen(0.0, sigma3, 0.0).item()  # weight − uplift
+        F_ram = deviator * area0 + max(-W, 0.0)
+        return max(F_ram, 0.0) / self.hydraulics.params.ram_area
+
+    def _load_path(self, specimen: CellSpecimen, rest: float, F_max: float, n: int):
+        """Loading branch of the specimen + cell compliance + load cell, solved on a snapshot of
+        the specimen (restored afterwards): ram displacement x [m] against ram force [N]."""
+        snap = specimen.snapshot()
+        F_dev = np.linspace(rest, F_max, n)
+        e1_rest = specimen.strain()[0]
+        strains, k = specimen.solve_levels(F_dev[1:])
+        specimen.restore(snap)
+        e1 = np.r_[e1_rest, strains[:, 0]]
+        F_dev = F_dev[:k + 1]
+        u_s = (e1 - e1[0]) * specimen.height0
+        u_c = np.asarray(self.cell.static_deflection(F_dev)) - float(np.asarray(self.cell.static_deflection(F_dev[0])))
+        x = u_s + u_c + (F_dev - F_dev[0]) / self.load_cell_stiffness
+        return x, F_dev - F_dev[0]
+
+    # ------------------------------------------------------------------ one cycle
+    def run(self, specimen: CellSpecimen, repetition: int, deviator: float, *, rest: float, contact_force: float,
+            on_time: float, period: float, shape: str = "square", rng=None) -> LoadHistory:
+        """One cycle of cyclic deviator stress ``deviator`` [Pa] above the rest deviator ``rest``
+        [N] (with the seating load ``contact_force`` [N] held through the ram), the pulse
+        ``on_time`` [s] in a window of ``period`` [s]; ``shape`` "square" (cam and valve) or
+        "haversine" (a servo-controlled ram, AASHTO T 307); ``rng``: the timer's stream."""
+        if shape not in SHAPES:
+            raise InputError("shape", shape, "square or haversine")
+        rate = self.rate
+        n_t = int(round(period * rate))
+        t = np.arange(n_t) / rate
+        area0 = specimen.area0
+        on, off = self.timer.pulse(PULSE_START, on_time, rng)
+        if shape == "haversine":
+            # servo valve: the opening follows the haversine force demand exactly
+            ph = np.clip((t - on) / on_time, 0.0, 1.0)
+            opening = np.where((t >= on) & (t <= off), 0.5 * (1 - np.cos(2 * np.pi * ph)), 0.0)
+            ram = self.servo
+        else:
+            opening = self.valve.schedule([on], [off], float(t[-1]) + 1.0 / rate)
+            ram = self.hydraulics
+        regulator = self.regulator_for(deviator, specimen.sigma3, area0)
+        load_path = None
+        if ram.fidelity != "ideal":
+            # the hydraulics are coupled to the load path (specimen loading branch + cell + load cell)
+            F_cap = regulator * ram.params.ram_area * 1.05 + rest + 1.0
+            levels = max(8, self.specimen_points // 4)
+            x_tab, F_tab = self._load_path(specimen, rest, F_cap, levels)
+            if x_tab.size < 2 or x_tab[-1] <= 0:
+                # the specimen cannot carry even the first load level above rest
+                F_fail = rest + (F_cap - rest) / levels
+                ev = specimen_failure(F_fail, on, repetition, specimen.sigma3, area0)
+                return LoadHistory.failure(repetition, rate, F_fail / area0, [ev], specimen.strain(), specimen.area(),
+                                           on, off, period)
+            load_path = LoadPath(x_tab, F_tab)
+        drive = ram.drive(t, opening, load_path, regulator)
+        events = list(drive.events)
+        # the seating (contact) load is applied through the ram, so the load cell sees it
+        F_ram = np.maximum(drive.ram_force, 0.0) + contact_force
+        x_ram = drive.displacement
+        v = np.gradient(x_ram, t)
+        F_dev = np.maximum(self.cell.force_on_specimen(F_ram, specimen.sigma3, v), 0.0)
+        # the specimen along the pulse: solves at deviator levels on the loading and unloading branches
+        i_pk = int(np.argmax(F_dev))
+        F_pk = float(F_dev[i_pk])
+        npts = max(4, self.specimen_points // 2)
+        lev_up = np.linspace(F_dev[0], F_pk, npts + 1)
+        lev_dn = np.linspace(F_pk, F_dev[-1], npts + 1)[1:]
+        e0 = np.array([specimen.strain()])
+        up, k = specimen.solve_levels(lev_up[1:])
+        if k < lev_up.size - 1:
+            F = float(lev_up[1 + k])
+            tf = float(t[min(np.searchsorted(np.maximum.accumulate(F_dev[: i_pk + 1]), F), i_pk)]) if i_pk > 0 else on
+            events.append(specimen_failure(F, tf, repetition, specimen.sigma3, area0))
+            return LoadHistory.failure(repetition, rate, F / area0, events, specimen.strain(), specimen.area(),
+                                       on, off, period)
+        dn, k = specimen.solve_levels(lev_dn)
+        if k < lev_dn.size:  # unloading never fails an array; report if it does
+            events.append(specimen_failure(float(lev_dn[k]), float(t[-1]), repetition, specimen.sigma3, area0))
+            return LoadHistory.failure(repetition, rate, F_pk / area0, events, specimen.strain(), specimen.area(),
+                                       on, off, period)
+        eps1, eps3 = _strains_along(F_dev, i_pk, F_pk, lev_up, lev_dn, np.vstack([e0, up]), dn)
+        # the empirical permanent strain of this cycle appears while the load is on
+        d_perm = specimen.permanent_after(1) - specimen.eps_perm
+        if d_perm:
+            eps1 = eps1 + d_perm * np.clip((t - on) / on_time, 0.0, 1.0)
+        specimen.count_cycles(1)
+        area = specimen.area()
+        s1 = specimen.sigma3 + F_dev / area
+        u_s = (eps1 - eps1[0]) * specimen.height0
+        u_c = np.asarray(self.cell.compliance_history(t, F_dev), float)
+        u_c = u_c - u_c[0]
+        return LoadHistory(repetition, rate, t, F_ram, x_ram, v, F_dev, u_c, u_s + u_c, eps1, eps3, s1,
+                           np.full(n_t, specimen.sigma3), on, off, period, F_pk / area0, specimen.strain(), area,
+                           tuple(events))
+
+
+def _strains_along(F_dev, i_pk, F_pk, lev_up, lev_dn, e_up, dn):
+    """ε1, ε3 at every sample: PCHIP in the force through the solved levels, the loading branch
+    up to the peak (in the running maximum of the force), the unloading branch after it (in the
+    running minimum)."""
+    n_t = F_dev.size
+    e_dn = np.vstack([e_up[-1:], dn])
+    eps1 = np.empty(n_t)
+    eps3 = np.empty(n_t)
+    for sl, lev, ee in ((slice(0, i_pk + 1), lev_up, e_up), (slice(i_pk, n_t), np.r_[F_pk, lev_dn], e_dn)):
+        Fp = F_dev[sl]
+        if sl.start == 0:
+            Fq = np.maximum.accumulate(Fp)  # the loading branch is monotone by construction
+            lv, e = lev, ee
+        else:
+            Fq = np.minimum.accumulate(Fp)
+            lv, e = lev[::-1], ee[::-1]
+        lv, idx = np.unique(lv, return_index=True)
+        e = e[idx]
+        for j, out in ((0, eps1), (1, eps3)):
+            out[sl] = pchip(lv, e[:, j], np.clip(Fq, lv[0], lv[-1])) if lv.size > 1 else e[0, j]
+    return eps1, eps3
