@@ -148,11 +148,16 @@ class MeasurementChain:
                  for i, c in enumerate(CHANNELS) if np.any(read[i + 1].off_paper)]
         cycle = CycleRecord(rep, rt, traces, np.asarray(paper.timing_lines, float), flags,
                             label=label if label is not None else f"repetition {rep}")
-        idx = np.clip(np.round(rt * history.rate).astype(int), 0, t.size - 1)
+        idx = self.sample_index(history, rt)
         truth = TruthCycle(history.deviator_force[idx], history.sigma1[idx], history.sigma3[idx], history.eps1[idx],
                            history.eps3[idx], history.head_movement[idx])
         reading = self.reading(history.strain_after, rep, stream(seed, rep, "burette"), "after the cycle")
         return Measurement(cycle, truth, reading, tuple(events))
+
+    @staticmethod
+    def sample_index(history: LoadHistory, times) -> np.ndarray:
+        """Index of the internal sample at each of the times [s] (the truth at the readings)."""
+        return np.clip(np.round(np.asarray(times, float) * history.rate).astype(int), 0, history.t.size - 1)
 
     def reading(self, strain, repetition: int, rng, label: str = "") -> Reading:
         """Burette water and air and the dial height at the strain (ε1, ε3) [-]: the water the

@@ -141,32 +141,45 @@ class RigSpec:
         ``"balance.load.drift_rms"``) or ``fidelity.<component>``; ``value`` in SI (the unit of
         the parameter's ``UNITS``), validated as the rig file is (InputError naming ``key``);
         ``source``: where the value comes from (default: that it was replaced, and the old value)."""
-        if not isinstance(key, str) or "." not in key:
-            raise InputError("key", key, "a dotted name table.field, e.g. rig.internal_rate")
-        table, name = key.rsplit(".", 1)
-        if table == "fidelity":
-            return self.with_fidelity(**{name: value})
-        if table not in SCHEMA:
-            raise InputError(key, value, "a key of one of the tables " + ", ".join(SCHEMA) + " or fidelity")
-        cls = SCHEMA[table]
-        fields_ = {f.name: f for f in dataclasses.fields(cls)}
-        if name not in fields_:
-            raise InputError(key, value, "one of " + ", ".join(f"{table}.{f}" for f in fields_))
-        old = self.params[table]
-        f = fields_[name]
-        unit = cls.UNITS.get(name, "")
-        if isinstance(value, (tuple, list)):
-            value = [v.item() if hasattr(v, "item") else v for v in value]
-        elif hasattr(value, "item") and not isinstance(value, (bool, str)):
-            value = value.item()  # a numpy scalar
-        entry = {"value": value, "source": source or f"replaced by RigSpec.replace (was {getattr(old, name)!r})"}
-        if not isinstance(value, (bool, str)):
-            entry["unit"] = unit
-        default = f.default if f.default is not dataclasses.MISSING else None
-        kwargs = {k: getattr(old, k) for k in fields_}
-        kwargs[name] = _convert(key, entry, unit, default)
-        params = {**self.params, table: _construct(table, cls, kwargs, {name: entry})}
-        return dataclasses.replace(self, params=params, sources={**self.sources, key: entry["source"]}, file_text=None)
+        return self.replace_values({key: value}, source)
+
+    def replace_values(self, changes: dict, source: str | None = None) -> "RigSpec":
+        """A copy with several values changed at once (``{key: value}`` as :meth:`replace`
+        takes them; each table is validated once, with all its changes)."""
+        params, sources, fidelity = dict(self.params), dict(self.sources), {}
+        tables: dict[str, dict] = {}
+        for key, value in changes.items():
+            if not isinstance(key, str) or "." not in key:
+                raise InputError("key", key, "a dotted name table.field, e.g. rig.internal_rate")
+            table, name = key.rsplit(".", 1)
+            if table == "fidelity":
+                fidelity[name] = value
+                continue
+            if table not in SCHEMA:
+                raise InputError(key, value, "a key of one of the tables " + ", ".join(SCHEMA) + " or fidelity")
+            fields_ = {f.name: f for f in dataclasses.fields(SCHEMA[table])}
+            if name not in fields_:
+                raise InputError(key, value, "one of " + ", ".join(f"{table}.{f}" for f in fields_))
+            unit = SCHEMA[table].UNITS.get(name, "")
+            if isinstance(value, (tuple, list)):
+                value = [v.item() if hasattr(v, "item") else v for v in value]
+            elif hasattr(value, "item") and not isinstance(value, (bool, str)):
+                value = value.item()  # a numpy scalar
+            entry = {"value": value,
+                     "source": source or f"replaced by RigSpec.replace (was {getattr(self.params[table], name)!r})"}
+            if not isinstance(value, (bool, str)):
+                entry["unit"] = unit
+            f = fields_[name]
+            default = f.default if f.default is not dataclasses.MISSING else None
+            tables.setdefault(table, {})[name] = (_convert(key, entry, unit, default), entry)
+            sources[key] = entry["source"]
+        for table, new in tables.items():
+            old = params[table]
+            kwargs = {f.name: getattr(old, f.name) for f in dataclasses.fields(old)}
+            kwargs.update({name: v for name, (v, _) in new.items()})
+            params[table] = _construct(table, SCHEMA[table], kwargs, {name: e for name, (_, e) in new.items()})
+        out = dataclasses.replace(self, params=params, sources=sources, file_text=None)
+        return out.with_fidelity(**fidelity) if fidelity else out
 
     def to_text(self) -> str:
         """The spec as a rig file (values in SI with their units and sources) that
@@ -235,6 +248,9 @@ def _convert(path: str, entry: Any, si_unit: str, default: Any):
             raise InputError(f"{path}.value", v, "a finite number")
         if si_unit in ("", "1") and unit == "":
             out.append(v)
+            continue
+        if unit == si_unit:  # already SI (pint's identity conversion is exact: skip it)
+            out.append(float(v))
             continue
         try:
             ureg = unit_registry()

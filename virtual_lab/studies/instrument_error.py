@@ -11,30 +11,23 @@ of the rig: the ``tti-1966.toml`` values, the static cell calibration, the nomin
 
 What each sample computes (speed)
 ---------------------------------
-A recorded cycle of the rig costs 0.05–0.4 s, mostly the hydraulics and the specimen solves.
+A recorded cycle of the rig costs 0.01–0.4 s, mostly the hydraulics and the specimen solves.
 None of the error sources here changes the force the ram puts on the load path, so the loading
-chain is simulated **once**: one ``Rig.record_cycle`` of the scene whose load cell, deflection
-transducer, cell and valve are wrapped so that the arrays they receive are captured at the
-internal rate (time, ram force, ram velocity, deviator force, cell deflection, head movement).
-Each sample then re-runs only the instrument chain with its own parameters — bridges
-(``hardware.load_cell``, ``hardware.deflection``), balance units (``hardware.bridge_balance``:
-regulation, drift, balance, shunt step), galvanometers and paper (``hardware.galvanometer``,
-``hardware.visicorder``), the reader (``hardware.reader``) and the burette
-(``hardware.burette``) — exactly as ``Rig.record_cycle`` does, builds the cycle with the
-records API and reduces it (~5 ms a sample; a batch is one record of one cycle per sample,
-reduced by one ``reduce_record``).  At the nominal parameters and the same random streams the
-sample is the rig's own recorded cycle, bit for bit (a test checks it).  Two exact shortcuts
-(:class:`Bridges`): the load cell's ratio at any lead resistance from two module evaluations
-(1/(e/V) is linear in R_L), the ±ε deflection bridge's linearity.  The excitation drift is
-the rig's own: drawn on the fixed 0.01-s grid of ``hardware.bridge_balance.DRIFT_GRID_STEP``
-from each balance unit's stream and interpolated (``Rig.excitation``).
+chain runs **once**: ``Rig.load_cycle`` of the scene gives its ``LoadHistory`` (the seam of the
+rig, ``virtual_lab.rig.history``: time, ram force and velocity, deviator force, cell deflection,
+head movement, strains at the internal rate).  Each sample then runs the rig's own measurement
+chain (``virtual_lab.rig.measurement.MeasurementChain``, built from the rig file with the sample's
+values by ``RigSpec.replace``: bridges, balance units with regulation, drift, balance and shunt
+step, galvanometers and paper, the reader, the burette) on that history, and the batch is
+reduced by one ``reduce_record`` (a record of one cycle per sample).  At the nominal parameters
+and the same seed the sample is the rig's own recorded cycle, bit for bit (a test checks it).
 
 Approximation (documented, second order): parameters of the cell that change the force on the
 specimen — piston friction and the piston area the cell pressure pushes on (uplift) — change
 the deviator force by ΔF (computed exactly from the captured ram force and velocity); the
 specimen's strain is moved by ΔF/(A0 M) with M the specimen's true resilient modulus (its
 secant compliance instead of re-solving the contact lattice), and the cell deflection by the
-static law at the new force plus the nominal bedding lag.  The reduced force error ΔF/F is
+static law at the new force plus the bedding lag of the captured force (:func:`sample_history`).  The reduced force error ΔF/F is
 exact; what is approximate is only the specimen's own response to a force change of ~0.1 %,
 which moves the *true* modulus by a second-order amount.  Compliance parameters (frame,
 bedding) enter linearly in the head movement and are exact.
@@ -85,7 +78,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.signal import lfilter
 
 from ..errors import InputError
 from .executors import run_tasks
@@ -102,9 +94,8 @@ RIG_FILE = ROOT / "rigs" / "tti-1966.toml"
 SCENE = {"sigma3 [Pa]": 10 * PSI, "deviator [Pa]": 30 * PSI, "shakedown cycles": 5, "base seed": 0,
          "specimen": {"array": "fcc", "formulation": "consistent", "E [Pa]": 10e6 * PSI, "nu": 0.2, "f": 0.5,
                       "r [m]": 0.1 * INCH}}
-#: random streams of a sample, as Rig.record_cycle numbers them (rig.rig.STREAMS)
-STREAM_READER, STREAM_BURETTE = 2, 3
-STREAM_EXCITATION = {"load": 4, "deflection": 5}
+#: the versions a switch of the kind "fidelity.<component>" selects: switch value -> version
+SWITCH_VERSIONS = {"bridge_nonlinearity": {0.0: "linear", 1.0: "full"}}
 
 
 @dataclass(frozen=True)
@@ -210,51 +201,14 @@ def select_parameters(names=None) -> tuple[Parameter, ...]:
 
 
 # =========================================================================== the base response
-class _Spy:
-    """Forwards every attribute of a hardware object and keeps the arguments and results of its
-    method calls (the rig itself is unchanged: only the instance attributes of our own rig)."""
-
-    def __init__(self, obj, log: dict, name: str):
-        self._obj, self._log, self._name = obj, log, name
-
-    def __getattr__(self, key):
-        attr = getattr(self._obj, key)
-        if not callable(attr):
-            return attr
-
-        def call(*args, **kw):
-            out = attr(*args, **kw)
-            self._log.setdefault((self._name, key), []).append((args, kw, out))
-            return out
-
-        return call
-
-
 @dataclass
 class Base:
-    """The specimen response of the scene, captured once (arrays at the internal rate)."""
+    """The specimen response of the scene, captured once: the loading chain's history of the
+    recorded cycle, and what the nominal rig made of it."""
 
-    spec_text: str
+    spec: Any               # rig.rigfile.RigSpec of the nominal rig
     seed: int
-    repetition: int
-    t: np.ndarray           # [s]
-    ram_force: np.ndarray   # [N] what the load cell sees
-    ram_velocity: np.ndarray  # [m/s] ram velocity (friction)
-    force_raw: np.ndarray   # [N] F_ram + W − σ3 A_p + F_f before the clip at 0
-    deviator_force: np.ndarray  # [N] on the specimen
-    cell_deflection: np.ndarray  # [m] u_c from the rig (static + bedding, integrated)
-    head: np.ndarray        # [m] head movement (what the deflection transducer sees)
-    eps1: np.ndarray        # [-] true axial strain from the hydrostatic state
-    on: float               # [s] cam closure
-    off: float              # [s] cam opening
-    period: float           # [s]
-    area: float             # [m^2] section used for the true stress
-    sigma3: float
-    contact: float          # [Pa]
-    strain_after: tuple     # ε1, ε3 after the cycle
-    height0: float
-    area0: float
-    volume0: float
+    history: Any            # rig.history.LoadHistory of the recorded cycle
     channels: dict          # the data sheet (records.Channel) of the nominal rig
     metadata: dict          # Start.metadata of the operator's sheet
     specimen: Any           # records.Specimen
@@ -264,14 +218,16 @@ class Base:
     true_modulus: float = math.nan
     bedding_unit: np.ndarray | None = None   # bedding lag per unit C_b at the nominal τ_b [m per m/N]
 
-    ARRAYS = ("t", "ram_force", "ram_velocity", "force_raw", "deviator_force", "cell_deflection", "head", "eps1",
-              "bedding_unit")
+    @property
+    def repetition(self) -> int:
+        return self.history.repetition
 
     def decimated(self, k: int) -> "Base":
-        """Every k-th internal sample (the instrument chain at rate/k; k = 1: this base)."""
+        """The history at every k-th internal sample (the instrument chain at rate/k; k = 1: this base)."""
         if k == 1:
             return self
-        return dataclasses.replace(self, **{a: np.ascontiguousarray(getattr(self, a)[::k]) for a in self.ARRAYS})
+        return dataclasses.replace(self, history=self.history.decimated(k),
+                                   bedding_unit=np.ascontiguousarray(self.bedding_unit[::k]))
 
 
 def operator_metadata(spec, sigma3) -> dict:
@@ -290,70 +246,44 @@ def operator_metadata(spec, sigma3) -> dict:
 
 
 def capture_base(spec_text: str | None = None, seed: int | None = None) -> Base:
-    """Run the scene's recorded cycle once on the full rig and capture the loading chain."""
+    """Run the scene on the full rig up to its recorded cycle; keep that cycle's load history."""
     from ..rig.rig import Rig
     from ..rig.rigfile import parse_rig_text
-    from ..specimen.contact import Material
-    from ..specimen.models import make_model
+    from ..specimen.factory import make_specimen
 
     text = spec_text if spec_text is not None else RIG_FILE.read_text(encoding="utf-8")
     spec = parse_rig_text(text, str(RIG_FILE))
     sp = SCENE["specimen"]
-    model = make_model(sp["array"], sp["formulation"], Material(sp["E [Pa]"], sp["nu"], sp["f"], sp["r [m]"]))
+    model = make_specimen(array=sp["array"], formulation=sp["formulation"], modulus=sp["E [Pa]"], poisson=sp["nu"],
+                          friction=sp["f"], radius=sp["r [m]"])
     seed = SCENE["base seed"] if seed is None else int(seed)
     rig = Rig(spec, model, SCENE["sigma3 [Pa]"], seed=seed)
     if rig.advance(SCENE["deviator [Pa]"], SCENE["shakedown cycles"]) != SCENE["shakedown cycles"]:
         raise InputError("scene", "shakedown", "a specimen that carries the scene's deviator")
-    log: dict = {}
-    for name in ("cell", "load_cell", "deflection", "valve"):
-        setattr(rig, name, _Spy(getattr(rig, name), log, name))
-    res = rig.record_cycle(SCENE["deviator [Pa]"])
-    if res.failed:
+    history = rig.load_cycle(SCENE["deviator [Pa]"])
+    if history.failed:
         raise InputError("scene", "failed", "a specimen that carries the scene's deviator")
-    needed = [("load_cell", "ratio"), ("deflection", "ratio"), ("valve", "schedule"), ("cell", "force_on_specimen"),
-              ("cell", "compliance_history")]
-    missing = [k for k in needed if k not in log]
-    if missing:  # the capture follows Rig.record_cycle's calls to its hardware
-        raise RuntimeError(f"Rig.record_cycle no longer calls {missing}: update instrument_error.capture_base")
-    F_ram = np.asarray(log[("load_cell", "ratio")][-1][0][0], float)
-    head = np.asarray(log[("deflection", "ratio")][-1][0][0], float)
-    (on,), (off,) = log[("valve", "schedule")][-1][0][:2]
-    fos = [c for c in log[("cell", "force_on_specimen")] if np.ndim(c[0][0]) > 0][-1]
-    v = np.asarray(fos[0][2], float)
-    raw = np.asarray(fos[2], float)
-    ch_args, _, u_c = log[("cell", "compliance_history")][-1]
-    t, F_dev = (np.asarray(a, float) for a in ch_args)
-    u_c = np.asarray(u_c, float)
-    cellp = spec.params["cell"]
-    u_s = head - (u_c - u_c[0])
-    e1_after, e3_after = res.strain
-    # true strain from the hydrostatic state at the internal rate: the truth's level plus u_s/H0
-    eps1_0 = float(res.truth.eps1[0])
-    eps1 = eps1_0 + u_s / rig.height0
-    base = Base(text, seed, res.repetition, t, F_ram, v, raw, F_dev, u_c, head, eps1, float(on), float(off),
-                float(rig.period), float(rig.area()), float(rig.sigma3), float(rig.contact), (e1_after, e3_after),
-                float(rig.height0), float(rig.area0), float(rig.volume0), dict(rig.channels),
-                operator_metadata(spec, rig.sigma3), rig.specimen_block(), res.cycle, res.reading, res.truth)
-    q = F_dev / base.area
-    base.true_modulus = true_values(t, q, eps1, base.on, base.off)["resilient modulus [Pa]"]
-    base.bedding_unit = bedding_lag(t, F_dev, cellp.bedding_time)
+    own = rig.measurement.measure(history, seed)  # the rig's own recorded cycle
+    base = Base(spec, seed, history, dict(rig.channels), operator_metadata(spec, rig.sigma3), rig.specimen_block(),
+                own.cycle, own.reading, own.truth)
+    q = history.deviator_force / history.area
+    base.true_modulus = true_values(history.t, q, history.eps1, history.pulse_on, history.pulse_off)[
+        "resilient modulus [Pa]"]
+    base.bedding_unit = bedding_lag(history.t, history.deviator_force, spec.params["cell"].bedding_time)
     return base
 
 
 def bedding_lag(t, force, tau):
-    """δ_b − C_b F of the Kelvin–Voigt bedding per unit C_b [m per (m/N)], exactly as
-    ``TriaxialCell.compliance_history`` integrates it (force linear between samples)."""
-    h = float(t[1] - t[0])
-    decay = math.exp(-h / tau)
-    r = np.diff(force) / h
-    x = np.empty_like(force)
-    x[0] = force[0]
-    x[1:] = (force[1:] - r * tau) - (force[:-1] - r * tau) * decay
-    db, _ = lfilter([1.0], [1.0, -decay], x[1:], zi=[decay * force[0]])
-    out = np.empty_like(force)
-    out[0] = force[0]
-    out[1:] = db
-    return out - force
+    """δ_b − C_b F of the cell's Kelvin–Voigt bedding per unit C_b [m per (m/N)] for the force
+    history [N] at the times t [s], with retardation time ``tau`` [s]: the bedding part of
+    ``TriaxialCell.compliance_history``, taken from the hardware module (a cell whose compliance
+    is all bedding, C_f = C_b = 1e-6 m/N, no seating)."""
+    from ..hardware.triaxial_cell import TriaxialCell, TriaxialCellParams
+
+    unit = 1e-6
+    cell = TriaxialCell(TriaxialCellParams(frame_compliance=unit, bedding_compliance=unit, bedding_time=tau,
+                                           seating_deflection=0.0))
+    return (np.asarray(cell.compliance_history(t, force), float) - unit * np.asarray(force, float)) / unit
 
 
 def true_values(t, q, eps, on, off, settle=0.05) -> dict:
@@ -394,171 +324,89 @@ def secant_ratio(q, e, q_rest):
     return (0.5 * peak / e50) / (peak / e[-1]) if e50 > 0 and e[-1] > 0 else math.nan
 
 
-# =========================================================================== one sample's chain
-class Bridges:
-    """Bridge ratios of the captured measurands, evaluated by the hardware modules once per task.
-
-    The load cell's exact full-bridge ratio is e/V = N/(D + 2ρS) (bridge Eq. 5: N, D, S functions
-    of the arm strains only, ρ = R_L/R), so 1/(e/V) is linear in the lead resistance: two
-    evaluations of ``LoadCell.ratio`` (nominal R_L and R_L + 0.5 Ω) give the ratio at any R_L to
-    rounding (the nominal one is the module's own array).  The deflection transducer's ±ε bridge
-    is exactly linear in the head movement."""
-
-    def __init__(self, base: Base, nominal_params: dict):
-        from ..hardware.deflection import DeflectionTransducer
-        from ..hardware.load_cell import LoadCell
-
-        p = nominal_params["load_cell"]
-        self.r_a = p.lead_resistance
-        self.r_b = p.lead_resistance + 0.5
-        ra = np.asarray(LoadCell(p).ratio(base.ram_force), float)
-        rb = np.asarray(LoadCell(dataclasses.replace(p, lead_resistance=self.r_b)).ratio(base.ram_force), float)
-        self.nonzero = ra != 0.0
-        self.inv_a = np.where(self.nonzero, 1.0 / np.where(self.nonzero, ra, 1.0), 0.0)
-        inv_b = np.where(self.nonzero, 1.0 / np.where(self.nonzero, rb, 1.0), 0.0)
-        self.slope = (inv_b - self.inv_a) / (self.r_b - self.r_a)
-        self.load_nominal = ra
-        pd_ = nominal_params["deflection"]
-        self.defl_nominal = np.asarray(DeflectionTransducer(pd_).ratio(base.head), float)
-        self.d_a, self.d_b = pd_.lead_resistance, pd_.lead_resistance + 0.5
-        ca = float(DeflectionTransducer(pd_).ratio_sensitivity())
-        cb = float(DeflectionTransducer(dataclasses.replace(pd_, lead_resistance=self.d_b)).ratio_sensitivity())
-        self.c_inv_a, self.c_inv_slope = 1.0 / ca, (1.0 / cb - 1.0 / ca) / (self.d_b - self.d_a)
-        self.branch = None
-
-    def defl_sensitivity(self, params) -> float:
-        """d(e/V)/d(head) of the ±ε bridge [1/m]: 1/sensitivity is linear in R_L (other fields nominal)."""
-        return 1.0 / (self.c_inv_a + self.c_inv_slope * (params.lead_resistance - self.d_a))
-
-    def load_ratio(self, lead_resistance: float) -> np.ndarray:
-        if lead_resistance == self.r_a:
-            return self.load_nominal
-        inv = self.inv_a + self.slope * (lead_resistance - self.r_a)
-        return np.where(self.nonzero, 1.0 / np.where(self.nonzero, inv, 1.0), 0.0)
-
-
-def _rig_params(base_params: dict, names: tuple, values) -> tuple[dict, dict]:
-    """The rig parameters of one sample and the switches (name -> value)."""
-    params = dict(base_params)
+# =========================================================================== one sample
+def sample_spec(spec, names: tuple, values):
+    """The rig spec of one sample (its values set by ``RigSpec.replace``, a paper speed read at
+    the nominal places along the paper, a fidelity switch at its version) and the reduction
+    switches (name -> value)."""
     switches = {}
-    changes: dict[str, dict] = {}
+    changes = {}
     for name, val in zip(names, values):
         p = BY_NAME[name]
         if p.kind == "switch":
             switches[name] = float(val)
+            if p.key.startswith("fidelity."):
+                changes[p.key] = SWITCH_VERSIONS[name][float(val)]
             continue
         for key in p.key.split("+"):
             table, field_ = key.rsplit(".", 1)
-            changes.setdefault(table, {})[field_] = float(val)
-    for table, ch in changes.items():
-        params[table] = dataclasses.replace(params[table], **ch)
-    return params, switches
+            if getattr(spec.params[table], field_) != float(val):
+                changes[key] = float(val)
+    vis = spec.params["visicorder"]
+    if changes.get("visicorder.paper_speed", vis.paper_speed) != vis.paper_speed:
+        # the reader reads every 0.01 in along the paper: the timing lines at the nominal speed
+        changes["reader.pitch"] = vis.paper_speed * vis.timing_line_interval
+    out = spec.replace_values(changes, source="instrument-error sample") if changes else spec
+    return out, switches
 
 
-def instrument_cycle(base: Base, params: dict, switches: dict, seed: int, nominal_params: dict, bridges=None):
-    """One sample: the instrument chain of ``Rig.record_cycle`` on the captured loading chain.
-    Returns (CycleRecord, Reading, true quantities dict with the loading-branch arrays)."""
-    from ..hardware.bridge_balance import DRIFT_GRID_STEP, BridgeBalanceUnit
-    from ..hardware.burette import Burette
-    from ..hardware.deflection import DeflectionTransducer
-    from ..hardware.galvanometer import Galvanometer
-    from ..hardware.load_cell import LoadCell
-    from ..hardware.reader import Reader, ReaderParams
+def sample_history(base: Base, cell):
+    """The base history under the cell ``cell`` (TriaxialCellParams) instead of the nominal one
+    (module docstring, "Approximation"): the force change of friction, uplift and weight exact
+    (from the captured ram force and velocity), the specimen's strain moved by its secant
+    compliance, the cell deflection by the static law at the new force plus the bedding lag."""
     from ..hardware.triaxial_cell import TriaxialCell
-    from ..hardware.visicorder import Channel as PaperChannel
-    from ..hardware.visicorder import Visicorder
-    from ..records import CycleRecord, Reading, make_flag
-    from ..rig.rig import shunt_window
 
-    t = base.t
-    rep = base.repetition
-    bridges = bridges or Bridges(base, nominal_params)
-    rng_r, rng_b = (np.random.default_rng([int(seed), rep, k]) for k in (STREAM_READER, STREAM_BURETTE))
-    # ---------------------------------------------------------------- cell: force and head
-    cp, cn = params["cell"], nominal_params["cell"]
-    F_dev, head, eps1 = base.deviator_force, base.head, base.eps1
-    if cp != cn:
-        cell_s, cell_n = TriaxialCell(cp), TriaxialCell(cn)
-        s3 = base.sigma3
-        dF_raw = (cell_s.friction(base.ram_velocity, s3) - cell_n.friction(base.ram_velocity, s3)
-                  - (cell_s.uplift(s3) - cell_n.uplift(s3)) + (cp.piston_head_weight - cn.piston_head_weight))
-        if np.any(dF_raw != 0.0):
-            F_dev = np.maximum(base.force_raw + dF_raw, 0.0)
-        dF = F_dev - base.deviator_force
-        d_eps = dF / (base.area0 * base.true_modulus)  # specimen: secant compliance (second order)
-        eps1 = base.eps1 + d_eps
-        u_s = (eps1 - eps1[0]) * base.height0
-        lag = base.bedding_unit if cp.bedding_time == cn.bedding_time else bedding_lag(t, base.deviator_force, cp.bedding_time)
-        u_c = (np.asarray(cell_s.static_deflection(F_dev), float) + cp.bedding_compliance * lag)
-        head = u_s + (u_c - u_c[0])
-    # ---------------------------------------------------------------- bridges and balance units
-    lc = LoadCell(params["load_cell"])
-    dt_ = DeflectionTransducer(params["deflection"])
-    r_load = bridges.load_ratio(params["load_cell"].lead_resistance)
-    if switches.get("bridge_nonlinearity", 1.0) != 1.0:
-        s = switches["bridge_nonlinearity"]
-        r_lin = float(lc.ratio_sensitivity()) * base.ram_force
-        r_load = r_lin + s * (r_load - r_lin)
-    if head is base.head and params["deflection"] == nominal_params["deflection"]:
-        r_defl = bridges.defl_nominal
-    else:  # the ±ε bridge of the deflection transducer is exactly linear (checked by a test)
-        same = dataclasses.replace(params["deflection"], lead_resistance=nominal_params["deflection"].lead_resistance)
-        c = bridges.defl_sensitivity(params["deflection"]) if same == nominal_params["deflection"] \
-            else float(dt_.ratio_sensitivity())
-        r_defl = c * head
-    sh0, sh1 = shunt_window(base.off, base.period)
-    volts = {}
-    for c, tr, r in (("load", lc, r_load), ("deflection", dt_, r_defl)):
-        bal = BridgeBalanceUnit(params[f"balance.{c}"])
-        # as Rig.excitation: the drift on the fixed grid, from the unit's own stream
-        exc = bal.excitation(t, rng=np.random.default_rng([int(seed), rep, STREAM_EXCITATION[c]]),
-                             grid_step=DRIFT_GRID_STEP)
-        # as the rig: each bridge is balanced with its transducer unloaded
-        setting, _ = bal.balance(float(np.asarray(tr.ratio(np.zeros(1)), float)[0]))
-        u = np.asarray(bal.output(r, exc, setting), float)
-        volts[c] = bal.add_calibration_step(t, u, sh0, sh1, tr.bridge, exc)
-    # ---------------------------------------------------------------- galvanometers, paper, reader
-    vis = Visicorder({i + 1: PaperChannel(Galvanometer(params[f"galvanometer.{c}"], fidelity="full"),
-                                          params[f"trace.{c}"].zero_position, params[f"trace.{c}"].trace_width, c)
-                      for i, c in enumerate(("load", "deflection"))}, params["visicorder"], fidelity="full")
-    paper = vis.record(t, {1: volts["load"], 2: volts["deflection"]})
-    rp = params["reader"]
-    if params["visicorder"].paper_speed != nominal_params["visicorder"].paper_speed:
-        # read every 0.01 in along the paper: the timing lines at the nominal speed
-        pitch = nominal_params["visicorder"].paper_speed * nominal_params["visicorder"].timing_line_interval
-        rp = ReaderParams(rp.resolution, rp.error_sigma, pitch)
-    read = Reader(rp).read(paper, rng=rng_r)
-    rt = np.asarray(read[1].time, float)
-    traces = {"load": np.asarray(read[1].position, float), "deflection": np.asarray(read[2].position, float)}
-    flags = [make_flag("trace_off_paper", c, "the light spot left the paper during this cycle")
-             for i, c in enumerate(("load", "deflection")) if np.any(read[i + 1].off_paper)]
-    cyc = CycleRecord(rep, rt, traces, np.asarray(paper.timing_lines, float), flags, label=f"repetition {rep}")
-    # ---------------------------------------------------------------- burette and dial after the cycle
-    bur = Burette(params["burette"])
-    e1, e3 = base.strain_after
-    if eps1 is not base.eps1:
-        e1 = e1 + float(eps1[-1] - base.eps1[-1])
-    water = float(bur.reading(base.volume0 * (e1 + 2 * e3), rng=rng_b))
-    air = float(bur.reading(0.0, rng=rng_b, phase="air"))
-    reading = Reading(rep, burette_water=water, burette_air=air, dial_height=base.height0 * (1 - e1),
-                      label="after the cycle")
-    # ---------------------------------------------------------------- truth of this sample
-    idx = np.clip(np.round(rt * (1.0 / (t[1] - t[0]))).astype(int), 0, t.size - 1)
-    q_full = F_dev / base.area
-    tv = true_values(t[idx], q_full[idx], eps1[idx], base.on, base.off)
-    if F_dev is base.deviator_force and bridges.branch is not None:
-        qb, eb, R = bridges.branch
+    h = base.history
+    nominal = base.spec.params["cell"]
+    if cell == nominal:
+        return h
+    cell_s, cell_n = TriaxialCell(cell), TriaxialCell(nominal)
+    s3 = float(h.sigma3[0])
+    v = h.head_velocity
+    F_dev = h.deviator_force
+    dF_raw = (cell_s.friction(v, s3) - cell_n.friction(v, s3) - (cell_s.uplift(s3) - cell_n.uplift(s3))
+              + (cell.piston_head_weight - nominal.piston_head_weight))
+    if np.any(dF_raw != 0.0):
+        F_dev = np.maximum(cell_n.force_on_specimen(h.ram_force, s3, v) + dF_raw, 0.0)
+    area0 = math.pi * nominal.specimen_diameter**2 / 4.0
+    d_eps = (F_dev - h.deviator_force) / (area0 * base.true_modulus)  # the specimen's secant compliance
+    eps1 = h.eps1 + d_eps
+    u_s = (eps1 - eps1[0]) * nominal.specimen_height
+    lag = base.bedding_unit if cell.bedding_time == nominal.bedding_time else \
+        bedding_lag(h.t, h.deviator_force, cell.bedding_time)
+    u_c = np.asarray(cell_s.static_deflection(F_dev), float) + cell.bedding_compliance * lag
+    u_c = u_c - u_c[0]
+    e1, e3 = h.strain_after
+    return h.with_arrays(deviator_force=F_dev, eps1=eps1, sigma1=s3 + F_dev / h.area, cell_deflection=u_c,
+                         head_movement=u_s + u_c, strain_after=(e1 + float(d_eps[-1]), e3))
+
+
+def sample_cycle(base: Base, spec, seed: int, branches: dict | None = None):
+    """One sample: the rig's measurement chain of ``spec`` on the base history (under the sample's
+    cell).  Returns (CycleRecord, Reading, true quantities with the loading-branch arrays)."""
+    from ..rig.measurement import MeasurementChain
+
+    h = sample_history(base, spec.params["cell"])
+    out = MeasurementChain.from_spec(spec).measure(h, int(seed))
+    t = h.t
+    idx = MeasurementChain.sample_index(h, out.cycle.time)
+    q_full = h.deviator_force / h.area
+    tv = true_values(t[idx], q_full[idx], h.eps1[idx], h.pulse_on, h.pulse_off)
+    cached = branches is not None and h is base.history and "base" in branches
+    if cached:
+        qb, eb, R = branches["base"]
     else:  # the loading branch at the internal rate (before the cam opens)
-        before = t < base.on
-        upto = t < base.off
+        before = t < h.pulse_on
+        upto = t < h.pulse_off
         q_rest = float(np.median(q_full[before]))
-        e = eps1[upto] - float(np.median(eps1[before]))
+        e = h.eps1[upto] - float(np.median(h.eps1[before]))
         qb, eb = loading_branch(q_full[upto], e)
         R = secant_ratio(qb, eb, q_rest)
-        if F_dev is base.deviator_force:
-            bridges.branch = (qb, eb, R)
+        if branches is not None and h is base.history:
+            branches["base"] = (qb, eb, R)
     tv["branch q"], tv["branch e"], tv["secant ratio"] = qb, eb, R
-    return cyc, reading, tv
+    return out.cycle, out.reading, tv
 
 
 # =========================================================================== a batch of samples
@@ -585,28 +433,25 @@ def samples_task(base: Base, names: tuple, X: np.ndarray, seeds: np.ndarray, dec
     All samples of a batch share the switch values of their first row (the reduction config)."""
     from ..records import Record, Start, Stop
     from ..reduction import reduce_record
-    from ..rig.rigfile import parse_rig_text
 
-    spec = parse_rig_text(base.spec_text, str(RIG_FILE))
-    nominal = spec.params
     base = base.decimated(int(decimate))
     X = np.asarray(X, float)
     n = X.shape[0]
     cycles, readings, truths = [], [], []
-    bridges = Bridges(base, nominal)
+    branches: dict = {}
     switches0 = None
     for i in range(n):
-        params, switches = _rig_params(nominal, names, X[i])
+        spec, switches = sample_spec(base.spec, names, X[i])
         if switches0 is None:
             switches0 = switches
         elif switches != switches0:
             raise InputError("batch", "mixed switches", "one reduction configuration per batch")
-        cyc, rd, tv = instrument_cycle(base, params, switches, int(seeds[i]), nominal, bridges)
+        cyc, rd, tv = sample_cycle(base, spec, int(seeds[i]), branches)
         # each sample is its own cycle: repetition i + 1, its own reading
         cycles.append(dataclasses.replace(cyc, repetition=i + 1))
         readings.append(dataclasses.replace(rd, repetition=i + 1))
         truths.append(tv)
-    rec = Record(Start(source="synthetic", rig_text=base.spec_text, metadata=base.metadata, specimen=base.specimen),
+    rec = Record(Start(source="synthetic", rig_text=base.spec.text, metadata=base.metadata, specimen=base.specimen),
                  base.channels, cycles, readings, [], Stop("success"))
     red = reduce_record(rec, reduction_config(switches0 or {}, base.metadata))
     cyc_df = red.cycles

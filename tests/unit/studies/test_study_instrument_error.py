@@ -9,9 +9,6 @@ import pandas as pd
 import pytest
 
 from virtual_lab.errors import InputError
-from virtual_lab.hardware.deflection import DeflectionTransducer
-from virtual_lab.hardware.load_cell import LoadCell
-from virtual_lab.rig.rigfile import parse_rig_text
 from virtual_lab.studies import instrument_error as IE
 
 PARAMS = ["compliance_correction", "galvo_defl_fn", "galvo_delay_correction", "reader_noise", "frame_compliance",
@@ -30,11 +27,25 @@ def serial_run(tmp_path_factory):
     return out, IE.run(out, executor="serial", **TINY)
 
 
-def test_fast_chain_at_nominal_is_the_rig_cycle_bit_for_bit(base):
-    nominal = parse_rig_text(base.spec_text).params
-    cyc, reading, tv = IE.instrument_cycle(base, nominal, {}, base.seed, nominal)
+def test_sample_at_nominal_is_the_rig_cycle_bit_for_bit(base):
+    """The study measures the captured load history with the rig's own measurement chain: at
+    the nominal rig and the base seed a sample is the rig's recorded cycle, bit for bit."""
+    spec, switches = IE.sample_spec(base.spec, (), ())
+    assert spec == base.spec and switches == {}
+    cyc, reading, tv = IE.sample_cycle(base, spec, base.seed)
     assert cyc == base.cycle  # every trace, time and flag, bit for bit
     assert reading == base.reading
+    # ... and that is what Rig.record_cycle records for the same scene and seed
+    from virtual_lab.rig.rig import Rig
+    from virtual_lab.specimen.factory import make_specimen
+
+    sp = IE.SCENE["specimen"]
+    rig = Rig(base.spec, make_specimen(array=sp["array"], formulation=sp["formulation"], modulus=sp["E [Pa]"],
+                                       poisson=sp["nu"], friction=sp["f"], radius=sp["r [m]"]),
+              IE.SCENE["sigma3 [Pa]"], seed=base.seed)
+    rig.advance(IE.SCENE["deviator [Pa]"], IE.SCENE["shakedown cycles"])
+    res = rig.record_cycle(IE.SCENE["deviator [Pa]"])
+    assert res.cycle == base.cycle and res.reading == base.reading
     # and the truth on the library's definitions (compare_with_truth of the rig's own record)
     from virtual_lab.records import Record, Start, Stop, Truth
     from virtual_lab.reduction import compare_with_truth, reduce_record
@@ -45,15 +56,50 @@ def test_fast_chain_at_nominal_is_the_rig_cycle_bit_for_bit(base):
     assert tv["resilient modulus [Pa]"] == pytest.approx(cmp.cycles["truth resilient modulus [Pa]"].iloc[0], rel=1e-12)
 
 
-def test_bridge_shortcuts_match_the_hardware_modules(base):
-    nominal = parse_rig_text(base.spec_text).params
-    br = IE.Bridges(base, nominal)
-    for R in (0.0, 0.3, 1.0):
-        exact = LoadCell(dataclasses.replace(nominal["load_cell"], lead_resistance=R)).ratio(base.ram_force)
-        np.testing.assert_allclose(br.load_ratio(R), exact, rtol=1e-13, atol=1e-300)
-        dp = dataclasses.replace(nominal["deflection"], lead_resistance=R)
-        exact_d = DeflectionTransducer(dp).ratio(base.head)
-        np.testing.assert_allclose(br.defl_sensitivity(dp) * base.head, exact_d, rtol=1e-13, atol=1e-300)
+def test_sample_spec_sets_the_values_through_the_rig_spec(base):
+    names = ("lead_resistance_load", "excitation_drift", "paper_speed", "bridge_nonlinearity", "compliance_correction")
+    spec, switches = IE.sample_spec(base.spec, names, (0.8, 7e-4, 2.5 * IE.INCH, 0.0, 0.0))
+    assert spec.params["load_cell"].lead_resistance == 0.8
+    assert spec.params["balance.load"].drift_rms == 7e-4 == spec.params["balance.deflection"].drift_rms
+    assert spec.params["visicorder"].paper_speed == 2.5 * IE.INCH
+    # read every 0.01 in along the paper: the nominal 0.01-s timing lines at the nominal 1 in/s
+    assert spec.params["reader"].pitch == pytest.approx(0.01 * IE.INCH, rel=1e-12)
+    assert spec.fidelity["load_cell"] == "linear" and base.spec.fidelity["load_cell"] == "full"
+    assert switches == {"bridge_nonlinearity": 0.0, "compliance_correction": 0.0}
+    with pytest.raises(InputError) as info:  # a value the rig file refuses is refused here too
+        IE.sample_spec(base.spec, ("lead_resistance_load",), (-1.0,))
+    assert info.value.field == "load_cell.lead_resistance"
+
+
+def test_sample_history_under_another_cell(base):
+    """At the nominal cell the sample's history is the captured one; with the frame compliance
+    changed only the head movement moves, by the change of the static law (exact: the compliance
+    enters linearly); with more friction the force on the specimen drops while the ram pushes."""
+    nominal = base.spec.params["cell"]
+    assert IE.sample_history(base, nominal) is base.history
+    h = base.history
+    stiffer = IE.sample_history(base, dataclasses.replace(nominal, frame_compliance=0.9e-8))
+    assert stiffer.deviator_force.tobytes() == h.deviator_force.tobytes()
+    expected = h.head_movement - 0.1e-8 * (h.deviator_force - h.deviator_force[0])
+    np.testing.assert_allclose(stiffer.head_movement, expected, rtol=0, atol=1e-12 * np.ptp(h.head_movement))
+    rough = IE.sample_history(base, dataclasses.replace(nominal, friction_force=2 * nominal.friction_force))
+    # where the piston moves down beyond the friction's velocity band and the force is not clipped at
+    # zero, the extra Coulomb friction takes its whole value off the force on the specimen
+    moving = (h.head_velocity > nominal.friction_velocity_band) & (rough.deviator_force > 0)
+    assert moving.sum() > 10
+    np.testing.assert_allclose(h.deviator_force[moving] - rough.deviator_force[moving], nominal.friction_force,
+                               rtol=1e-9)
+
+
+def test_bedding_lag_is_the_cells(base):
+    """The bedding lag per unit compliance, times the cell's C_b, plus its static law is the
+    cell's compliance history (TriaxialCell.compliance_history), to rounding."""
+    from virtual_lab.hardware.triaxial_cell import TriaxialCell
+
+    h, cell = base.history, base.spec.params["cell"]
+    u = TriaxialCell(cell).compliance_history(h.t, h.deviator_force)
+    again = TriaxialCell(cell).static_deflection(h.deviator_force) + cell.bedding_compliance * base.bedding_unit
+    np.testing.assert_allclose(again, u, rtol=0, atol=1e-12 * np.max(np.abs(u)))
 
 
 def test_run_writes_its_files(serial_run):
