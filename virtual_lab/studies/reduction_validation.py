@@ -91,7 +91,7 @@ def cap_cycles(text: str, max_cycles: int) -> tuple[str, list[str]]:
 def rig_variants(components=None) -> list[tuple[str, str, dict]]:
     """(component, level, fidelity table) of every row: the ideal rig, one component at each of its
     non-ideal levels, and the realistic rig (``None`` fidelity: the file's own)."""
-    from ..rig.rigfile import FIDELITY_CHOICES
+    from ..hardware.registry import COMPONENTS as FIDELITY_CHOICES  # component -> its versions
 
     if components is None:
         comps = list(FIDELITY_CHOICES)

@@ -57,7 +57,6 @@ Testing Procedures" (0.2-s load, 1.8-s rest).
 from __future__ import annotations
 
 import math
-import re
 import shutil
 import tempfile
 import time
@@ -136,26 +135,20 @@ def _check_setting(name, s):
         raise InputError(f"knobs.{name}", s, allowed)
 
 
-def rig_text_for(base_text: str, config: dict, drift: bool = True) -> str:
-    """The rig file text with the rig knobs set and the [fidelity] table replaced (reader ideal);
-    ``drift=False``: the balance units' excitation drift off."""
-    text = base_text
-    for key, knob in (("internal_rate", "internal_rate"), ("specimen_points", "specimen_points"),
-                      ("hydraulic_solver", "hydraulic_solver"), ("hydraulic_rtol", "radau_rtol")):
-        value = config[knob]
-        value = {"specimen_points": int, "internal_rate": float, "hydraulic_solver": str, "hydraulic_rtol": float}[key](value)
-        value = f'"{value}"' if isinstance(value, str) else repr(value)
-        pat = re.compile(rf"^({key}\s*=\s*\{{\s*value\s*=\s*)([^,]+)(,)", re.M)
-        if not pat.search(text):
-            raise InputError(f"rig.{key}", "missing", "the rig file's [rig] table")
-        text = pat.sub(lambda m: f"{m.group(1)}{value}{m.group(3)}", text, count=1)
+#: rig-file key of each rig knob and its type
+RIG_KEYS = {"internal_rate": ("rig.internal_rate", float), "specimen_points": ("rig.specimen_points", int),
+            "hydraulic_solver": ("rig.hydraulic_solver", str), "radau_rtol": ("rig.hydraulic_rtol", float)}
+
+
+def rig_spec_for(spec, config: dict, drift: bool = True):
+    """The rig spec with the rig knobs of ``config`` set (``RigSpec.replace``), every component at
+    "full" but the reader ("ideal") and the galvanometers (the config's); ``drift=False``: the
+    balance units' excitation drift off."""
+    changes = {key: kind(config[knob]) for knob, (key, kind) in RIG_KEYS.items()}
     if not drift:
-        text, n = re.subn(r"^(drift_rms\s*=\s*\{\s*value\s*=\s*)([^,]+)(,)", lambda m: f"{m.group(1)}0.0{m.group(3)}",
-                          text, flags=re.M)
-        if n != 2:
-            raise InputError("balance.drift_rms", n, "the two balance tables of the rig file")
-    text = re.sub(r"^\[fidelity\][\s\S]*\Z", "", text, flags=re.M)
-    return text.rstrip() + f'\n\n[fidelity]\nreader = "ideal"\ngalvanometer = "{config["galvanometer"]}"\n'
+        changes.update({"balance.load.drift_rms": 0.0, "balance.deflection.drift_rms": 0.0})
+    fidelity = {**{k: "full" for k in spec.fidelity}, "reader": "ideal", "galvanometer": config["galvanometer"]}
+    return spec.replace_values(changes, source="speed-error study point").with_fidelity(**fidelity)
 
 
 def strains_at_levels(curves, cycles) -> np.ndarray:
@@ -174,17 +167,16 @@ def strains_at_levels(curves, cycles) -> np.ndarray:
     return out
 
 
-def speed_task(label: str, config: dict, rig_text: str, protocol_text: str, seed: int, repeats: int,
+def speed_task(label: str, config: dict, rig_spec, protocol_text: str, seed: int, repeats: int,
                drift: bool = True) -> dict:
     """Run the scene at one configuration ``repeats`` times; the best wall time and the reduced
     resilient moduli and loading-branch strains of the recorded cycles."""
     from ..protocols.engine import run_protocol
     from ..protocols.parser import parse_protocol
     from ..reduction import reduce_file
-    from ..rig.rigfile import parse_rig_text
     from .instrument_error import single_thread_blas
 
-    spec = parse_rig_text(rig_text_for(rig_text, config, drift), str(RIG_FILE))
+    spec = rig_spec_for(rig_spec, config, drift)
     proto = parse_protocol(protocol_text, "speed-scene.protocol")
     folder = Path(tempfile.mkdtemp(prefix="vl-speed-"))
     walls, cpus = [], []
@@ -254,7 +246,9 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
         raise InputError("--seed", seed, "an integer >= 0")
     if not isinstance(drift, (bool, np.bool_)):
         raise InputError("drift", drift, "true or false")
-    rig_text = RIG_FILE.read_text(encoding="utf-8")
+    from ..rig.rigfile import load_rig
+
+    rig_spec = load_rig(RIG_FILE)
     scene = SCENE_PROTOCOL if protocol_text is None else protocol_text
     ref_cfg, check_cfg = dict(reference or REFERENCE), dict(reference_check or REFERENCE_CHECK)
     for cfg in (ref_cfg, check_cfg):
@@ -271,7 +265,7 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
             configs.setdefault(label, cfg)
             points.append((name, s, label))
     labels = list(configs)
-    tasks = [(lab, configs[lab], rig_text, scene, int(seed), int(repeats), bool(drift)) for lab in labels]
+    tasks = [(lab, configs[lab], rig_spec, scene, int(seed), int(repeats), bool(drift)) for lab in labels]
     t0 = time.perf_counter()
     results = run_tasks(speed_task, tasks, executor=executor, scheduler=scheduler, workers=workers,
                         desc="speed-error", quiet=quiet)

@@ -27,11 +27,6 @@ from virtual_lab.hardware.hydraulics import (
 )
 from virtual_lab.hardware.timer import CamTimer, IdealSolenoidValve, SolenoidValve
 
-def command_schedule(timer, valve, t_end):
-    """The valve opening of a free-running timer up to t_end [s]: its edges through the valve."""
-    return valve.schedule(*timer.edges(t_end), t_end)
-
-
 K_SPECIMEN = 8.4e6  # [N/m] 6 x 12-in granular specimen at ~20 ksi resilient modulus
 K_DUMMY = 1.0e9  # [N/m] steel-pipe dummy cell
 
@@ -117,7 +112,7 @@ def test_nonlinear_rise_is_slower_for_a_softer_load():
 
 def test_timed_pulse_through_the_valve_returns_to_zero_between_pulses():
     p = HydraulicParams()
-    s = command_schedule(CamTimer(), SolenoidValve(), 4.0)
+    s = SolenoidValve().schedule(*CamTimer().edges(4.0), 4.0)
     t = np.linspace(0.0, 4.0, 801)
     r = simulate(t, s, K_SPECIMEN, p)
     f_full = p.regulator_pressure * p.ram_area
@@ -134,7 +129,7 @@ def test_nonlinear_callable_load_and_ideal_version():
         return K_SPECIMEN * x + 2e10 * x * abs(x)
 
     p = HydraulicParams()
-    s = command_schedule(CamTimer(), IdealSolenoidValve(), 0.5)
+    s = IdealSolenoidValve().schedule(*CamTimer().edges(0.5), 0.5)
     t = np.linspace(0.0, 0.5, 101)
     r = simulate(t, s, seating, p)
     f_full = p.regulator_pressure * p.ram_area
@@ -146,7 +141,7 @@ def test_nonlinear_callable_load_and_ideal_version():
 
 
 def test_same_inputs_give_bit_identical_outputs():
-    s = command_schedule(CamTimer(), SolenoidValve(), 2.0)
+    s = SolenoidValve().schedule(*CamTimer().edges(2.0), 2.0)
     t = np.linspace(0.0, 2.0, 201)
     a, b = simulate(t, s, K_SPECIMEN), simulate(t, s, K_SPECIMEN)
     np.testing.assert_array_equal(a.ram_force, b.ram_force)

@@ -24,11 +24,6 @@ from virtual_lab.hardware.timer import (
 )
 
 
-def command_schedule(timer, valve, t_end):
-    """The valve opening of a free-running timer up to t_end [s]: its edges through the valve."""
-    return valve.schedule(*timer.edges(t_end), t_end)
-
-
 def test_default_cycle_is_the_reports_0p2_on_1p8_off():
     p = TimerParams()
     assert p.period == pytest.approx(2.0, rel=1e-15)
@@ -102,7 +97,7 @@ def test_bad_timer_inputs_name_the_field():
 
 def test_valve_dead_time_and_ramps():
     vp = ValveParams(dead_time=0.010, opening_time=0.020, closing_time=0.030)
-    s = command_schedule(CamTimer(), SolenoidValve(vp), 2.5)
+    s = SolenoidValve(vp).schedule(*CamTimer().edges(2.5), 2.5)
     t = np.array([0.0, 0.0099, 0.010, 0.020, 0.030, 0.1, 0.21, 0.225, 0.240, 0.3, 2.0, 2.01, 2.02])
     np.testing.assert_allclose(s(t), [0, 0, 0, 0.5, 1, 1, 1, 0.5, 0, 0, 0, 0, 0.5], atol=1e-12)
     # nothing moves during the dead time after each edge
@@ -119,7 +114,7 @@ def test_valve_ramp_interrupted_by_the_next_edge_reverses():
 
 def test_ideal_valve_is_instant_and_equals_the_switch():
     timer = CamTimer()
-    s = command_schedule(timer, IdealSolenoidValve(), 6.5)
+    s = IdealSolenoidValve().schedule(*timer.edges(6.5), 6.5)
     t = np.linspace(0.0, 6.5, 6501)
     np.testing.assert_array_equal(s(t), timer.command(t))
     # at a jump the schedule is right-continuous; its left limit is the old value

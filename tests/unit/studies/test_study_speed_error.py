@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 
 from virtual_lab.errors import InputError
-from virtual_lab.rig.rigfile import parse_rig_text
+from virtual_lab.rig.rigfile import load_rig, parse_rig_text
 from virtual_lab.studies import speed_error as SE
 
 # four pulses, two recorded; a cheap reference (the default at 20 kHz, 96 points, every cycle simulated)
@@ -66,27 +66,33 @@ def test_margins_of_the_default():
     assert SE.margins(dominated, "e [-]")["time"] < 1 and not SE.front_status(dominated, "e [-]")["on"]
 
 
-def test_rig_text_sets_the_knobs():
-    text = SE.rig_text_for(SE.RIG_FILE.read_text(), {**SE.DEFAULTS, "internal_rate": 5000.0, "specimen_points": 24,
-                                                     "hydraulic_solver": "radau", "galvanometer": "static"})
-    spec = parse_rig_text(text)
+def test_rig_spec_sets_the_knobs():
+    """The knobs reach the rig through RigSpec.replace (no editing of the rig text): the spec of a
+    point has the knob values, the reader ideal, every other component full, and reads back from
+    its own text."""
+    base = load_rig(SE.RIG_FILE)
+    spec = SE.rig_spec_for(base, {**SE.DEFAULTS, "internal_rate": 5000.0, "specimen_points": 24,
+                                  "hydraulic_solver": "radau", "galvanometer": "static"})
     assert spec.params["rig"].internal_rate == 5000.0 and spec.params["rig"].specimen_points == 24
     assert spec.params["rig"].hydraulic_solver == "radau"
     assert spec.fidelity["galvanometer"] == "static" and spec.fidelity["reader"] == "ideal"
-    base = parse_rig_text(SE.RIG_FILE.read_text())
+    assert {v for k, v in spec.fidelity.items() if k not in ("galvanometer", "reader")} == {"full"}
     for table in ("balance.load", "balance.deflection"):  # the drift as the rig file has it, or off
         assert spec.params[table].drift_rms == base.params[table].drift_rms > 0
-    off = parse_rig_text(SE.rig_text_for(SE.RIG_FILE.read_text(), SE.DEFAULTS, drift=False))
+    off = SE.rig_spec_for(base, SE.DEFAULTS, drift=False)
     assert off.params["balance.load"].drift_rms == 0.0 == off.params["balance.deflection"].drift_rms
+    assert parse_rig_text(spec.text) == spec  # the run file's rig text is the point's rig
+    # the default point is the rig file itself, but for the reader
+    default = SE.rig_spec_for(base, SE.DEFAULTS)
+    assert default.params == base.params and default.fidelity == base.with_fidelity(reader="ideal").fidelity
 
 
 def test_radau_rtol_knob_is_the_rig_files_hydraulic_rtol():
-    """The radau_rtol knob is written into the rig text ([rig] hydraulic_rtol), nothing patched."""
+    """The radau_rtol knob is the rig spec's [rig] hydraulic_rtol, nothing patched."""
     from virtual_lab.hardware import hydraulics as H
 
     original = H.RamHydraulics.simulate
-    text = SE.rig_text_for(SE.RIG_FILE.read_text(), {**SE.DEFAULTS, "hydraulic_solver": "radau", "radau_rtol": 1e-9})
-    spec = parse_rig_text(text)
+    spec = SE.rig_spec_for(load_rig(SE.RIG_FILE), {**SE.DEFAULTS, "hydraulic_solver": "radau", "radau_rtol": 1e-9})
     assert spec.params["rig"].hydraulic_rtol == 1e-9 and spec.params["rig"].hydraulic_solver == "radau"
     assert not hasattr(SE, "hydraulics_rtol")
     assert H.RamHydraulics.simulate is original
@@ -94,8 +100,6 @@ def test_radau_rtol_knob_is_the_rig_files_hydraulic_rtol():
 
 def test_defaults_are_the_rig_files():
     """The study's default point is the shipped rig file's setting of every rig knob."""
-    from virtual_lab.rig.rigfile import load_rig
-
     spec = load_rig(SE.RIG_FILE)
     rig = spec.params["rig"]
     assert (rig.internal_rate, rig.specimen_points, rig.hydraulic_solver, rig.hydraulic_rtol) == (
