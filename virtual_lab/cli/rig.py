@@ -8,7 +8,9 @@ record holding every cycle so far (crash safe), and the run closes with exit sta
 ``success``, or ``failed`` with the reason when the specimen fails (event
 ``specimen_failure``); nothing recorded before the failure is lost.  One line per cycle is
 printed: repetition, peak deviator, axial strain ε1 after the cycle (from the hydrostatic
-state, compression positive) and the cycle's flags.
+state, compression positive) and the cycle's flags.  The start block carries the rig's operator
+data sheet (:meth:`~virtual_lab.rig.rig.Rig.operator_sheet`, with the σ3 of the record), so
+``virtual-lab reduce`` reads the record with no further option.
 
 ``plot`` renders one recorded cycle of a record file as an oscillograph strip in the manner
 of report 99-1, Figure 4.10 (:func:`virtual_lab.rig.plot.plot_cycle`); it needs only the
@@ -240,8 +242,8 @@ def _table_header(system: str) -> str:
 
 def record_setup(args):
     """Parse the ``record`` options: (rig, deviator [Pa], metadata, truth metadata, options)."""
-    from ..specimen.models import make_model
     from ..rig.rig import Rig
+    from ..specimen.models import make_model
 
     system = args.units
     opts = _Options(system)
@@ -283,6 +285,7 @@ def record_setup(args):
         "deviator [Pa]": float(deviator),
         "cycles requested": int(args.cycles),
         "specimen options": specimen,
+        **rig.operator_sheet(float(sigma3)).to_metadata(),  # what the reduction reads (records.OperatorSheet)
     }
     truth_metadata = {
         "specimen model": type(model).__name__,

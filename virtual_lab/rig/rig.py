@@ -27,7 +27,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..events import Event
-from ..records import CycleRecord, Reading, Specimen, TruthCycle
+from ..records import CALICHE_GRAVEL, CellCalibration, CellCompliance, CycleRecord, OperatorSheet, Reading, Specimen
+from ..records import TruthCycle
 from ..specimen.base import SpecimenModel
 from .cell_specimen import CellSpecimen, specimen_failure
 from .history import STREAMS, LoadHistory, stream
@@ -211,17 +212,40 @@ class Rig:
         [s] of a recorded cycle (the drift on a fixed grid from the unit's own stream)."""
         return self.measurement.excitation(channel, self.seed, repetition, t)
 
-    #: caliche gravel of report 99-1 Ch. IV: maximum dry unit weight 135.4 pcf at the optimum
-    #: water content 6.8 % (Test Method Tex-113-E, revised), specific gravity 2.653
-    DRY_UNIT_WEIGHT = 135.4 * 0.45359237 / 0.3048**3  # [kg/m^3]
-    WATER_CONTENT = 0.068
-    SPECIFIC_GRAVITY = 2.653
+    #: the soil of the virtual specimen: the caliche gravel of report 99-1 Ch. IV (records.CALICHE_GRAVEL)
+    SOIL = CALICHE_GRAVEL
+    # read by protocols/engine.py until it writes Rig.operator_sheet (then these two go)
+    WATER_CONTENT = CALICHE_GRAVEL.water_content
+    SPECIFIC_GRAVITY = CALICHE_GRAVEL.specific_gravity
 
     def specimen_block(self) -> Specimen:
+        """The specimen block of a record: dimensions and the dry mass of the soil (SOIL)."""
+        soil = self.SOIL
         return Specimen(height=self.height0, diameter=self.spec.params["cell"].specimen_diameter,
-                        dry_mass=self.DRY_UNIT_WEIGHT * self.volume0,
+                        dry_mass=soil.dry_density * self.volume0,
                         description=f"virtual particulate specimen ({type(self.specimen).__name__}); soil data of "
                                     "report 99-1 Ch. IV: 135.4 pcf dry at w = 6.8 %, Gs = 2.653")
+
+    def operator_sheet(self, confining=None) -> OperatorSheet:
+        """The operator's data sheet of this rig (``virtual_lab.records.OperatorSheet``): the cell's
+        piston corrections and its static compliance as the rig file gives them (an ideal cell:
+        none), the confining pressure ``confining`` [Pa] (a number, one per recorded cycle or
+        {cycle label: σ3}; None: the rig's present σ3), the soil constants and the dry mass."""
+        cell = self.spec.params["cell"]
+        if self.spec.fidelity["cell"] == "ideal":
+            cell_md = {"piston area [m^2]": 0.0, "source": "ideal cell: no piston corrections"}
+            comp_md = {"model": "none", "source": "ideal cell"}
+        else:  # the nominal values; the concrete-cylinder calibration of Ch V measures the static part only
+            cell_md = {"piston diameter [m]": cell.piston_diameter, "piston head weight [N]": cell.piston_head_weight,
+                       "friction force [N]": cell.friction_force,
+                       "friction per pressure [N/Pa]": cell.friction_per_pressure, "source": "rig file, nominal values"}
+            comp_md = {"model": "seating", "compliance [m/N]": cell.frame_compliance,
+                       "seating [m]": cell.seating_deflection, "seating force [N]": cell.seating_force,
+                       "source": "static calibration (concrete cylinder)"}
+        return OperatorSheet(cell=CellCalibration.from_mapping(cell_md), compliance=CellCompliance.from_mapping(comp_md),
+                             confining=self.sigma3 if confining is None else confining,
+                             specific_gravity=self.SOIL.specific_gravity, water_content=self.SOIL.water_content,
+                             dry_mass=self.specimen_block().dry_mass, source=f"virtual rig {self.spec.name}")
 
     # ------------------------------------------------------------------ one cycle
     def load_cycle(self, deviator, on_time=None, off_time=None, shape="square") -> LoadHistory:

@@ -210,7 +210,7 @@ class Base:
     seed: int
     history: Any            # rig.history.LoadHistory of the recorded cycle
     channels: dict          # the data sheet (records.Channel) of the nominal rig
-    metadata: dict          # Start.metadata of the operator's sheet
+    metadata: dict          # Start.metadata: the rig's operator data sheet (Rig.operator_sheet)
     specimen: Any           # records.Specimen
     cycle: Any              # the rig's own CycleRecord (validation)
     reading: Any            # the rig's own Reading
@@ -228,21 +228,6 @@ class Base:
             return self
         return dataclasses.replace(self, history=self.history.decimated(k),
                                    bedding_unit=np.ascontiguousarray(self.bedding_unit[::k]))
-
-
-def operator_metadata(spec, sigma3) -> dict:
-    """What the operator's data sheet gives the reduction (as the protocol engine writes it)."""
-    cell = spec.params["cell"]
-    return {
-        "cell": {"piston diameter [m]": cell.piston_diameter, "piston head weight [N]": cell.piston_head_weight,
-                 "friction force [N]": cell.friction_force, "friction per pressure [N/Pa]": cell.friction_per_pressure,
-                 "source": "rig file, nominal values"},
-        "cell compliance": {"model": "seating", "compliance [m/N]": cell.frame_compliance,
-                            "seating [m]": cell.seating_deflection, "seating force [N]": cell.seating_force,
-                            "source": "static calibration (concrete cylinder)"},
-        "confining pressure [Pa]": float(sigma3),
-        "water content [-]": 0.068, "specific gravity [-]": 2.653,
-    }
 
 
 def capture_base(spec_text: str | None = None, seed: int | None = None) -> Base:
@@ -264,8 +249,8 @@ def capture_base(spec_text: str | None = None, seed: int | None = None) -> Base:
     if history.failed:
         raise InputError("scene", "failed", "a specimen that carries the scene's deviator")
     own = rig.measurement.measure(history, seed)  # the rig's own recorded cycle
-    base = Base(spec, seed, history, dict(rig.channels), operator_metadata(spec, rig.sigma3), rig.specimen_block(),
-                own.cycle, own.reading, own.truth)
+    base = Base(spec, seed, history, dict(rig.channels), rig.operator_sheet(rig.sigma3).to_metadata(),
+                rig.specimen_block(), own.cycle, own.reading, own.truth)
     q = history.deviator_force / history.area
     base.true_modulus = true_values(history.t, q, history.eps1, history.pulse_on, history.pulse_off)[
         "resilient modulus [Pa]"]
@@ -412,17 +397,16 @@ def sample_cycle(base: Base, spec, seed: int, branches: dict | None = None):
 # =========================================================================== a batch of samples
 def reduction_config(switches: dict, metadata: dict):
     """The operator's reduction with the switches applied (None: the record's own sheet)."""
-    from ..reduction import CellCalibration, CellCompliance, ReductionConfig
+    from ..records import CellCalibration, CellCompliance, OperatorSheet
+    from ..reduction import ReductionConfig
 
     kw = {}
     if switches.get("compliance_correction", 1.0) == 0.0:
         kw["compliance"] = CellCompliance.none()
     if switches.get("uplift_correction", 1.0) == 0.0:
-        c = metadata["cell"]
-        kw["cell"] = CellCalibration(piston_area=0.0, head_weight=c["piston head weight [N]"],
-                                     friction=c["friction force [N]"],
-                                     friction_per_pressure=c["friction per pressure [N/Pa]"],
-                                     source="uplift ignored")
+        c = OperatorSheet.from_metadata(metadata).cell
+        kw["cell"] = CellCalibration(piston_area=0.0, head_weight=c.head_weight, friction=c.friction,
+                                     friction_per_pressure=c.friction_per_pressure, source="uplift ignored")
     if switches.get("galvo_delay_correction", 1.0) == 0.0:
         kw["galvanometer_delay"] = "correct"
     return ReductionConfig(**kw) if kw else None
@@ -838,11 +822,12 @@ def _write(out_dir, params, base, oat_rows, oat_out, X, seeds, mc, R, seed, t_ba
             "negative shares are zero within the estimator's noise. The modulus histogram is a comb: the resilient "
             "strain is read in whole 0.01-in steps (~0.3 % of the deflection excursion).", "",
             "## Method and approximations", "",
-            "The loading chain (timer, valve, hydraulics, cell, specimen) is simulated once by `Rig.record_cycle`; "
-            "its arrays are captured at the internal rate and each sample re-runs the instrument chain with the "
-            "hardware modules (bridges, balance units, galvanometers, paper, reader, burette) and is reduced by "
-            "`reduce_record` with the operator's nominal data sheet. At the nominal parameters the sample is the "
-            "rig's own recorded cycle (bit for bit, the excitation drift included).",
+            "The loading chain (timer, valve, hydraulics, cell, specimen) runs once (`Rig.load_cycle`); its "
+            "load history (the rig's seam, at the internal rate) goes through the rig's own measurement chain "
+            "(`MeasurementChain`: bridges, balance units, galvanometers, paper, reader, burette) built for each "
+            "sample from the rig file with the sample's values (`RigSpec.replace_values`), and is reduced by "
+            "`reduce_record` with the operator's nominal data sheet (`Rig.operator_sheet`). At the nominal parameters "
+            "the sample is the rig's own recorded cycle (bit for bit, the excitation drift included).",
             "",
             "* Friction and the piston area change the force on the specimen by ΔF (exact, from the captured ram "
             "force and velocity); the specimen's strain moves by ΔF/(A0 M_true) (its secant compliance, not a new "
@@ -850,8 +835,8 @@ def _write(out_dir, params, base, oat_rows, oat_out, X, seeds, mc, R, seed, t_ba
             "lag: second order in the modulus error.",
             "* The excitation drift is the rig's: drawn on a fixed 0.01-s grid from each balance unit's stream and "
             "interpolated linearly (it moves by ~2e-6 of the excitation in 0.01 s).",
-            "* The load cell's bridge ratio at any lead resistance comes from two evaluations of `LoadCell.ratio` "
-            "(1/(e/V) is linear in R_L, exactly); the ±ε deflection bridge is exactly linear.",
+            "* The bridge non-linearity switch runs the load cell's `linear` version (the exact cell's zero-force "
+            "sensitivity, leads included) against its exact bridge.",
             "* The paper speed only matters through the reading places: the reader reads every 0.01 in along the "
             "paper (the 0.01-s timing lines at the nominal 1 in/s). Paper-speed error itself is not modelled by "
             "`hardware.visicorder` (time is read from the timing lines).", "",
