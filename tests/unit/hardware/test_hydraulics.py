@@ -14,6 +14,7 @@ from virtual_lab.errors import InputError
 from virtual_lab.hardware.hydraulics import (
     HydraulicParams,
     IdealRamHydraulics,
+    LoadPath,
     RamHydraulics,
     effective_bulk_modulus,
     hydraulic_resistance,
@@ -168,3 +169,62 @@ def test_bad_input_raises_naming_the_field():
             make()
         assert info.value.field == name, name
         assert name in str(info.value)
+
+
+# ----------------------------------------------------------------------------- the rig's entry: drive()
+def _stiffening_path():
+    """A load path as the rig builds it: a spline of a stiffening specimen branch [m, N]."""
+    x = np.linspace(0.0, 6e-4, 25)
+    return LoadPath(x, K_SPECIMEN * x + 2e10 * x**2)
+
+
+def test_drive_trapezoid_and_radau_solve_the_same_ram():
+    """The two solvers of one class integrate the same right-hand side (ram_velocity): the compiled
+    trapezoid at 10 kHz agrees with Radau at rtol 1e-9 to 1e-4 of the peak force (second order in
+    dt = 0.1 ms against the ~2 ms chamber time constant; the module docstring measures 1.6e-5)."""
+    t = np.arange(5000) / 10_000.0
+    s = SolenoidValve().schedule([0.1], [0.3], 0.5)
+    path = _stiffening_path()
+    ram = RamHydraulics(HydraulicParams())
+    a = ram.with_solver("trapezoid").drive(t, s, path)
+    b = ram.with_solver("radau", 1e-9).drive(t, s, path)
+    peak = b.ram_force.max()
+    assert peak > 0.9 * HydraulicParams().regulator_pressure * HydraulicParams().ram_area
+    assert np.abs(a.ram_force - b.ram_force).max() <= 1e-4 * peak
+    np.testing.assert_array_equal(a.ram_force, path(a.displacement))  # the force is the path's at the ram's place
+    assert a.events == () and b.events == ()
+    # and the Radau drive is simulate() on the same load path
+    r = ram.simulate(t, s, path, rtol=1e-9)
+    np.testing.assert_array_equal(b.ram_force, r.ram_force)
+    # another regulator setting is another ram force, the parameters unchanged
+    half = ram.with_solver("trapezoid").drive(t, s, path, regulator_pressure=0.5 * ram.params.regulator_pressure)
+    assert half.ram_force.max() == pytest.approx(0.5 * a.ram_force.max(), rel=0.02)
+
+
+def test_drive_of_the_ideal_servo_follows_the_command():
+    t = np.linspace(0.0, 0.5, 101)
+    demand = 0.5 * (1 - np.cos(2 * np.pi * t / 0.5))
+    p = HydraulicParams()
+    servo = IdealRamHydraulics(p)
+    assert servo.with_solver("trapezoid") is servo  # no solver to choose
+    d = servo.drive(t, demand, None)
+    np.testing.assert_array_equal(d.ram_force, demand * p.regulator_pressure * p.ram_area)
+    assert not d.displacement.any()
+
+
+def test_load_path_and_solver_inputs_are_checked():
+    with pytest.raises(InputError) as info:
+        LoadPath([0.0, 0.0], [0.0, 1.0])
+    assert info.value.field == "load_path"
+    with pytest.raises(InputError) as info:
+        RamHydraulics(solver="euler")
+    assert info.value.field == "solver"
+    with pytest.raises(InputError) as info:
+        RamHydraulics(orifice="linear", solver="trapezoid")
+    assert info.value.field == "solver"
+    t = np.linspace(0.0, 0.1, 11)
+    with pytest.raises(InputError) as info:
+        RamHydraulics().drive(t, 1.0, 8.4e6)  # the full model needs a LoadPath
+    assert info.value.field == "load_path"
+    path = _stiffening_path()
+    np.testing.assert_allclose(path.tangent(np.array([-1e-3, 1e-2])), [path.k_0, path.k_end])

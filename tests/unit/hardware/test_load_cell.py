@@ -136,3 +136,22 @@ def test_fidelity_by_name_and_metadata():
     names = {f.name for f in dataclasses.fields(LoadCellParams)}
     assert set(LoadCellParams.UNITS) == names
     assert set(LoadCellParams.RANGES) <= names
+
+
+def test_linear_version_is_the_exact_cells_zero_force_sensitivity():
+    """The "linear" load cell (the bridge non-linearity switched off): e/V = (d(e/V)/dF at 0) F
+    exactly, the same small-signal sensitivity and calibration as the exact cell (leads
+    included); the exact Poisson bridge reads more in compression (Eq. 4), by the relative
+    k(1 − ν)/(2 + 4 R_L/R) at full scale — 1.1 mV/V of 2000 lbf with k ~ 1.65e-3."""
+    from virtual_lab.hardware.load_cell import LinearLoadCell
+
+    p = LoadCellParams(lead_resistance=0.5)
+    exact, linear = LoadCell(p), make_load_cell(p, "linear")
+    assert type(linear) is LinearLoadCell
+    F = np.linspace(0.0, 8896.0, 9)
+    s0 = float(exact.ratio_sensitivity())
+    assert linear.ratio(F).tobytes() == (s0 * F).tobytes()
+    assert float(linear.ratio_sensitivity(5000.0)) == s0
+    k = p.gauge_factor * F[-1] / (p.youngs_modulus * exact.area)
+    nonlinearity = k * (1 - p.poisson_ratio) / (2 + 4 * p.lead_resistance / p.gauge_resistance)
+    assert exact.ratio(F[-1]) / linear.ratio(F[-1]) - 1 == pytest.approx(nonlinearity, rel=1e-3)

@@ -152,3 +152,21 @@ def test_jitter_is_seeded_and_deterministic():
     assert 0 < np.max(np.abs(a[1] - nominal[1])) <= 0.25 * 0.2 + 1e-15
     # the ideal timer ignores the jitter and needs no generator
     np.testing.assert_allclose(nominal[0], [0, 2, 4, 6, 8, 10], atol=1e-12)
+
+
+def test_pulse_of_a_recorded_cycle_draws_its_own_jitter():
+    """CamTimer.pulse: the cam closes at the window's start plus one uniform draw on
+    [-jitter, jitter] from the generator given (the rig's "timer" stream), and opens on_time
+    later; without jitter, or at the ideal version, exactly at the start."""
+    params = TimerParams(switch_jitter=5e-4)
+    on, off = CamTimer(params).pulse(0.1, 0.2, np.random.default_rng([7, 3, 0]))
+    expected = 0.1 + np.random.default_rng([7, 3, 0]).uniform(-5e-4, 5e-4)
+    assert (on, off) == (expected, expected + 0.2)
+    assert IdealCamTimer(params).pulse(0.1, 0.2) == (0.1, 0.1 + 0.2)
+    assert CamTimer().pulse(0.1, 0.2) == (0.1, 0.1 + 0.2)  # no jitter: no generator needed
+    with pytest.raises(InputError) as info:
+        CamTimer(params).pulse(0.1, 0.2)  # jitter on: a generator is needed
+    assert info.value.field == "rng"
+    with pytest.raises(InputError) as info:
+        CamTimer().pulse(0.1, -0.2)
+    assert info.value.field == "on_time"

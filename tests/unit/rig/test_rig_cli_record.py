@@ -58,6 +58,14 @@ def test_two_cycle_record_round_trip(tmp_path, captured, capsys):
     assert md["deviator [Pa]"] == pytest.approx(10 * PSI, rel=1e-12)
     assert md["specimen options"]["modulus [Pa]"] == pytest.approx(10e6 * PSI, rel=1e-12)
     assert md["specimen options"]["array"] == "fcc"
+    # the operator's data sheet the reduction reads: the rig's, with the record's sigma3
+    from virtual_lab.records import OperatorSheet, operator_sheet
+
+    sheet = operator_sheet(back)
+    assert sheet == OperatorSheet.from_metadata(md)
+    assert sheet.confining == pytest.approx(20 * PSI, rel=1e-12)
+    assert sheet.cell.head_weight > 0 and sheet.compliance.model == "seating"
+    assert sheet.dry_mass == start.specimen.dry_mass
     assert start.specimen is not None and start.specimen.height == pytest.approx(12 * 0.0254)
     # channels, cycles, truth, readings, stop
     assert list(back.channels) == ["load", "deflection"]
@@ -105,3 +113,33 @@ def test_record_command_refuses_bad_input(tmp_path, capsys):
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and f"error: {option} = " in err
     assert not (tmp_path / "x.h5").exists()
+
+
+CURVE_SPECIMEN = ["--array", "loose-3d", "--formulation", "consistent", "--modulus", "10e6", "--poisson", "0.2",
+                  "--friction", "0.2"]
+
+
+@pytest.mark.parametrize("rig_file", [IDEAL, IDEAL.with_name("tti-1966.toml")], ids=["ideal", "tti-1966"])
+def test_record_then_reduce_needs_no_option(rig_file, tmp_path, capsys):
+    """``virtual-lab record ... && virtual-lab reduce`` (issue 10, item 4): the record carries the
+    rig's operator sheet, so every cycle reduces with no further option, on both shipped rigs."""
+    import json
+
+    out = tmp_path / "a.h5"
+    assert main(["record", "--rig", str(rig_file), *CURVE_SPECIMEN, "--sigma3", "30", "--deviator", "10",
+                 "--cycles", "3", "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["reduce", str(out), "--format", "json"]) == 0
+    cycles = json.loads(capsys.readouterr().out)["cycles"]
+    assert [c["reduced"] for c in cycles] == [True, True, True]
+    if rig_file != IDEAL:
+        return
+    # on the ideal rig the reduced peak strain of the first cycle (from the hydrostatic state) is the
+    # specimen's own curve at the peak deviator: virtual-lab curve, same specimen, dsigma1 = 10 psi.
+    # Why 1e-9: the ideal chain is exactly linear and read at every sample, and the rig's strain at
+    # the pulse's flat top is the specimen's solved level itself; what is left is rounding (~1e-16).
+    assert main(["curve", *CURVE_SPECIMEN, "--test", "triaxial", "--sigma3", "30", "--dsigma1", "10",
+                 "--format", "json"]) == 0
+    curve = json.loads(capsys.readouterr().out)
+    assert cycles[0]["strain_peak"] == pytest.approx(curve["rows"][0]["eps1"], rel=1e-9)
+    assert cycles[0]["sigma3"] == pytest.approx(30 * PSI, rel=1e-12)
