@@ -13,10 +13,11 @@ Run ``python tests/benchmarks/bench_rig.py``.  Prints figures, asserts nothing a
    "static")``), and the difference in the peak of the deflection (head) trace during the load
    pulse between the two, read as recorded (0.01-in reader) and read at every sample (ideal
    reader, to see the galvanometer's own effect);
-3. where the time goes: cProfile cumulative times of the hydraulics (the compiled trapezoid
-   ``simulate_fast``; ``simulate`` is scipy's Radau, used with ``hydraulic_solver = "radau"``), the
-   specimen solves (``solve_stress``), the visicorder (``Visicorder.record``, including the
-   galvanometers), the galvanometers alone and the reader.
+3. where the time goes: cProfile cumulative times of the two chains (``LoadingChain.run``,
+   ``MeasurementChain.measure``), the hydraulics (``RamHydraulics.drive``: the compiled trapezoid,
+   or scipy's Radau with ``hydraulic_solver = "radau"``), the specimen solves
+   (``solve_stress_path``), the visicorder (``Visicorder.record``, including the galvanometers),
+   the galvanometers alone and the reader.
 
 """
 
@@ -24,7 +25,6 @@ from __future__ import annotations
 
 import cProfile
 import pstats
-import re
 import sys
 import time
 from pathlib import Path
@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 from virtual_lab.rig.rig import PULSE_START, Rig, shunt_window  # noqa: E402
-from virtual_lab.rig.rigfile import load_rig, parse_rig_text  # noqa: E402
+from virtual_lab.rig.rigfile import load_rig  # noqa: E402
 from virtual_lab.specimen.contact import Material  # noqa: E402
 from virtual_lab.specimen.models import make_model  # noqa: E402
 
@@ -48,11 +48,12 @@ REPEAT = 5
 
 #: (label, file suffix, function name) of the stages reported from the profile
 STAGES = (
-    ("hydraulics (compiled trapezoid)", "rig/_fast_hydraulics.py", "simulate_fast"),
-    ("hydraulics.simulate (Radau)", "hardware/hydraulics.py", "simulate"),
+    ("loading chain", "rig/loading.py", "run"),
+    ("  hydraulics (RamHydraulics.drive)", "hardware/hydraulics.py", "drive"),
     ("specimen paths (solve_stress_path)", "specimen/models.py", "solve_stress_path"),
     ("specimen solves (solve_stress)", "specimen/models.py", "solve_stress"),
     ("load-path and strain splines (Pchip)", "interpolate/_cubic.py", "__init__"),
+    ("measurement chain", "rig/measurement.py", "measure"),
     ("visicorder.record (with galvanometers)", "hardware/visicorder.py", "record"),
     ("  galvanometer.respond", "hardware/galvanometer.py", "respond"),
     ("reader.read", "hardware/reader.py", "read"),
@@ -103,9 +104,7 @@ def profile(spec) -> dict[str, float]:
 
 def earlier_settings(spec):
     """The rig at the settings before the speed-error study's choice: 10 kHz, 48 specimen points."""
-    text = re.sub(r"^(internal_rate = \{ value = )[^,]+", r"\g<1>10000", spec.text, count=1, flags=re.M)
-    text = re.sub(r"^(specimen_points = \{ value = )[^,]+", r"\g<1>48", text, count=1, flags=re.M)
-    out = parse_rig_text(text, "tti-1966-10kHz-48.toml")
+    out = spec.replace_values({"rig.internal_rate": 10_000.0, "rig.specimen_points": 48})
     assert (out.params["rig"].internal_rate, out.params["rig"].specimen_points) == (10000, 48)
     return out
 

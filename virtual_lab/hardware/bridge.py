@@ -77,14 +77,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from virtual_lab.errors import InputError
-from virtual_lab.hardware.validation import (
-    check_bool,
-    check_choice,
-    check_finite,
-    check_ranges,
-    finite_result,
-    scalar_or_array,
-)
+from .validation import check_bool, check_choice, check_finite, check_ranges, finite_result, parameters_of
+from .validation import scalar_or_array
 
 __all__ = [
     "BridgeParams",
@@ -254,9 +248,7 @@ class Bridge:
     fidelity = "full"
 
     def __init__(self, params: BridgeParams | None = None):
-        self.params = BridgeParams() if params is None else params
-        if not isinstance(self.params, BridgeParams):
-            raise InputError("params", self.params, "a BridgeParams instance")
+        self.params = parameters_of(BridgeParams, params)
         self._r0 = np.asarray(self.params.arm_resistance, dtype=float)
         self._rref = float(np.mean(self._r0))
 
@@ -424,9 +416,7 @@ class BridgeTransducer:
     MEASURAND = "x"
 
     def __init__(self, params=None):
-        self.params = self.PARAMS() if params is None else params
-        if not isinstance(self.params, self.PARAMS):
-            raise InputError("params", self.params, f"a {self.PARAMS.__name__} instance")
+        self.params = parameters_of(self.PARAMS, params)
         self.bridge = self._bridge_class(self.params.bridge_params())
 
     def ratio(self, x, temperature_change=0.0):

@@ -78,14 +78,8 @@ from scipy.signal import lfilter
 from virtual_lab.errors import InputError
 from virtual_lab.events import Event
 from virtual_lab.hardware.bridge import Bridge
-from virtual_lab.hardware.validation import (
-    as_generator,
-    check_choice,
-    check_finite,
-    check_ranges,
-    finite_result,
-    scalar_or_array,
-)
+from .validation import as_generator, check_choice, check_finite, check_ranges, finite_result, parameters_of
+from .validation import scalar_or_array
 
 __all__ = [
     "ATTENUATION_STEPS",
@@ -201,9 +195,7 @@ class BridgeBalanceUnit:
     fidelity = "full"
 
     def __init__(self, params: BridgeBalanceParams | None = None):
-        self.params = BridgeBalanceParams() if params is None else params
-        if not isinstance(self.params, BridgeBalanceParams):
-            raise InputError("params", self.params, "a BridgeBalanceParams instance")
+        self.params = parameters_of(BridgeBalanceParams, params)
 
     # -- excitation
     def excitation(self, times, rng=None, grid_step=None) -> np.ndarray:

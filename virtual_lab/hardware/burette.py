@@ -47,14 +47,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from virtual_lab.errors import InputError
-from virtual_lab.hardware.validation import (
-    as_generator,
-    check_choice,
-    check_finite,
-    check_ranges,
-    finite_result,
-    scalar_or_array,
-)
+from .validation import as_generator, check_choice, check_finite, check_ranges, finite_result, parameters_of
+from .validation import scalar_or_array
 
 __all__ = ["BuretteParams", "Burette", "IdealBurette", "make_burette", "quantise"]
 
@@ -121,9 +115,7 @@ class Burette:
     fidelity = "full"
 
     def __init__(self, params: BuretteParams | None = None):
-        self.params = BuretteParams() if params is None else params
-        if not isinstance(self.params, BuretteParams):
-            raise InputError("params", self.params, "a BuretteParams instance")
+        self.params = parameters_of(BuretteParams, params)
 
     def thermal_volume(self, temperature_change, true_volume_change=0.0, phase="water"):
         """Apparent volume from a temperature change dT [K] since the zero reading [m^3]:

@@ -242,6 +242,14 @@ def _check_dynamics(natural_frequency: float, damping_ratio: float) -> None:
         raise InputError("damping_ratio", damping_ratio, f"a finite number in [{lo}, {hi}]")
 
 
+def _response_variables(t: Any, natural_frequency: float, damping_ratio: float):
+    """(t, max(t, 0), omega_n, zeta, sigma = zeta omega_n) of the analytic responses."""
+    _check_dynamics(natural_frequency, damping_ratio)
+    t = np.asarray(t, dtype=float)
+    wn = 2.0 * math.pi * natural_frequency
+    return t, np.maximum(t, 0.0), wn, damping_ratio, damping_ratio * wn
+
+
 def step_response(t: Any, natural_frequency: float, damping_ratio: float) -> np.ndarray:
     """Unit-step response s(t) [-] of (1) with unit gain, from rest; s = 0 for t < 0.
 
@@ -250,12 +258,7 @@ def step_response(t: Any, natural_frequency: float, damping_ratio: float) -> np.
     with ``e = exp(-2 s t)`` and ``p1 = -omega_n / (zeta + sqrt(zeta^2 - 1))``, which neither
     overflows nor cancels.
     """
-    _check_dynamics(natural_frequency, damping_ratio)
-    t = np.asarray(t, dtype=float)
-    tp = np.maximum(t, 0.0)
-    wn = 2.0 * math.pi * natural_frequency
-    z = damping_ratio
-    sigma = z * wn
+    t, tp, wn, z, sigma = _response_variables(t, natural_frequency, damping_ratio)
     if z < 1.0:
         wd = wn * math.sqrt((1.0 - z) * (1.0 + z))
         out = 1.0 - np.exp(-sigma * tp) * (np.cos(wd * tp) + sigma * np.sin(wd * tp) / wd)
@@ -283,12 +286,7 @@ def ramp_response(t: Any, natural_frequency: float, damping_ratio: float) -> np.
 
     The over-damped form cancels for zeta within ~1e-4 of 1: use it away from critical.
     """
-    _check_dynamics(natural_frequency, damping_ratio)
-    t = np.asarray(t, dtype=float)
-    tp = np.maximum(t, 0.0)
-    wn = 2.0 * math.pi * natural_frequency
-    z = damping_ratio
-    sigma = z * wn
+    t, tp, wn, z, sigma = _response_variables(t, natural_frequency, damping_ratio)
     if z < 1.0:
         wd = wn * math.sqrt((1.0 - z) * (1.0 + z))
         out = tp - 2.0 * z / wn + np.exp(-sigma * tp) * (

@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import InputError
 
 __all__ = ["check_range", "check_ranges", "check_finite", "check_choice", "check_bool", "finite_result",
-           "scalar_or_array", "as_generator"]
+           "scalar_or_array", "as_generator", "parameters_of"]
 
 
 def _allowed(lo, hi, unit: str) -> str:
@@ -101,3 +101,13 @@ def as_generator(rng, *, needed_for: str = "a random draw") -> np.random.Generat
     if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool) and rng >= 0:
         return np.random.default_rng(int(rng))
     raise InputError("rng", rng, f"a numpy.random.Generator or a seed >= 0 (needed for {needed_for})")
+
+
+def parameters_of(cls: type, params):
+    """``params`` if it is a ``cls`` (a parameter dataclass), ``cls()`` (its defaults) if None;
+    InputError("params", ...) otherwise."""
+    if params is None:
+        return cls()
+    if not isinstance(params, cls):
+        raise InputError("params", params, f"a {cls.__name__} instance")
+    return params

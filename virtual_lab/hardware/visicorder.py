@@ -74,7 +74,7 @@ import numpy as np
 from virtual_lab.errors import InputError
 from virtual_lab.events import Event
 from virtual_lab.hardware.galvanometer import MODES, Galvanometer, IdealGalvanometer, check_uniform_time
-from virtual_lab.hardware.validation import check_ranges
+from virtual_lab.hardware.validation import check_ranges, parameters_of
 
 __all__ = [
     "MAX_CHANNELS",
@@ -302,9 +302,7 @@ class Visicorder:
 
     def __init__(self, channels: Mapping[int, Channel], params: VisicorderParams | None = None,
                  *, fidelity: str = "full", galvanometer_fidelity: str | None = None):
-        self.params = VisicorderParams() if params is None else params
-        if not isinstance(self.params, VisicorderParams):
-            raise InputError("params", params, "a VisicorderParams")
+        self.params = parameters_of(VisicorderParams, params)
         if not isinstance(channels, Mapping):
             raise InputError("channels", channels, "a mapping channel number -> Channel")
         if len(channels) > MAX_CHANNELS:

@@ -31,7 +31,7 @@ class CellSpecimen:
 
     def __init__(self, model: SpecimenModel, diameter: float, height: float):
         if not model.can_unload:
-            raise InputError("formulation", getattr(model, "formulation", type(model).__name__),
+            raise InputError("formulation", type(model).__name__,
                              "a specimen model that unloads (the consistent formulation or the deformation "
                              "hypothesis) in a rig: every load cycle unloads the specimen, which the report's "
                              "published equations do not cover")

@@ -109,16 +109,6 @@ class Rig:
         """Confining pressure [Pa]."""
         return self.stage.sigma3
 
-    @property
-    def eps_perm(self) -> float:
-        """Empirical permanent axial strain so far [-] (:meth:`set_permanent_law`)."""
-        return self.stage.eps_perm
-
-    @property
-    def eps_ref(self) -> np.ndarray:
-        """The specimen's strains at the hydrostatic reference state [-]."""
-        return self.stage.eps_ref
-
     def strain(self) -> tuple[float, float]:
         """ε1, ε3 of the specimen from the initial hydrostatic state, compression positive;
         ε1 includes the empirical permanent strain of :meth:`set_permanent_law` if any."""
