@@ -123,9 +123,11 @@ import scipy.linalg
 import scipy.signal
 
 from virtual_lab.errors import InputError
+from virtual_lab.hardware.validation import check_choice, check_ranges
 
 __all__ = [
-    "FIDELITIES",
+    "MODES",
+    "VERSIONS",
     "GalvanometerParams",
     "Galvanometer",
     "IdealGalvanometer",
@@ -135,40 +137,14 @@ __all__ = [
     "ramp_response",
     "sine_amplitude_ratio",
     "sine_phase",
-    "check_ranges",
     "check_uniform_time",
 ]
 
-FIDELITIES = ("full", "static", "ideal")
+#: the response modes of :meth:`Galvanometer.respond` (full dynamics, static gain, ideal)
+MODES = ("full", "static", "ideal")
 
 #: relative tolerance on the spacing of a "uniformly sampled" time vector
 UNIFORM_RTOL = 1e-6
-
-
-def check_ranges(obj: Any, prefix: str = "") -> None:
-    """Validate the float fields of a parameter dataclass against its ``RANGES``.
-
-    Each field listed in ``obj.RANGES`` must be a finite real number within the inclusive
-    range ``(lo, hi)`` (``None`` for unbounded); a field whose default is ``None`` may be
-    ``None`` (optional). Raises :class:`InputError` naming the field as ``prefix + name``
-    (e.g. ``"channels[3].zero_position"``).
-    """
-    for f in fields(obj):
-        if f.name not in obj.RANGES:
-            continue
-        name = prefix + f.name
-        value = getattr(obj, f.name)
-        if value is None and f.default is None:
-            continue
-        lo, hi = obj.RANGES[f.name]
-        unit = obj.UNITS.get(f.name, "")
-        allowed = f"a finite number in [{lo}, {hi}] {unit}".rstrip()
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-            raise InputError(name, value, allowed)
-        if not math.isfinite(float(value)):
-            raise InputError(name, value, allowed)
-        if (lo is not None and value < lo) or (hi is not None and value > hi):
-            raise InputError(name, value, allowed)
 
 
 def check_uniform_time(t: Any, name: str = "t") -> tuple[np.ndarray, float]:
@@ -266,6 +242,14 @@ def _check_dynamics(natural_frequency: float, damping_ratio: float) -> None:
         raise InputError("damping_ratio", damping_ratio, f"a finite number in [{lo}, {hi}]")
 
 
+def _response_variables(t: Any, natural_frequency: float, damping_ratio: float):
+    """(t, max(t, 0), omega_n, zeta, sigma = zeta omega_n) of the analytic responses."""
+    _check_dynamics(natural_frequency, damping_ratio)
+    t = np.asarray(t, dtype=float)
+    wn = 2.0 * math.pi * natural_frequency
+    return t, np.maximum(t, 0.0), wn, damping_ratio, damping_ratio * wn
+
+
 def step_response(t: Any, natural_frequency: float, damping_ratio: float) -> np.ndarray:
     """Unit-step response s(t) [-] of (1) with unit gain, from rest; s = 0 for t < 0.
 
@@ -274,12 +258,7 @@ def step_response(t: Any, natural_frequency: float, damping_ratio: float) -> np.
     with ``e = exp(-2 s t)`` and ``p1 = -omega_n / (zeta + sqrt(zeta^2 - 1))``, which neither
     overflows nor cancels.
     """
-    _check_dynamics(natural_frequency, damping_ratio)
-    t = np.asarray(t, dtype=float)
-    tp = np.maximum(t, 0.0)
-    wn = 2.0 * math.pi * natural_frequency
-    z = damping_ratio
-    sigma = z * wn
+    t, tp, wn, z, sigma = _response_variables(t, natural_frequency, damping_ratio)
     if z < 1.0:
         wd = wn * math.sqrt((1.0 - z) * (1.0 + z))
         out = 1.0 - np.exp(-sigma * tp) * (np.cos(wd * tp) + sigma * np.sin(wd * tp) / wd)
@@ -307,12 +286,7 @@ def ramp_response(t: Any, natural_frequency: float, damping_ratio: float) -> np.
 
     The over-damped form cancels for zeta within ~1e-4 of 1: use it away from critical.
     """
-    _check_dynamics(natural_frequency, damping_ratio)
-    t = np.asarray(t, dtype=float)
-    tp = np.maximum(t, 0.0)
-    wn = 2.0 * math.pi * natural_frequency
-    z = damping_ratio
-    sigma = z * wn
+    t, tp, wn, z, sigma = _response_variables(t, natural_frequency, damping_ratio)
     if z < 1.0:
         wd = wn * math.sqrt((1.0 - z) * (1.0 + z))
         out = tp - 2.0 * z / wn + np.exp(-sigma * tp) * (
@@ -425,8 +399,7 @@ def discretise(natural_frequency: float, damping_ratio: float, dt: float) -> Dis
 
 
 def _check_fidelity(fidelity: str) -> str:
-    if fidelity not in FIDELITIES:
-        raise InputError("fidelity", fidelity, f"one of {FIDELITIES}")
+    check_choice("fidelity", fidelity, MODES)
     return fidelity
 
 
@@ -578,3 +551,16 @@ class IdealGalvanometer:
     def sine_phase(self, frequency: Any) -> np.ndarray:
         """0 at every frequency [rad]."""
         return np.zeros_like(np.asarray(frequency, dtype=float))
+
+
+def _version(mode: str):
+    def build(params: GalvanometerParams | None = None) -> Galvanometer:
+        return Galvanometer(params, fidelity=mode)
+
+    build.__name__ = build.__qualname__ = f"{mode}_galvanometer"
+    build.__doc__ = f"A :class:`Galvanometer` responding at fidelity {mode!r}."
+    return build
+
+
+#: the galvanometer's versions (virtual_lab.hardware.registry): one per response mode
+VERSIONS = {mode: _version(mode) for mode in MODES}

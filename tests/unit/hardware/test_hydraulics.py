@@ -14,8 +14,8 @@ from virtual_lab.errors import InputError
 from virtual_lab.hardware.hydraulics import (
     HydraulicParams,
     IdealRamHydraulics,
+    LoadPath,
     RamHydraulics,
-    SupplyParams,
     effective_bulk_modulus,
     hydraulic_resistance,
     laminar_resistance,
@@ -24,10 +24,9 @@ from virtual_lab.hardware.hydraulics import (
     ram_area,
     rise_time_constant,
     simulate,
-    simulate_stations,
     total_capacitance,
 )
-from virtual_lab.hardware.timer import CamTimer, IdealSolenoidValve, SolenoidValve, command_schedule
+from virtual_lab.hardware.timer import CamTimer, IdealSolenoidValve, SolenoidValve
 
 K_SPECIMEN = 8.4e6  # [N/m] 6 x 12-in granular specimen at ~20 ksi resilient modulus
 K_DUMMY = 1.0e9  # [N/m] steel-pipe dummy cell
@@ -114,7 +113,7 @@ def test_nonlinear_rise_is_slower_for_a_softer_load():
 
 def test_timed_pulse_through_the_valve_returns_to_zero_between_pulses():
     p = HydraulicParams()
-    s = command_schedule(CamTimer(), SolenoidValve(), 4.0)
+    s = SolenoidValve().schedule(*CamTimer().edges(4.0), 4.0)
     t = np.linspace(0.0, 4.0, 801)
     r = simulate(t, s, K_SPECIMEN, p)
     f_full = p.regulator_pressure * p.ram_area
@@ -131,7 +130,7 @@ def test_nonlinear_callable_load_and_ideal_version():
         return K_SPECIMEN * x + 2e10 * x * abs(x)
 
     p = HydraulicParams()
-    s = command_schedule(CamTimer(), IdealSolenoidValve(), 0.5)
+    s = IdealSolenoidValve().schedule(*CamTimer().edges(0.5), 0.5)
     t = np.linspace(0.0, 0.5, 101)
     r = simulate(t, s, seating, p)
     f_full = p.regulator_pressure * p.ram_area
@@ -143,31 +142,11 @@ def test_nonlinear_callable_load_and_ideal_version():
 
 
 def test_same_inputs_give_bit_identical_outputs():
-    s = command_schedule(CamTimer(), SolenoidValve(), 2.0)
+    s = SolenoidValve().schedule(*CamTimer().edges(2.0), 2.0)
     t = np.linspace(0.0, 2.0, 201)
     a, b = simulate(t, s, K_SPECIMEN), simulate(t, s, K_SPECIMEN)
     np.testing.assert_array_equal(a.ram_force, b.ram_force)
     np.testing.assert_array_equal(a.flow, b.flow)
-
-
-def test_four_stations_share_the_supply_line_drop():
-    s = command_schedule(CamTimer(), IdealSolenoidValve(), 0.4)
-    t = np.linspace(0.0, 0.4, 81)
-    supply = SupplyParams()
-    one = simulate_stations(t, [s], [K_SPECIMEN], supply=supply)
-    four = simulate_stations(t, [s] * 4, [K_SPECIMEN] * 4, supply=supply)
-    drop1 = supply.pump_pressure - one.header_pressure.min()
-    drop4 = supply.pump_pressure - four.header_pressure.min()
-    assert 3.0 * drop1 < drop4 < 4.0 * drop1 * 1.001
-    assert four.events == ()
-    # a regulator set near the pump pressure is starved while the four rams fill
-    hi = HydraulicParams(regulator_pressure=6.7e6)
-    starved = simulate_stations(t, [s] * 4, [K_SPECIMEN] * 4, hi, supply)
-    assert {e.kind for e in starved.events} == {"regulator_starved"}
-    # without a supply description, stations run on their regulators alone
-    free = simulate_stations(t, [s], [K_SPECIMEN])
-    assert free.header_pressure is None
-    np.testing.assert_allclose(free.stations[0].ram_force, simulate(t, s, K_SPECIMEN).ram_force, rtol=1e-12, atol=0)
 
 
 def test_bad_input_raises_naming_the_field():
@@ -176,7 +155,6 @@ def test_bad_input_raises_naming_the_field():
         (lambda: HydraulicParams(air_fraction=0.6), "air_fraction"),
         (lambda: HydraulicParams(ram_area=-1.0), "ram_area"),
         (lambda: HydraulicParams(regulator_pressure=float("nan")), "regulator_pressure"),
-        (lambda: SupplyParams(line_resistance=0.0), "line_resistance"),
         (lambda: simulate(t, 1.5, K_SPECIMEN), "command"),
         (lambda: simulate(t, np.ones(5), K_SPECIMEN), "command"),
         (lambda: simulate(t, 1.0, -K_SPECIMEN), "load_stiffness"),
@@ -184,7 +162,6 @@ def test_bad_input_raises_naming_the_field():
         (lambda: simulate(t, 1.0, K_SPECIMEN, orifice="laminar"), "orifice"),
         (lambda: simulate(t, 1.0, K_SPECIMEN, method="RK45"), "method"),
         (lambda: RamHydraulics(fidelity="exact"), "fidelity"),
-        (lambda: simulate_stations(t, [1.0] * 5, [K_SPECIMEN] * 5), "commands"),
         (lambda: total_capacitance(HydraulicParams(), 0.0), "stiffness"),
     ]
     for make, name in cases:
@@ -192,3 +169,62 @@ def test_bad_input_raises_naming_the_field():
             make()
         assert info.value.field == name, name
         assert name in str(info.value)
+
+
+# ----------------------------------------------------------------------------- the rig's entry: drive()
+def _stiffening_path():
+    """A load path as the rig builds it: a spline of a stiffening specimen branch [m, N]."""
+    x = np.linspace(0.0, 6e-4, 25)
+    return LoadPath(x, K_SPECIMEN * x + 2e10 * x**2)
+
+
+def test_drive_trapezoid_and_radau_solve_the_same_ram():
+    """The two solvers of one class integrate the same right-hand side (ram_velocity): the compiled
+    trapezoid at 10 kHz agrees with Radau at rtol 1e-9 to 1e-4 of the peak force (second order in
+    dt = 0.1 ms against the ~2 ms chamber time constant; the module docstring measures 1.6e-5)."""
+    t = np.arange(5000) / 10_000.0
+    s = SolenoidValve().schedule([0.1], [0.3], 0.5)
+    path = _stiffening_path()
+    ram = RamHydraulics(HydraulicParams())
+    a = ram.with_solver("trapezoid").drive(t, s, path)
+    b = ram.with_solver("radau", 1e-9).drive(t, s, path)
+    peak = b.ram_force.max()
+    assert peak > 0.9 * HydraulicParams().regulator_pressure * HydraulicParams().ram_area
+    assert np.abs(a.ram_force - b.ram_force).max() <= 1e-4 * peak
+    np.testing.assert_array_equal(a.ram_force, path(a.displacement))  # the force is the path's at the ram's place
+    assert a.events == () and b.events == ()
+    # and the Radau drive is simulate() on the same load path
+    r = ram.simulate(t, s, path, rtol=1e-9)
+    np.testing.assert_array_equal(b.ram_force, r.ram_force)
+    # another regulator setting is another ram force, the parameters unchanged
+    half = ram.with_solver("trapezoid").drive(t, s, path, regulator_pressure=0.5 * ram.params.regulator_pressure)
+    assert half.ram_force.max() == pytest.approx(0.5 * a.ram_force.max(), rel=0.02)
+
+
+def test_drive_of_the_ideal_servo_follows_the_command():
+    t = np.linspace(0.0, 0.5, 101)
+    demand = 0.5 * (1 - np.cos(2 * np.pi * t / 0.5))
+    p = HydraulicParams()
+    servo = IdealRamHydraulics(p)
+    assert servo.with_solver("trapezoid") is servo  # no solver to choose
+    d = servo.drive(t, demand, None)
+    np.testing.assert_array_equal(d.ram_force, demand * p.regulator_pressure * p.ram_area)
+    assert not d.displacement.any()
+
+
+def test_load_path_and_solver_inputs_are_checked():
+    with pytest.raises(InputError) as info:
+        LoadPath([0.0, 0.0], [0.0, 1.0])
+    assert info.value.field == "load_path"
+    with pytest.raises(InputError) as info:
+        RamHydraulics(solver="euler")
+    assert info.value.field == "solver"
+    with pytest.raises(InputError) as info:
+        RamHydraulics(orifice="linear", solver="trapezoid")
+    assert info.value.field == "solver"
+    t = np.linspace(0.0, 0.1, 11)
+    with pytest.raises(InputError) as info:
+        RamHydraulics().drive(t, 1.0, 8.4e6)  # the full model needs a LoadPath
+    assert info.value.field == "load_path"
+    path = _stiffening_path()
+    np.testing.assert_allclose(path.tangent(np.array([-1e-3, 1e-2])), [path.k_0, path.k_end])

@@ -19,7 +19,6 @@ from virtual_lab.hardware.timer import (
     TimerParams,
     ValveParams,
     ValveSchedule,
-    command_schedule,
     synchronous_speed,
     timer_params_for,
 )
@@ -98,7 +97,7 @@ def test_bad_timer_inputs_name_the_field():
 
 def test_valve_dead_time_and_ramps():
     vp = ValveParams(dead_time=0.010, opening_time=0.020, closing_time=0.030)
-    s = command_schedule(CamTimer(), SolenoidValve(vp), 2.5)
+    s = SolenoidValve(vp).schedule(*CamTimer().edges(2.5), 2.5)
     t = np.array([0.0, 0.0099, 0.010, 0.020, 0.030, 0.1, 0.21, 0.225, 0.240, 0.3, 2.0, 2.01, 2.02])
     np.testing.assert_allclose(s(t), [0, 0, 0, 0.5, 1, 1, 1, 0.5, 0, 0, 0, 0, 0.5], atol=1e-12)
     # nothing moves during the dead time after each edge
@@ -115,7 +114,7 @@ def test_valve_ramp_interrupted_by_the_next_edge_reverses():
 
 def test_ideal_valve_is_instant_and_equals_the_switch():
     timer = CamTimer()
-    s = command_schedule(timer, IdealSolenoidValve(), 6.5)
+    s = IdealSolenoidValve().schedule(*timer.edges(6.5), 6.5)
     t = np.linspace(0.0, 6.5, 6501)
     np.testing.assert_array_equal(s(t), timer.command(t))
     # at a jump the schedule is right-continuous; its left limit is the old value
@@ -153,3 +152,21 @@ def test_jitter_is_seeded_and_deterministic():
     assert 0 < np.max(np.abs(a[1] - nominal[1])) <= 0.25 * 0.2 + 1e-15
     # the ideal timer ignores the jitter and needs no generator
     np.testing.assert_allclose(nominal[0], [0, 2, 4, 6, 8, 10], atol=1e-12)
+
+
+def test_pulse_of_a_recorded_cycle_draws_its_own_jitter():
+    """CamTimer.pulse: the cam closes at the window's start plus one uniform draw on
+    [-jitter, jitter] from the generator given (the rig's "timer" stream), and opens on_time
+    later; without jitter, or at the ideal version, exactly at the start."""
+    params = TimerParams(switch_jitter=5e-4)
+    on, off = CamTimer(params).pulse(0.1, 0.2, np.random.default_rng([7, 3, 0]))
+    expected = 0.1 + np.random.default_rng([7, 3, 0]).uniform(-5e-4, 5e-4)
+    assert (on, off) == (expected, expected + 0.2)
+    assert IdealCamTimer(params).pulse(0.1, 0.2) == (0.1, 0.1 + 0.2)
+    assert CamTimer().pulse(0.1, 0.2) == (0.1, 0.1 + 0.2)  # no jitter: no generator needed
+    with pytest.raises(InputError) as info:
+        CamTimer(params).pulse(0.1, 0.2)  # jitter on: a generator is needed
+    assert info.value.field == "rng"
+    with pytest.raises(InputError) as info:
+        CamTimer().pulse(0.1, -0.2)
+    assert info.value.field == "on_time"
