@@ -481,7 +481,9 @@ def test_protocol_show_json(capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["protocol"] == "aashto_t307_base"
     loads = [s for s in doc["steps"] if s["step"] == "load"]
-    assert len(loads) == 16 and doc["recordings"] == 75 and doc["readings"] == 0
+    # a reading follows every recorded cycle: the run file holds 75 readings (show said 0
+    # while run took 75, before show read the command stream run executes)
+    assert len(loads) == 16 and doc["recordings"] == 75 and doc["readings"] == 75
     # 500 + 15 x 100 haversine cycles of 1.0 s each
     assert doc["simulated duration [s]"] == pytest.approx(2000.0, rel=1e-12)
     assert sum(s["duration [s]"] for s in doc["steps"]) == pytest.approx(doc["simulated duration [s]"], rel=1e-12)

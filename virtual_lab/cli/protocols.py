@@ -39,22 +39,24 @@ def add_parser(subparsers):
 
 
 def show_cmd(args) -> int:
-    from ..protocols.parser import describe, load_protocol
+    from ..protocols.parser import load_protocol
+    from ..protocols.program import compile_protocol
+    from ..protocols.summary import summarise
 
     proto = load_protocol(args.file)
-    rows = describe(proto)
-    total = sum(r["duration [s]"] for r in rows)
+    summary = summarise(compile_protocol(proto))
+    rows = [s.row() for s in summary.steps]
     if args.format == "json":
-        print(json.dumps({"protocol": proto.name, "steps": rows, "simulated duration [s]": total,
-                          "recordings": sum(r["recordings"] for r in rows), "readings": sum(r["readings"] for r in rows)},
-                         allow_nan=False, indent=1))
+        print(json.dumps({"protocol": proto.name, "steps": rows, "simulated duration [s]": summary.duration,
+                          "repetitions": summary.repetitions, "recordings": summary.recordings,
+                          "readings": summary.readings}, allow_nan=False, indent=1))
         return 0
     print(f"protocol {proto.name} ({proto.path})")
     print(f"{'line':>4}  {'step':9s} {'duration [h]':>12} {'readings':>8} {'records':>7}  detail")
     for r in rows:
         print(f"{r['line']:4d}  {r['step']:9s} {r['duration [s]'] / 3600:12.3f} {r['readings']:8d} {r['recordings']:7d}  {r['detail']}")
-    print(f"simulated duration: {total / 86400:.3f} days; {sum(r['recordings'] for r in rows)} dynamic records, "
-          f"{sum(r['readings'] for r in rows)} height/volume readings")
+    print(f"simulated duration: {summary.duration / 86400:.3f} days; {summary.recordings} dynamic records, "
+          f"{summary.readings} height/volume readings")
     return 0
 
 

@@ -28,10 +28,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from virtual_lab.errors import InputError
-from virtual_lab.protocols.parser import (
-    Confine, Load, Protocol, ProtocolError, Schedule, Seat, SpecimenStep, StepDown, Warmup, describe,
-    load_protocol, parse_protocol,
-)
+from virtual_lab.protocols.parser import ProtocolError, load_protocol, parse_protocol
+from virtual_lab.protocols.steps import Confine, Load, Protocol, Schedule, Seat, SpecimenStep, StepDown, Warmup
+from virtual_lab.protocols.summary import describe
 
 ROOT = Path(__file__).resolve().parents[3]
 PROTOCOLS = ROOT / "protocols"

@@ -1,0 +1,133 @@
+"""The scene's fidelity: how the dispatcher runs each load cycle, as one typed object.
+
+DESIGN.md "Scenes and fidelity": model only what the observables need.  The choices are
+
+* ``policy``                    ``"auto"`` (the shortcuts below) or ``"full"`` (the reference
+                                the shortcuts are measured against);
+* ``specimen_only_unrecorded``  a cycle with nothing recorded moves only the specimen (peak,
+                                then rest: ``Rig.advance``), not the hydraulic pulse of the chain;
+* ``jump``                      once the specimen has shaken down — its strains repeat to
+                                ``shakedown_tolerance`` (relative) on ``shakedown_cycles``
+                                consecutive cycles — the cycles up to the next observation are
+                                jumped in closed form (``Rig.jump``);
+* ``components``                the rig's component versions (``[fidelity]`` of the rig file).
+
+A recorded cycle always runs the whole instrument chain.  :meth:`SceneFidelity.to_start` writes
+the object into a run file's start block — typed in ``metadata["scene fidelity"]``, and as the
+readable ``scene.*`` / ``component.*`` / ``run`` entries of ``Start.fidelity`` — and
+:func:`scene_fidelity_of` reads it back (resume compares the two).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+from ..errors import InputError
+from ..records import Start
+
+POLICIES = ("auto", "full")
+#: relative change of the specimen strains below which a cycle repeats the previous one
+SHAKEDOWN_TOL = 1e-13
+#: consecutive repeating cycles that make a specimen shaken down
+SHAKEDOWN_CYCLES = 2
+METADATA_KEY = "scene fidelity"
+
+
+@dataclass(frozen=True)
+class SceneFidelity:
+    policy: str = "auto"
+    specimen_only_unrecorded: bool = True
+    jump: bool = True
+    shakedown_tolerance: float = SHAKEDOWN_TOL
+    shakedown_cycles: int = SHAKEDOWN_CYCLES
+    components: tuple[tuple[str, str], ...] = ()
+
+    def __post_init__(self):
+        if self.policy not in POLICIES:
+            raise InputError("--fidelity", self.policy, " or ".join(POLICIES))
+        if not (isinstance(self.shakedown_tolerance, float) and math.isfinite(self.shakedown_tolerance)
+                and self.shakedown_tolerance >= 0):
+            raise InputError("scene.shakedown_tolerance", self.shakedown_tolerance, "a finite number >= 0")
+        if isinstance(self.shakedown_cycles, bool) or not isinstance(self.shakedown_cycles, int) or self.shakedown_cycles < 1:
+            raise InputError("scene.shakedown_cycles", self.shakedown_cycles, "an integer >= 1")
+        object.__setattr__(self, "components", tuple((str(k), str(v)) for k, v in dict(self.components).items()))
+
+    @classmethod
+    def for_policy(cls, policy: str, components=()) -> SceneFidelity:
+        """``"auto"``: both shortcuts; ``"full"``: neither.  ``components``: the rig's
+        ``{component: version}``."""
+        if policy not in POLICIES:
+            raise InputError("--fidelity", policy, " or ".join(POLICIES))
+        auto = policy == "auto"
+        return cls(policy, specimen_only_unrecorded=auto, jump=auto, components=tuple(dict(components).items()))
+
+    def to_metadata(self) -> dict:
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["components"] = dict(self.components)
+        return out
+
+    def descriptions(self) -> dict[str, str]:
+        """The readable form kept in ``Start.fidelity`` (what the records model calls the
+        fidelity chosen for each part)."""
+        return {**{f"component.{k}": v for k, v in self.components},
+                "scene.unrecorded cycles": "specimen only" if self.specimen_only_unrecorded
+                else "specimen through the hydraulic pulse",
+                "scene.shaken-down cycles": "jumped in closed form" if self.jump else "simulated",
+                "scene.recorded cycles": "whole instrument chain",
+                "scene.haversine pulses": "servo-controlled ram (ideal hydraulics)",
+                "run": self.policy}
+
+    def to_start(self, start: Start) -> Start:
+        """``start`` with this scene fidelity written into it (the one writer)."""
+        return replace(start, fidelity={**start.fidelity, **self.descriptions()},
+                       metadata={**start.metadata, METADATA_KEY: self.to_metadata()})
+
+    def differences(self, other: SceneFidelity) -> list[str]:
+        """``"name: mine -> other's"`` for every choice that differs."""
+        return [f"{f.name} {getattr(self, f.name)!r} -> {getattr(other, f.name)!r}" for f in fields(self)
+                if getattr(self, f.name) != getattr(other, f.name)]
+
+
+def scene_fidelity_of(start: Start) -> SceneFidelity | None:
+    """The scene fidelity a run file was made with (the one reader); None for a record the
+    replay engine did not write.  Files of engines that wrote only ``Start.fidelity`` give the
+    policy's choices with today's tolerances."""
+    md = start.metadata.get(METADATA_KEY)
+    if isinstance(md, dict):
+        known = {f.name for f in fields(SceneFidelity)}
+        args = {k: v for k, v in md.items() if k in known}
+        args["components"] = tuple(dict(args.get("components", {})).items())
+        try:
+            return SceneFidelity(**args)
+        except (InputError, TypeError):
+            raise InputError(f"start.metadata.{METADATA_KEY}", md, "a scene fidelity record of virtual_lab") from None
+    if start.fidelity.get("run") in POLICIES:
+        comps = {k[len("component."):]: v for k, v in start.fidelity.items() if k.startswith("component.")}
+        return SceneFidelity.for_policy(start.fidelity["run"], comps)
+    return None
+
+
+class Shakedown:
+    """Detects a shaken-down specimen from the strain state after each simulated cycle."""
+
+    def __init__(self, scene: SceneFidelity):
+        self.tolerance, self.needed = scene.shakedown_tolerance, scene.shakedown_cycles
+        self.reset()
+
+    def reset(self):
+        self.previous, self.repeats = None, 0
+
+    def observe(self, key: np.ndarray):
+        prev = self.previous
+        if prev is not None and np.all(np.abs(key - prev) <= self.tolerance * max(np.abs(key).max(), 1e-300)):
+            self.repeats += 1
+        else:
+            self.repeats = 0
+        self.previous = key
+
+    @property
+    def shaken_down(self) -> bool:
+        return self.repeats >= self.needed
