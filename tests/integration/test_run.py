@@ -322,6 +322,67 @@ def test_events_on_disk_during_the_run(killed_reference, tmp_path):
     assert "seated" in seen["events"]
 
 
+# two finished cheap runs differ in what resume must check (issue 13, item 11: a resume on
+# another protocol's finished file exited 0)
+CHEAP = 'confine sigma3="10 psi"\nload deviator="10 psi" cycles=2 read=1\n'
+
+
+@pytest.mark.parametrize("change, named", [
+    ("protocol", "protocol text"), ("rig", "rig file text"), ("seed", "seed 7 -> 8"), ("fidelity", "scene fidelity policy")])
+def test_resume_refuses_any_difference_even_when_finished(tmp_path, capsys, change, named):
+    path = protocol(tmp_path, CHEAP, "cheap")
+    out = tmp_path / "cheap.h5"
+    assert run(path, out) == 0
+    before = out.read_bytes()
+    other = protocol(tmp_path, CHEAP.replace("cycles=2", "cycles=3"), "other") if change == "protocol" else path
+    extra = ("--fidelity", "full") if change == "fidelity" else ()
+    capsys.readouterr()
+    assert run(other, out, "--resume", *extra, rig=TTI if change == "rig" else IDEAL, seed=8 if change == "seed" else 7) == 2
+    err = one_line_error(capsys, f"--resume = '{out}' is invalid")
+    assert named in err
+    assert out.read_bytes() == before
+    assert run(path, out, "--resume") == 0  # the same protocol, rig, seed and fidelity: already finished
+    assert "already finished" in capsys.readouterr().out and out.read_bytes() == before
+
+
+def test_resume_refuses_other_component_versions(tmp_path):
+    """The rig text alone does not fix the components: a study may switch one (RigSpec.with_fidelity)."""
+    from virtual_lab.errors import InputError
+    from virtual_lab.protocols.engine import run_protocol
+    from virtual_lab.rig.rigfile import load_rig
+
+    proto = load_protocol(protocol(tmp_path, CHEAP, "cheap"))
+    out = tmp_path / "cheap.h5"
+    run_protocol(proto, load_rig(IDEAL), out, seed=7)
+    with pytest.raises(InputError) as info:
+        run_protocol(proto, load_rig(IDEAL).with_fidelity(reader="full"), out, seed=7, resume=True)
+    assert "scene fidelity components" in str(info.value) and "'reader', 'full'" in str(info.value)
+
+
+# ----------------------------------------------------------------------------- show agrees with run
+@pytest.mark.parametrize("name", ["tti_1966_repetitive", "tti_1966_stepdown"])
+def test_show_agrees_with_run(name, tmp_path, capsys):
+    """``protocol show`` interprets the command stream ``run`` executes: the same simulated
+    duration, repetitions, dynamic records and readings (exact: whole cycles of 2.0 s and the
+    warm-up's 600 s and 200 s add exactly).  On rigs/ideal.toml the two take about 2 and 1 s;
+    the AASHTO files (75 haversine records, about 14 s each) and the factorials (no cycles,
+    seconds of specimen curves) are compared with the dispatcher on a stub rig in
+    tests/unit/protocols/test_commands.py."""
+    from virtual_lab.protocols.engine import run_protocol
+    from virtual_lab.rig.rigfile import load_rig
+
+    path = ROOT / "protocols" / f"{name}.protocol"
+    assert main(["protocol", "show", str(path), "--format", "json"]) == 0
+    shown = json.loads(capsys.readouterr().out)
+    summary = run_protocol(load_protocol(path), load_rig(IDEAL), tmp_path / "run.h5", seed=7)
+    rec = read_record(tmp_path / "run.h5")
+    assert summary.exit_status == "success"
+    assert summary.simulated_time == shown["simulated duration [s]"]
+    assert summary.repetitions == shown["repetitions"]
+    assert summary.recorded == len(rec.cycles) == shown["recordings"]
+    assert summary.readings == len(rec.readings) == shown["readings"]
+
+
 def test_contact_stress_reset(tmp_path):
     path = protocol(tmp_path, 'seat sigma3="10 psi"\n'
                               'sequence sigma3="10 psi" deviator="9 psi" contact="1 psi" cycles=3 record=last\n'
