@@ -23,7 +23,6 @@ from .executors import run_tasks
 from .output import StudyOutput, markdown_table
 
 PSI = 6894.757293168
-R = 0.00254  # [m]; the strains do not depend on r
 
 FACTORIALS = {
     # name: (array, test, F, nu, E [psi], to [psi])
@@ -51,14 +50,15 @@ TABLE_V3 = [(5.32, 0.8637e-4, 0.4929), (9.15, 0.1463e-3, 0.5196), (12.88, 0.2015
 
 def curves_task(array, formulation, test, F, nu, E_psi, s3_psi, to_psi, steps, tag):
     """One vectorised batch of curves → list of row dicts (display units)."""
-    from ..specimen.contact import Material
     from ..specimen.drivers import run_test
-    from ..specimen.models import make_model
+    from ..specimen.factory import DEFAULT_RADIUS, make_specimen
 
     F, nu, E_psi, s3_psi = (np.asarray(a, float) for a in (F, nu, E_psi, s3_psi))
-    mat = Material(E=E_psi * PSI, nu=nu, f=F, r=R)
+    # the arrays' strains do not depend on the sphere radius
+    model = make_specimen("particulate", array=array, formulation=formulation, modulus=E_psi * PSI, poisson=nu, friction=F,
+                          radius=DEFAULT_RADIUS)
     d = np.linspace(to_psi / steps, to_psi, steps) * PSI
-    c = run_test(make_model(array, formulation, mat), test, s3_psi * PSI, d)
+    c = run_test(model, test, s3_psi * PSI, d)
     rows = []
     for p in range(c.P):
         for row in c.rows(p):
