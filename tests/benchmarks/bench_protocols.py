@@ -90,23 +90,21 @@ def line(label, value):
     print(f"  {label:58s} {value}")
 
 
-def bench_shipped(spec, tmp: Path):
-    print("(a) tti_1966_repetitive.protocol, 1 000 000 repetitions, rigs/tti-1966.toml")
-    wall, s = timed_run(load_protocol(REPETITIVE), spec, tmp / "a.h5")
-    line("wall time, run_protocol in process [s] (target 10)", f"{wall:.2f}")
-    line("exit status", f"{s.exit_status} {s.reason}".strip())
-    line("repetitions, simulated days", f"{s.repetitions}, {s.simulated_time / 86400:.3f}")
-    line("dynamic records, readings", f"{s.recorded}, {s.readings}")
-    line("file size [MB]", f"{(tmp / 'a.h5').stat().st_size / 1e6:.1f}")
-    line("command line end to end [s] (start-up included)", f"{cli_time(REPETITIVE, tmp / 'a_cli.h5'):.2f}")
+SHIPPED = (("(a) tti_1966_repetitive.protocol, 1 000 000 repetitions, rigs/tti-1966.toml", REPETITIVE, 10, "a"),
+           ("(b) aashto_t307_base.protocol, 2000 repetitions (500 + 15 x 100), rigs/tti-1966.toml", AASHTO, 5, "b"))
 
-    print("(b) aashto_t307_base.protocol, 2000 repetitions (500 + 15 x 100), rigs/tti-1966.toml")
-    wall, s = timed_run(load_protocol(AASHTO), spec, tmp / "b.h5")
-    line("wall time, run_protocol in process [s] (target 5)", f"{wall:.2f}")
-    line("exit status", f"{s.exit_status} {s.reason}".strip())
-    line("dynamic records, readings", f"{s.recorded}, {s.readings}")
-    line("wall time per recorded haversine cycle [s]", f"{wall / max(s.recorded, 1):.3f}")
-    line("command line end to end [s] (start-up included)", f"{cli_time(AASHTO, tmp / 'b_cli.h5'):.2f}")
+
+def bench_shipped(spec, tmp: Path):
+    for title, path, target, key in SHIPPED:
+        print(title)
+        wall, s = timed_run(load_protocol(path), spec, tmp / f"{key}.h5")
+        line(f"wall time, run_protocol in process [s] (target {target})", f"{wall:.2f}")
+        line("exit status", f"{s.exit_status} {s.reason}".strip())
+        line("repetitions, simulated days", f"{s.repetitions}, {s.simulated_time / 86400:.3f}")
+        line("dynamic records, readings", f"{s.recorded}, {s.readings}")
+        line("wall time per recorded cycle [s]", f"{wall / max(s.recorded, 1):.3f}")
+        line("file size [MB]", f"{(tmp / f'{key}.h5').stat().st_size / 1e6:.1f}")
+        line("command line end to end [s] (start-up included)", f"{cli_time(path, tmp / f'{key}_cli.h5'):.2f}")
 
 
 def max_abs(pairs):

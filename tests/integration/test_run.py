@@ -64,6 +64,12 @@ def run(path, out, *extra, rig=IDEAL, seed=7):
     return main(["run", str(path), "--rig", str(rig), "--out", str(out), "--seed", str(seed), "--quiet", *extra])
 
 
+def ran(tmp_path, body, name):
+    """The run file of the test specimen then ``body`` (protocol ``name``) on the ideal rig."""
+    assert run(protocol(tmp_path, body, name), tmp_path / f"{name}.h5") == 0
+    return read_record(tmp_path / f"{name}.h5")
+
+
 def one_line_error(capsys, starts):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err, err
@@ -384,11 +390,9 @@ def test_show_agrees_with_run(name, tmp_path, capsys):
 
 
 def test_contact_stress_reset(tmp_path):
-    path = protocol(tmp_path, 'seat sigma3="10 psi"\n'
-                              'sequence sigma3="10 psi" deviator="9 psi" contact="1 psi" cycles=3 record=last\n'
-                              'load deviator="9 psi" contact=0 cycles=3 record=last\n', "contact")
-    assert run(path, tmp_path / "contact.h5") == 0
-    rec = read_record(tmp_path / "contact.h5")
+    rec = ran(tmp_path, 'seat sigma3="10 psi"\n'
+                        'sequence sigma3="10 psi" deviator="9 psi" contact="1 psi" cycles=3 record=last\n'
+                        'load deviator="9 psi" contact=0 cycles=3 record=last\n', "contact")
     seq, load = rec.truth.cycles[0], rec.truth.cycles[1]
     # ideal cell: the rest deviator is the contact stress on the initial section
     assert np.min(seq.force) == pytest.approx(1 * PSI * AREA, rel=1e-9)
@@ -414,11 +418,9 @@ def test_run_file_reduces(short_run):
 
 
 def test_stepdown_follows_max_time(tmp_path):
-    path = protocol(tmp_path, 'confine sigma3="10 psi"\n'
-                              'load deviator="10 psi" cycles=100 max_time="20 s" read=1\n'
-                              'stepdown from="30 psi" to="25 psi" by="5 psi" deviator="10 psi" cycles=3\n', "maxtime")
-    assert run(path, tmp_path / "maxtime.h5") == 0
-    rec = read_record(tmp_path / "maxtime.h5")
+    rec = ran(tmp_path, 'confine sigma3="10 psi"\n'
+                        'load deviator="10 psi" cycles=100 max_time="20 s" read=1\n'
+                        'stepdown from="30 psi" to="25 psi" by="5 psi" deviator="10 psi" cycles=3\n', "maxtime")
     assert [e.kind for e in rec.events].count("max_time") == 1
     assert rec.stop.exit_status == "success"
     assert [c.repetition for c in rec.cycles] == [13, 16]  # 10 cycles in 20 s, then 3 at each level
@@ -427,12 +429,10 @@ def test_stepdown_follows_max_time(tmp_path):
 def test_same_label_two_pressures(tmp_path):
     from virtual_lab.reduction import reduce_file
 
-    path = protocol(tmp_path, 'confine sigma3="10 psi"\n'
-                              'load deviator="10 psi" cycles=2 record=last label="repetitive"\n'
-                              'confine sigma3="20 psi"\n'
-                              'load deviator="10 psi" cycles=2 record=last label="repetitive"\n', "labels")
-    assert run(path, tmp_path / "labels.h5") == 0
-    rec = read_record(tmp_path / "labels.h5")
+    rec = ran(tmp_path, 'confine sigma3="10 psi"\n'
+                        'load deviator="10 psi" cycles=2 record=last label="repetitive"\n'
+                        'confine sigma3="20 psi"\n'
+                        'load deviator="10 psi" cycles=2 record=last label="repetitive"\n', "labels")
     assert [t.sigma3[0] / PSI for t in rec.truth.cycles.values()] == pytest.approx([10, 20], rel=1e-12)
     assert list(reduce_file(tmp_path / "labels.h5").cycles["sigma3 [Pa]"] / PSI) == pytest.approx([10, 20], rel=1e-12)
 

@@ -127,12 +127,16 @@ class Advance:
 
 @dataclass(frozen=True)
 class Record:
+    """One load cycle of ``pulse`` through the whole instrument chain, recorded as ``label``."""
+
     pulse: Pulse
     label: str
 
 
 @dataclass(frozen=True)
 class Read:
+    """Burette (water, air) and dial readings after the cycle just run, labelled ``label``."""
+
     label: str
 
 

@@ -69,43 +69,49 @@ class _Line:
         self.used.add(key)
         return self.opts.get(key, default)
 
-    def has(self, key):
-        return key in self.opts
-
-    def stress(self, key, default=None, required=False, lo=0.0, hi=1e9):
+    def _given(self, key, required, what):
+        """The option's text, None if absent (an error naming ``what`` if required)."""
         v = self.get(key)
-        if v is None:
-            if required:
-                raise self.err(key, None, "a stress, e.g. \"10 psi\" (required)")
-            return default
+        if v is None and required:
+            raise self.err(key, None, f"{what} (required)")
+        return v
+
+    def _si(self, key, text, kind):
         try:
-            x = parse_quantity(v, "stress", "us", self.where(key))
+            return parse_quantity(text, kind, "us", self.where(key))
         except InputError as exc:
             raise ProtocolError(exc.field, exc.value, exc.allowed) from None
+
+    def stress(self, key, default=None, required=False, lo=0.0, hi=1e9):
+        v = self._given(key, required, 'a stress, e.g. "10 psi"')
+        if v is None:
+            return default
+        x = self._si(key, v, "stress")
         if not (lo <= x <= hi):
             raise self.err(key, v, f"a stress between {lo:g} and {hi:g} Pa")
         return x
 
     def stress_list(self, key, lo=0.0, hi=1e7):
-        v = self.get(key)
-        if v is None:
-            raise self.err(key, None, "a comma-separated list of stresses (required)")
         out = []
-        for item in v.split(","):
-            try:
-                x = parse_quantity(item, "stress", "us", self.where(key))
-            except InputError as exc:
-                raise ProtocolError(exc.field, exc.value, exc.allowed) from None
+        for item in self._given(key, True, "a comma-separated list of stresses").split(","):
+            x = self._si(key, item, "stress")
             if not (lo <= x <= hi):
                 raise self.err(key, item, f"stresses between {lo / PSI:g} and {hi / PSI:g} psi")
             out.append(x)
         return tuple(out)
 
-    def number(self, key, default=None, lo=-math.inf, hi=math.inf, required=False):
-        v = self.get(key)
+    def length(self, key, default):
+        v = self._given(key, False, "")
         if v is None:
-            if required:
-                raise self.err(key, None, "a number (required)")
+            return default
+        x = self._si(key, v, "length")
+        if not (x > 0):
+            raise self.err(key, v, "a length > 0")
+        return x
+
+    def number(self, key, default=None, lo=-math.inf, hi=math.inf, required=False):
+        v = self._given(key, required, "a number")
+        if v is None:
             return default
         try:
             x = float(v)
@@ -116,9 +122,7 @@ class _Line:
         return x
 
     def number_list(self, key, lo=-math.inf, hi=math.inf):
-        v = self.get(key)
-        if v is None:
-            raise self.err(key, None, "a comma-separated list of numbers (required)")
+        v = self._given(key, True, "a comma-separated list of numbers")
         out = []
         for item in v.split(","):
             try:
@@ -131,10 +135,8 @@ class _Line:
         return tuple(out)
 
     def integer(self, key, default=None, lo=0, hi=MAX_CYCLES, required=False):
-        v = self.get(key)
+        v = self._given(key, required, f"an integer in [{lo}, {hi}]")
         if v is None:
-            if required:
-                raise self.err(key, None, f"an integer in [{lo}, {hi}] (required)")
             return default
         try:
             x = float(v)
@@ -240,7 +242,7 @@ def _specimen(ln):
         modulus=ln.stress("modulus", 10e6 * PSI, lo=1.0, hi=1e15),
         poisson=ln.number("poisson", 0.2, 0.0, 0.4999999),
         friction=ln.number("friction", 0.3, 0.0, 100.0),
-        radius=_length(ln, "radius", SpecimenStep.radius))]
+        radius=ln.length("radius", SpecimenStep.radius))]
 
 
 def _seat(ln):
@@ -321,7 +323,7 @@ def _factorial(ln):
         steps=ln.integer("steps", 50, 1, 100_000),
         label=ln.get("label", "") or "",
         ratio=ln.number("ratio", None, 0.0, 1000.0),
-        radius=_length(ln, "radius", FactorialSweep.radius))
+        radius=ln.length("radius", FactorialSweep.radius))
     if sweep.test == "proportional" and sweep.ratio is None:
         raise ln.err("ratio", None, "a ratio m = dsigma3/dsigma1 for test=proportional")
     if sweep.test != "proportional" and sweep.ratio is not None:
@@ -335,19 +337,6 @@ _PARSERS = {"specimen": _specimen, "seat": _seat, "confine": _confine, "warmup":
             "stepdown": _stepdown, "sequence": _sequence, "permanent": _permanent, "pore": _pore,
             "factorial": _factorial}
 STEP_KINDS = tuple(_PARSERS)
-
-def _length(ln, key, default):
-    v = ln.get(key)
-    if v is None:
-        return default
-    try:
-        x = parse_quantity(v, "length", "us", ln.where(key))
-    except InputError as exc:
-        raise ProtocolError(exc.field, exc.value, exc.allowed) from None
-    if not (x > 0):
-        raise ln.err(key, v, "a length > 0")
-    return x
-
 
 def parse_protocol(text: str, path: str = "<protocol>") -> Protocol:
     """Parse protocol text into immutable steps (errors name the file and line)."""

@@ -11,14 +11,15 @@ with the unique names.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Iterator
+from typing import Iterator, NamedTuple
 
 from .commands import RIG_COMMANDS, SetConfining, StartLoading
 from .steps import PSI, Protocol, Step, StepContext
 
 
-@dataclass(frozen=True)
-class StepCommands:
+class StepCommands(NamedTuple):
+    """One step and the commands it yields."""
+
     step: Step
     commands: tuple
 

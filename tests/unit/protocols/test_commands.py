@@ -21,7 +21,7 @@ from virtual_lab.protocols.commands import (
     StartLoading, Stops, Wait,
 )
 from virtual_lab.protocols.dispatcher import Dispatcher
-from virtual_lab.protocols.parser import load_protocol, parse_protocol
+from virtual_lab.protocols.parser import parse_protocol
 from virtual_lab.protocols.program import compile_protocol, confining_by_label
 from virtual_lab.protocols.scene import SceneFidelity
 from virtual_lab.protocols.steps import Load, Schedule, StepContext
