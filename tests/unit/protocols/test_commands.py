@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from virtual_lab import constants
 from virtual_lab.errors import InputError
 from virtual_lab.events import Event
 from virtual_lab.protocols import dispatcher as dispatcher_module
@@ -32,7 +33,7 @@ from virtual_lab.specimen.factory import DEFAULT_RADIUS
 ROOT = Path(__file__).resolve().parents[3]
 SHIPPED = sorted((ROOT / "protocols").glob("*.protocol"))
 PSI = 6894.757293168  # [Pa] the display factor of the steps' labels
-from virtual_lab.constants import PSI as PSI_UNIT  # noqa: E402 — the factor a bare number in a protocol goes through
+PSI_UNIT = constants.PSI  # [Pa] the factor a bare number in a protocol goes through
 SPECIMEN = "specimen array=fcc friction=0.5\n"
 
 
