@@ -76,8 +76,11 @@ def _run_dask(fn, tasks, scheduler, workers, bar):
             except (OSError, TimeoutError, ValueError) as exc:
                 raise InputError("--scheduler", scheduler, f"a reachable Dask scheduler address ({type(exc).__name__})") from None
         else:
+            # no dashboard; the scheduler's HTTP server (health checks) on a free loopback port, not
+            # on 8787, which another program may hold (distributed then warns and moves)
             cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
-                                   host="127.0.0.1", dashboard_address=None, silence_logs=50)
+                                   host="127.0.0.1", dashboard_address=None, silence_logs=50,
+                                   scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
             client = Client(cluster)
         try:
             futs = [client.submit(fn, *t, pure=False) for t in tasks]

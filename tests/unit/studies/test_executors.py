@@ -32,6 +32,25 @@ def test_dask_local_cluster_on_loopback_bit_identical():
     assert a.tobytes() == b.tobytes()
 
 
+@pytest.mark.slow
+def test_dask_local_cluster_with_port_8787_taken():
+    """distributed's default HTTP port held by another program (another cluster's dashboard)
+    made the local cluster warn and move, an error under pytest; the executor asks for a free port."""
+    import socket
+
+    holder = socket.socket()
+    try:
+        holder.bind(("127.0.0.1", 8787))
+        holder.listen()
+    except OSError:  # already held by another program: the case itself
+        pass
+    try:
+        b = _flat(run_tasks(curves_task, TASKS[:1], executor="dask", workers=1))
+    finally:
+        holder.close()
+    assert b.tobytes() == _flat(run_tasks(curves_task, TASKS[:1], executor="serial")).tobytes()
+
+
 def test_unreachable_scheduler_is_a_clear_error():
     with pytest.raises(InputError) as info:
         run_tasks(curves_task, TASKS[:1], executor="dask", scheduler="tcp://127.0.0.1:9")
