@@ -64,6 +64,12 @@ def run(path, out, *extra, rig=IDEAL, seed=7):
     return main(["run", str(path), "--rig", str(rig), "--out", str(out), "--seed", str(seed), "--quiet", *extra])
 
 
+def ran(tmp_path, body, name):
+    """The run file of the test specimen then ``body`` (protocol ``name``) on the ideal rig."""
+    assert run(protocol(tmp_path, body, name), tmp_path / f"{name}.h5") == 0
+    return read_record(tmp_path / f"{name}.h5")
+
+
 def one_line_error(capsys, starts):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err, err
@@ -322,12 +328,71 @@ def test_events_on_disk_during_the_run(killed_reference, tmp_path):
     assert "seated" in seen["events"]
 
 
+# two finished cheap runs differ in what resume must check (issue 13, item 11: a resume on
+# another protocol's finished file exited 0)
+CHEAP = 'confine sigma3="10 psi"\nload deviator="10 psi" cycles=2 read=1\n'
+
+
+@pytest.mark.parametrize("change, named", [
+    ("protocol", "protocol text"), ("rig", "rig file text"), ("seed", "seed 7 -> 8"), ("fidelity", "scene fidelity policy")])
+def test_resume_refuses_any_difference_even_when_finished(tmp_path, capsys, change, named):
+    path = protocol(tmp_path, CHEAP, "cheap")
+    out = tmp_path / "cheap.h5"
+    assert run(path, out) == 0
+    before = out.read_bytes()
+    other = protocol(tmp_path, CHEAP.replace("cycles=2", "cycles=3"), "other") if change == "protocol" else path
+    extra = ("--fidelity", "full") if change == "fidelity" else ()
+    capsys.readouterr()
+    assert run(other, out, "--resume", *extra, rig=TTI if change == "rig" else IDEAL, seed=8 if change == "seed" else 7) == 2
+    err = one_line_error(capsys, f"--resume = '{out}' is invalid")
+    assert named in err
+    assert out.read_bytes() == before
+    assert run(path, out, "--resume") == 0  # the same protocol, rig, seed and fidelity: already finished
+    assert "already finished" in capsys.readouterr().out and out.read_bytes() == before
+
+
+def test_resume_refuses_other_component_versions(tmp_path):
+    """The rig text alone does not fix the components: a study may switch one (RigSpec.with_fidelity)."""
+    from virtual_lab.errors import InputError
+    from virtual_lab.protocols.engine import run_protocol
+    from virtual_lab.rig.rigfile import load_rig
+
+    proto = load_protocol(protocol(tmp_path, CHEAP, "cheap"))
+    out = tmp_path / "cheap.h5"
+    run_protocol(proto, load_rig(IDEAL), out, seed=7)
+    with pytest.raises(InputError) as info:
+        run_protocol(proto, load_rig(IDEAL).with_fidelity(reader="full"), out, seed=7, resume=True)
+    assert "scene fidelity components" in str(info.value) and "'reader', 'full'" in str(info.value)
+
+
+# ----------------------------------------------------------------------------- show agrees with run
+@pytest.mark.parametrize("name", ["tti_1966_repetitive", "tti_1966_stepdown"])
+def test_show_agrees_with_run(name, tmp_path, capsys):
+    """``protocol show`` interprets the command stream ``run`` executes: the same simulated
+    duration, repetitions, dynamic records and readings (exact: whole cycles of 2.0 s and the
+    warm-up's 600 s and 200 s add exactly).  On rigs/ideal.toml the two take about 2 and 1 s;
+    the AASHTO files (75 haversine records, about 14 s each) and the factorials (no cycles,
+    seconds of specimen curves) are compared with the dispatcher on a stub rig in
+    tests/unit/protocols/test_commands.py."""
+    from virtual_lab.protocols.engine import run_protocol
+    from virtual_lab.rig.rigfile import load_rig
+
+    path = ROOT / "protocols" / f"{name}.protocol"
+    assert main(["protocol", "show", str(path), "--format", "json"]) == 0
+    shown = json.loads(capsys.readouterr().out)
+    summary = run_protocol(load_protocol(path), load_rig(IDEAL), tmp_path / "run.h5", seed=7)
+    rec = read_record(tmp_path / "run.h5")
+    assert summary.exit_status == "success"
+    assert summary.simulated_time == shown["simulated duration [s]"]
+    assert summary.repetitions == shown["repetitions"]
+    assert summary.recorded == len(rec.cycles) == shown["recordings"]
+    assert summary.readings == len(rec.readings) == shown["readings"]
+
+
 def test_contact_stress_reset(tmp_path):
-    path = protocol(tmp_path, 'seat sigma3="10 psi"\n'
-                              'sequence sigma3="10 psi" deviator="9 psi" contact="1 psi" cycles=3 record=last\n'
-                              'load deviator="9 psi" contact=0 cycles=3 record=last\n', "contact")
-    assert run(path, tmp_path / "contact.h5") == 0
-    rec = read_record(tmp_path / "contact.h5")
+    rec = ran(tmp_path, 'seat sigma3="10 psi"\n'
+                        'sequence sigma3="10 psi" deviator="9 psi" contact="1 psi" cycles=3 record=last\n'
+                        'load deviator="9 psi" contact=0 cycles=3 record=last\n', "contact")
     seq, load = rec.truth.cycles[0], rec.truth.cycles[1]
     # ideal cell: the rest deviator is the contact stress on the initial section
     assert np.min(seq.force) == pytest.approx(1 * PSI * AREA, rel=1e-9)
@@ -353,11 +418,9 @@ def test_run_file_reduces(short_run):
 
 
 def test_stepdown_follows_max_time(tmp_path):
-    path = protocol(tmp_path, 'confine sigma3="10 psi"\n'
-                              'load deviator="10 psi" cycles=100 max_time="20 s" read=1\n'
-                              'stepdown from="30 psi" to="25 psi" by="5 psi" deviator="10 psi" cycles=3\n', "maxtime")
-    assert run(path, tmp_path / "maxtime.h5") == 0
-    rec = read_record(tmp_path / "maxtime.h5")
+    rec = ran(tmp_path, 'confine sigma3="10 psi"\n'
+                        'load deviator="10 psi" cycles=100 max_time="20 s" read=1\n'
+                        'stepdown from="30 psi" to="25 psi" by="5 psi" deviator="10 psi" cycles=3\n', "maxtime")
     assert [e.kind for e in rec.events].count("max_time") == 1
     assert rec.stop.exit_status == "success"
     assert [c.repetition for c in rec.cycles] == [13, 16]  # 10 cycles in 20 s, then 3 at each level
@@ -366,12 +429,10 @@ def test_stepdown_follows_max_time(tmp_path):
 def test_same_label_two_pressures(tmp_path):
     from virtual_lab.reduction import reduce_file
 
-    path = protocol(tmp_path, 'confine sigma3="10 psi"\n'
-                              'load deviator="10 psi" cycles=2 record=last label="repetitive"\n'
-                              'confine sigma3="20 psi"\n'
-                              'load deviator="10 psi" cycles=2 record=last label="repetitive"\n', "labels")
-    assert run(path, tmp_path / "labels.h5") == 0
-    rec = read_record(tmp_path / "labels.h5")
+    rec = ran(tmp_path, 'confine sigma3="10 psi"\n'
+                        'load deviator="10 psi" cycles=2 record=last label="repetitive"\n'
+                        'confine sigma3="20 psi"\n'
+                        'load deviator="10 psi" cycles=2 record=last label="repetitive"\n', "labels")
     assert [t.sigma3[0] / PSI for t in rec.truth.cycles.values()] == pytest.approx([10, 20], rel=1e-12)
     assert list(reduce_file(tmp_path / "labels.h5").cycles["sigma3 [Pa]"] / PSI) == pytest.approx([10, 20], rel=1e-12)
 
@@ -481,7 +542,9 @@ def test_protocol_show_json(capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["protocol"] == "aashto_t307_base"
     loads = [s for s in doc["steps"] if s["step"] == "load"]
-    assert len(loads) == 16 and doc["recordings"] == 75 and doc["readings"] == 0
+    # a reading follows every recorded cycle: the run file holds 75 readings (show said 0
+    # while run took 75, before show read the command stream run executes)
+    assert len(loads) == 16 and doc["recordings"] == 75 and doc["readings"] == 75
     # 500 + 15 x 100 haversine cycles of 1.0 s each
     assert doc["simulated duration [s]"] == pytest.approx(2000.0, rel=1e-12)
     assert sum(s["duration [s]"] for s in doc["steps"]) == pytest.approx(doc["simulated duration [s]"], rel=1e-12)
