@@ -7,7 +7,7 @@ Two unit systems (``SYSTEMS``):
 * ``"si"`` — stress [Pa], length [m], force [N], energy [J].
 
 Everything inside ``virtual_lab`` is SI; this module converts at the command line and in
-display.  A bare number is in the chosen system's unit; a text with a unit (``"30 psi"``,
+display, and :func:`to_si` converts the values of the Python API (bare numbers are SI there).  A bare number is in the chosen system's unit; a text with a unit (``"30 psi"``,
 ``"206.8 kPa"``, ``"0.5 in"``, ``"5e6 psi"``) is parsed with pint.  A mass unit where a force
 is expected (``"10 lb"``, ``"2 lb/in^2"``, ``"3 in*lb"``) means its weight under standard
 gravity, as in the report (lb = lbf).  Bare numbers never touch pint, whose registry takes a
@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import functools
 import math
+import re
 from numbers import Real
 
 import numpy as np
@@ -32,7 +33,7 @@ from .errors import InputError
 from .constants import INCH as _IN
 from .constants import POUND_FORCE as _LBF
 
-KINDS = ("stress", "modulus", "length", "force", "energy", "strain", "dimensionless")
+KINDS = ("stress", "modulus", "length", "force", "energy", "time", "strain", "dimensionless")
 
 #: system -> kind -> (label, factor to SI: value_si = value * factor)
 SYSTEMS: dict[str, dict[str, tuple[str, float]]] = {
@@ -41,6 +42,7 @@ SYSTEMS: dict[str, dict[str, tuple[str, float]]] = {
         "length": ("in", _IN),
         "force": ("lb", _LBF),
         "energy": ("in*lb", _IN * _LBF),
+        "time": ("s", 1.0),
         "strain": ("in/in", 1.0),
         "dimensionless": ("", 1.0),
     },
@@ -49,6 +51,7 @@ SYSTEMS: dict[str, dict[str, tuple[str, float]]] = {
         "length": ("m", 1.0),
         "force": ("N", 1.0),
         "energy": ("J", 1.0),
+        "time": ("s", 1.0),
         "strain": ("m/m", 1.0),
         "dimensionless": ("", 1.0),
     },
@@ -56,12 +59,14 @@ SYSTEMS: dict[str, dict[str, tuple[str, float]]] = {
 UNIT_SYSTEMS = tuple(SYSTEMS)
 
 #: SI unit of each kind as pint spells it (the target of a parsed quantity).
-_SI_UNIT = {"stress": "Pa", "length": "m", "force": "N", "energy": "J", "strain": "", "dimensionless": ""}
+_SI_UNIT = {"stress": "Pa", "length": "m", "force": "N", "energy": "J", "time": "s", "strain": "",
+            "dimensionless": ""}
 _EXAMPLES = {
     "stress": "'30 psi', '206.8 kPa'",
     "length": "'0.1 in', '2.54 mm'",
     "force": "'10 lb', '44.5 N'",
     "energy": "'0.001 in*lb', '1e-4 J'",
+    "time": "'0.05 s', '50 ms'",
     "strain": "'0.001', '0.1 %'",
     "dimensionless": "'0.2'",
 }
@@ -173,3 +178,65 @@ def to_display(value_si, kind: str, system: str):
     if isinstance(value_si, np.ndarray):
         return value_si / fac
     return float(value_si) / fac
+
+
+# --------------------------------------------------------------------------- the Python API
+#: a text quantity must start with its number ("30 psi"); pint alone would read "psi" as 1 psi
+_LEADING_NUMBER = re.compile(r"\s*[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+
+
+def _is_quantity(value) -> bool:
+    """A pint Quantity of any registry, recognised without importing pint."""
+    return hasattr(value, "magnitude") and hasattr(value, "units") and not isinstance(value, (str, bytes))
+
+
+def to_si(value, kind: str, field: str):
+    """A value of the Python API (``virtual_lab.Specimen``, ``virtual_lab.reduce``, ...) in SI.
+
+    value : a number or an array of numbers, already SI for ``kind`` ([Pa], [m], [N], [J],
+            [s], [-]) — bare numbers never touch pint; a text with a number and its unit
+            (``"30 psi"``, ``"206.8 kPa"``, ``"0.1 in"``; a text with a number only is SI;
+            ``"psi"`` without a number is refused); a pint Quantity, scalar or array, of any
+            unit registry; or a list/tuple of any of these (converted item by item).
+    kind  : as :func:`parse_quantity` (``stress``/``modulus``, ``length``, ``force``,
+            ``energy``, ``time``, ``strain``/``dimensionless``).
+    field : the name to blame in an error (the API's parameter name, e.g. ``"modulus"``).
+
+    Returns a float for a scalar, a float ndarray otherwise.  Raises InputError(field, value,
+    allowed) for a value that is not a finite number of the right dimension.
+    """
+    kind = _kind(kind)
+    allowed = f"a finite number [{_SI_UNIT[kind] or '-'}] or a text or pint quantity with its unit, e.g. {_EXAMPLES[kind]}"
+    if isinstance(value, str):
+        if _LEADING_NUMBER.match(value) is None:
+            raise InputError(field, value, allowed)
+        try:
+            return parse_quantity(value, kind, "si", field)
+        except InputError:
+            raise InputError(field, value, allowed) from None
+    if _is_quantity(value):
+        try:
+            magnitude = np.asarray(value.magnitude, dtype=float)
+            factor = parse_quantity(f"1 {value.units}", kind, "si", field)
+        except (InputError, TypeError, ValueError):
+            raise InputError(field, value, allowed) from None
+        return _finite_si(magnitude * factor, value, field, allowed)
+    if isinstance(value, (list, tuple)) and any(isinstance(v, (str, list, tuple)) or _is_quantity(v) for v in value):
+        items = [to_si(v, kind, field) for v in value]
+        try:
+            return np.array(items, dtype=float)
+        except ValueError:  # ragged nesting
+            raise InputError(field, value, allowed + " (a rectangular array)") from None
+    if isinstance(value, bool) or value is None:
+        raise InputError(field, value, allowed)
+    try:
+        number = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(field, value, allowed) from None
+    return _finite_si(number, value, field, allowed)
+
+
+def _finite_si(number: np.ndarray, value, field: str, allowed: str):
+    if not np.all(np.isfinite(number)):
+        raise InputError(field, value, allowed)
+    return float(number) if number.ndim == 0 else number
