@@ -13,7 +13,7 @@ import csv
 import json
 from contextlib import contextmanager
 
-from .. import units as U
+from .. import units
 from ..errors import InputError
 
 PROG = "virtual-lab"
@@ -35,7 +35,7 @@ class _Parser(argparse.ArgumentParser):
 # --------------------------------------------------------------------------- shared pieces
 def add_output_options(parser: argparse.ArgumentParser) -> None:
     """``--units`` and ``--format``, shared by the subcommands that print results."""
-    parser.add_argument("--units", choices=U.UNIT_SYSTEMS, default="us",
+    parser.add_argument("--units", choices=units.UNIT_SYSTEMS, default="us",
                         help="unit system of bare numbers and of the output: us = psi, in, lb "
                              "(default); si = Pa, m, N")
     parser.add_argument("--format", choices=FORMATS, default="table",
@@ -77,7 +77,7 @@ class _Options:
     def quantity(self, field: str, text, kind: str, option: str | None = None) -> float:
         option = option or "--" + field
         self.note(field, option, text)
-        return U.parse_quantity(text, kind, self.system, option)
+        return units.parse_quantity(text, kind, self.system, option)
 
     def quantities(self, field: str, text: str, kind: str, option: str | None = None) -> list[float]:
         """A comma-separated list of values (each a number or a quantity)."""
@@ -86,8 +86,8 @@ class _Options:
         items = [item.strip() for item in text.split(",")]
         if not all(items):
             raise InputError(option, text, "a comma-separated list of values, e.g. '5,10,20' or "
-                             f"'5 psi, 10 psi'; each {U.allowed_text(kind, self.system)}")
-        return [U.parse_quantity(item, kind, self.system, option) for item in items]
+                             f"'5 psi, 10 psi'; each {units.allowed_text(kind, self.system)}")
+        return [units.parse_quantity(item, kind, self.system, option) for item in items]
 
     @contextmanager
     def blame(self):
@@ -113,10 +113,10 @@ def _material(opts: _Options, args, radius_text: str):
 
 def _material_parameters(mat, system: str) -> dict:
     return {
-        "modulus": U.to_display(mat.E, "modulus", system),
+        "modulus": units.to_display(mat.E, "modulus", system),
         "poisson": float(mat.nu),
         "friction": float(mat.f),
-        "radius": U.to_display(mat.r, "length", system),
+        "radius": units.to_display(mat.r, "length", system),
     }
 
 
@@ -125,7 +125,7 @@ Column = tuple[str, str, str]  # (key, kind for the unit label or "" for text, n
 
 
 def _header(key: str, kind: str, system: str) -> str:
-    label = U.unit_label(kind, system) if kind else ""
+    label = units.unit_label(kind, system) if kind else ""
     return f"{key} [{label}]" if label else key
 
 

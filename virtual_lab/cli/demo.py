@@ -34,11 +34,11 @@ from typing import Callable
 
 import numpy as np
 
-from .. import units as U
+from .. import units
 from ..errors import InputError
 
-_PSI = U.factor("stress", "us")  # [Pa per psi]
-_IN = U.factor("length", "us")  # [m per in]
+_PSI = units.factor("stress", "us")  # [Pa per psi]
+_IN = units.factor("length", "us")  # [m per in]
 FORMULATIONS = ("published", "consistent")
 DEFAULT_OUT = "out/demo"
 
@@ -79,15 +79,15 @@ FAMILIES = (
 
 
 def compute(family: Family) -> dict:
-    """Curves of a family per formulation: ``{formulation: Curve}`` (one parameter set per σ3)."""
-    from ..specimen.contact import Material
-    from ..specimen.drivers import run_test
-    from ..specimen.models import make_model
+    """Curves of a family per formulation: ``{formulation: StressStrainCurve}`` (one parameter
+    set per σ3)."""
+    from .. import Specimen
 
     P = len(family.sigma3)
-    mat = Material(np.full(P, family.E), np.full(P, family.nu), np.full(P, family.f), np.full(P, family.r))
-    return {form: run_test(make_model(family.array, form, mat), family.test, np.asarray(family.sigma3),
-                           np.asarray(family.dsigma1))
+    sets = {"modulus": np.full(P, family.E), "poisson": np.full(P, family.nu), "friction": np.full(P, family.f),
+            "radius": np.full(P, family.r)}
+    return {form: Specimen(family.array, form, **sets).curve(family.test, np.asarray(family.sigma3),
+                                                             np.asarray(family.dsigma1))
             for form in FORMULATIONS}
 
 
@@ -105,7 +105,7 @@ def write_table(out, family: Family, curves: dict) -> None:
     out.write(" " * 13 + "".join(f"  {form:^{group}}" for form in curves) + "\n")
     out.write(f"{'sigma3 [psi]':>13}" + "".join("".join(f"  {s:>{width}g}" for s in s3) for _ in curves) + "\n")
     out.write(f"{'dsigma1 [psi]':>13}\n")
-    rows = {form: [c.rows(p) for p in range(len(s3))] for form, c in curves.items()}
+    rows = {form: [c[p].rows() for p in range(len(s3))] for form, c in curves.items()}
     for k in range(family.table_every - 1, len(family.dsigma1), family.table_every):
         cells = []
         for form in curves:
@@ -116,7 +116,7 @@ def write_table(out, family: Family, curves: dict) -> None:
     out.write("events:\n")
     for form, c in curves.items():
         for p, s in enumerate(s3):
-            found = [f"{e.kind} at dsigma1 = {e.values['dsigma1'] / _PSI:.4g} psi" for e in c.events[p]
+            found = [f"{e.kind} at dsigma1 = {e.values['dsigma1'] / _PSI:.4g} psi" for e in c[p].events
                      if "dsigma1" in e.values]
             out.write(f"  {form:>10}, sigma3 = {s:g} psi: {'; '.join(found) or 'none'}\n")
     out.write("\n")
@@ -131,7 +131,7 @@ def csv_text(results: list[tuple[Family, dict]]) -> str:
     for family, curves in results:
         for form, c in curves.items():
             for p, s3 in enumerate(family.sigma3):
-                for r in c.rows(p):
+                for r in c[p].rows():
                     w.writerow([family.array, family.test, form, family.E / _PSI, family.nu, family.f,
                                 family.r / _IN, s3 / _PSI, r["dsigma1"] / _PSI, r["sigma1"] / _PSI,
                                 r["sigma3"] / _PSI, "" if r["eps1"] is None else r["eps1"],
@@ -150,8 +150,8 @@ def plot(results: list[tuple[Family, dict]]):
     for ax, (family, curves) in zip(fig.subplots(1, len(results), squeeze=False)[0], results):
         for form, c in curves.items():
             for p, s3 in enumerate(family.sigma3):
-                ok = ~np.ma.getmaskarray(c.eps1)[p]
-                x = np.concatenate([[0.0], 100.0 * np.asarray(c.eps1[p][ok])])
+                ok = ~np.ma.getmaskarray(c[p].eps1)
+                x = np.concatenate([[0.0], 100.0 * np.asarray(c[p].eps1[ok])])
                 y = np.concatenate([[0.0], np.asarray(c.dsigma1)[ok] / _PSI])
                 ax.plot(x, y, styles[form], color=f"C{p}", label=f"σ3 = {s3 / _PSI:g} psi, {form}")
         ax.set_title(f"{family.title}\n{family.source}", fontsize=9)

@@ -8,14 +8,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-import numpy as np
-
-from .. import units as U
+from .. import Specimen, contact, units
 from ..errors import InputError
 from ..specimen.arrays import ARRAY_NAMES
-from ..specimen.contact import TANGENTIAL_LAWS, Material, contact_path
-from ..specimen.drivers import TESTS, run_test
-from ..specimen.models import make_model
+from ..specimen.drivers import TESTS
 from .common import (
     DEFAULT_RADIUS, FORMULATIONS, MAX_STEPS, Column, _material, _material_parameters, _Options,
     add_material_options, add_output_options, write_csv, write_json, write_table,
@@ -35,7 +31,7 @@ _STRESS_KEYS = ("sigma1", "sigma3", "dsigma1")  # the stresses in curve rows and
 
 def stresses_display(d: dict, system: str) -> dict:
     """A copy of a row or event dict with its stresses in display units."""
-    return {k: (U.to_display(v, "stress", system) if k in _STRESS_KEYS else v) for k, v in d.items()}
+    return {k: (units.to_display(v, "stress", system) if k in _STRESS_KEYS else v) for k, v in d.items()}
 
 
 def add_curve_parser(subparsers) -> argparse.ArgumentParser:
@@ -101,10 +97,11 @@ def curve_result(args) -> dict:
         dsigma1 = _increments(opts, args)
         for field in ("array", "formulation", "tangential", "test"):
             opts.note(field, "--" + field, getattr(args, field))
-        model = make_model(args.array, args.formulation, mat, args.tangential)
-        curve = run_test(model, args.test, sigma3, np.asarray(dsigma1), ratio)
+        specimen = Specimen(args.array, args.formulation, args.tangential,
+                            modulus=mat.E, poisson=mat.nu, friction=mat.f, radius=mat.r)
+        curve = specimen.curve(args.test, sigma3, dsigma1, ratio)
 
-    parameters = {**_material_parameters(mat, system), "sigma3": U.to_display(sigma3, "stress", system)}
+    parameters = {**_material_parameters(mat, system), "sigma3": units.to_display(sigma3, "stress", system)}
     if ratio is not None:
         parameters["ratio"] = ratio
     return {
@@ -112,15 +109,15 @@ def curve_result(args) -> dict:
         "formulation": args.formulation,
         "tangential": args.tangential,
         "test": args.test,
-        "units": {k: U.unit_label(k, system) for k in ("stress", "length", "strain")},
+        "units": {k: units.unit_label(k, system) for k in ("stress", "length", "strain")},
         "parameters": parameters,
-        "rows": [stresses_display(r, system) for r in curve.rows(0)],
-        "events": [stresses_display(e.to_dict(), system) for e in curve.events[0]],
+        "rows": [stresses_display(r, system) for r in curve.rows()],
+        "events": [stresses_display(e.to_dict(), system) for e in curve.events],
     }
 
 
 def _describe_event(e: dict, system: str) -> str:
-    unit = U.unit_label("stress", system)
+    unit = units.unit_label("stress", system)
     where = ", ".join(f"{k} = {e[k]:.6g} {unit}" for k in _STRESS_KEYS if k in e)
     extra = {k: v for k, v in e.items() if k not in (*_STRESS_KEYS, "kind", "step", "detail", "time")}
     text = f"{e['kind']}" + (f" (step {e['step']})" if "step" in e else "") + f": {where}"
@@ -141,7 +138,7 @@ def run_curve(args, out=None) -> int:
         write_csv(out, CURVE_COLUMNS, res["rows"], system)
     else:
         p = res["parameters"]
-        su, lu = U.unit_label("stress", system), U.unit_label("length", system)
+        su, lu = units.unit_label("stress", system), units.unit_label("length", system)
         out.write(f"{res['array']} array, {res['formulation']} formulation, {res['tangential']} "
                   f"contacts, {res['test']} test\n")
         out.write(f"E = {p['modulus']:.6g} {su}, nu = {p['poisson']:g}, f = {p['friction']:g}, "
@@ -189,15 +186,15 @@ def _force_path(opts: _Options, text: str) -> tuple[list[float], list[float]]:
     for field in ("N", "T"):
         opts.note(field, "--path", text)
     allowed = (f"comma-separated N:T force pairs, e.g. '10:0,10:2,10:-2' (each force "
-               f"{U.allowed_text('force', opts.system)})")
+               f"{units.allowed_text('force', opts.system)})")
     N, T = [], []
     for item in text.split(","):
         parts = item.split(":")
         if len(parts) != 2 or not all(s.strip() for s in parts):
             raise InputError("--path", text, allowed)
         try:
-            N.append(U.parse_quantity(parts[0], "force", opts.system, "--path"))
-            T.append(U.parse_quantity(parts[1], "force", opts.system, "--path"))
+            N.append(units.parse_quantity(parts[0], "force", opts.system, "--path"))
+            T.append(units.parse_quantity(parts[1], "force", opts.system, "--path"))
         except InputError:
             raise InputError("--path", text, allowed) from None
     return N, T
@@ -211,18 +208,14 @@ def contact_result(args) -> dict:
         mat = _material(opts, args, args.radius)
         N, T = _force_path(opts, args.path)
         opts.note("tangential", "--tangential", args.tangential)
-        res = contact_path(mat, N, T, args.tangential)
+        res = contact(N, T, modulus=mat.E, poisson=mat.nu, friction=mat.f, radius=mat.r,
+                      tangential=args.tangential)
     kinds = {key: kind for key, kind, _ in CONTACT_COLUMNS}
-    rows = []
-    for k in range(len(N)):
-        row = {}
-        for key, kind in kinds.items():
-            v = res[key][k]
-            row[key] = v if kind == "" else U.to_display(float(v), kind, system)
-        rows.append(row)
+    rows = [{key: (v if kinds[key] == "" else units.to_display(v, kinds[key], system)) for key, v in row.items()}
+            for row in res.rows()]
     return {
         "tangential": args.tangential,
-        "units": {k: U.unit_label(k, system) for k in ("force", "length", "energy")},
+        "units": {k: units.unit_label(k, system) for k in ("force", "length", "energy")},
         "parameters": _material_parameters(mat, system),
         "rows": rows,
     }
@@ -239,8 +232,8 @@ def run_contact(args, out=None) -> int:
     else:
         p = res["parameters"]
         out.write(f"two identical spheres, {res['tangential']} tangential law\n")
-        out.write(f"E = {p['modulus']:.6g} {U.unit_label('stress', system)}, nu = {p['poisson']:g}, "
-                  f"f = {p['friction']:g}, r = {p['radius']:.6g} {U.unit_label('length', system)}\n\n")
+        out.write(f"E = {p['modulus']:.6g} {units.unit_label('stress', system)}, nu = {p['poisson']:g}, "
+                  f"f = {p['friction']:g}, r = {p['radius']:.6g} {units.unit_label('length', system)}\n\n")
         write_table(out, CONTACT_COLUMNS, res["rows"], system)
     return 0
 
