@@ -11,8 +11,11 @@ N ∝ σ1 + σ3 and T ∝ σ1 − σ3 (report 99-1 Eq 3.3–3.4 with the OCR sig
 
 import json
 import math
+import re
+import shlex
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -267,3 +270,39 @@ def test_demo_writes_table_and_plot(tmp_path, capsys):
     blocker.write_text("")
     rc, _, err = run(["demo", "--out", str(blocker / "x")], capsys)
     assert rc == 2 and err.startswith("virtual-lab: error: --out = ") and len(err.splitlines()) == 1
+
+
+# --------------------------------------------------------------------------- README examples
+README = Path(__file__).resolve().parents[2] / "README.md"
+
+
+def readme_examples():
+    """(command line, printed text) of each ``$ virtual-lab curve|contact`` console block."""
+    text = README.read_text(encoding="utf-8")
+    for block in re.findall(r"^```console\n(.*?)^```", text, re.S | re.M):
+        command, _, output = block.replace("\\\n", " ").partition("\n")
+        if command.startswith(("$ virtual-lab curve", "$ virtual-lab contact")):
+            yield shlex.split(command[2:])[1:], output
+
+
+EXAMPLES = list(readme_examples())
+
+
+def test_readme_has_the_examples():
+    assert [argv[0] for argv, _ in EXAMPLES] == ["curve", "contact"]
+
+
+@pytest.mark.parametrize("argv, printed", EXAMPLES, ids=[argv[0] for argv, _ in EXAMPLES])
+def test_readme_examples_print_what_the_readme_shows(argv, printed, capsys):
+    # byte for byte (the command line is a thin layer over the API), except that a README line
+    # ending in "; ..." shortens the printed line to what comes before
+    rc, out, err = run(argv, capsys)
+    assert rc == 0, err
+    got, shown = out.splitlines(), printed.splitlines()
+    assert len(got) == len(shown)
+    for line, readme in zip(got, shown):
+        if readme.endswith("; ..."):
+            assert line.startswith(readme[:-3])
+        else:
+            assert line == readme
+    assert out.endswith("\n")

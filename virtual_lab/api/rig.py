@@ -79,5 +79,6 @@ class Rig(InstrumentRig):
     @classmethod
     def from_file(cls, path, specimen, sigma3, seed: int = 0, **options) -> "Rig":
         """The rig of the rig file ``path`` around ``specimen`` at the confining pressure
-        ``sigma3`` [Pa] with noise seed ``seed`` [-] (parameters as for :class:`Rig`)."""
+        ``sigma3`` [Pa] with noise seed ``seed`` [-]; ``options`` are further keywords of the
+        rig package's constructor (parameters as for :class:`Rig`)."""
         return cls(path, specimen, sigma3, seed, **options)

@@ -117,8 +117,8 @@ class Specimen:
         return self._model
 
     def new_model(self):
-        """A fresh model with the same parameters (from the factory; a deep copy for a model
-        wrapped with :meth:`from_model`), e.g. for a rig that keeps its own state."""
+        """A fresh model with the same parameters (SI inside; from the factory, or a deep copy
+        for a model wrapped with :meth:`from_model`), e.g. for a rig that keeps its own state."""
         if self._recipe is None:
             return copy.deepcopy(self._model)
         return make_specimen(**self._recipe)
@@ -160,18 +160,21 @@ class Specimen:
         return self._result(drivers.run_test(self._model, test, s3, np.asarray(d, float), ratio))
 
     def triaxial(self, sigma3, dsigma1) -> StressStrainCurve:
-        """Triaxial test: σ3 [Pa] held, σ1 = σ3 + Δσ1 for each increment ``dsigma1`` [Pa] (in
-        any order: unloading and reloading too); strains from the hydrostatic state."""
+        """Triaxial test: the confining pressure ``sigma3`` [Pa] held (one value, or one per
+        parameter set), σ1 = σ3 + Δσ1 for each increment of ``dsigma1`` [Pa] (in any order:
+        unloading and reloading too); strains from the hydrostatic state."""
         return self.curve("triaxial", sigma3, dsigma1)
 
     def one_dimensional(self, sigma3, dsigma1) -> StressStrainCurve:
-        """One-dimensional compression: ε3 held at its hydrostatic value under σ1 = σ3₀ + Δσ1
-        [Pa], σ3 [Pa] solved at each increment (it slides when ε3 cannot be held elastically)."""
+        """One-dimensional compression from the hydrostatic state ``sigma3`` [Pa]: ε3 held at
+        its hydrostatic value under σ1 = σ3₀ + Δσ1 for each increment of ``dsigma1`` [Pa], σ3
+        solved at each increment (it slides when ε3 cannot be held elastically)."""
         return self.curve("one-dimensional", sigma3, dsigma1)
 
     def proportional(self, sigma3, dsigma1, ratio) -> StressStrainCurve:
-        """Proportional loading from the hydrostatic state σ3 [Pa]: Δσ3 = m Δσ1 [Pa], with the
-        stress-path slope ``ratio`` m [-] (Eq 2.5; m = 1 is hydrostatic compression)."""
+        """Proportional loading from the hydrostatic state ``sigma3`` [Pa]: Δσ3 = m Δσ1 for each
+        increment of ``dsigma1`` [Pa], with the stress-path slope ``ratio`` m [-] (Eq 2.5; from
+        σ3₀ = 0 it is σ3/σ1 = m; m = 1 is hydrostatic compression)."""
         return self.curve("proportional", sigma3, dsigma1, ratio)
 
     def path(self, sigma3, points) -> StressStrainCurve:
