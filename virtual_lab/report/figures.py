@@ -1,0 +1,332 @@
+"""The report's figures, chosen by the test (:mod:`.content`), as :class:`~.svg.Figure` s in the
+report's unit system.
+
+- :func:`repetitions`  resilient modulus and permanent strain against repetitions (log axis when
+  they span a decade), volume and degree of saturation against repetitions (report 99-1, Ch. IV)
+- :func:`moduli_sigma3` resilient and secant moduli and M_z against σ3 with the Eq 1.1 line
+  M = K2 + 2 K3 σ3 (report 99-1, Eq 1.1, Figures 1.1 and 5.18)
+- :func:`bulk_stress`   resilient modulus against bulk stress θ by σ3, with the universal model
+  (NCHRP 1-28A) along each σ3 (AASHTO T 307)
+- :func:`loops`        every recorded cycle's dynamic stress-strain curve: the reduced loading
+  branch at the 0.01-s readings, the band its reading resolution allows and, for a synthetic
+  record, the true loop (loading and unloading) over it
+- :func:`factorial_fans` the curve fans of each factorial: Δσ1 against ε1 by initial σ3, the
+  median over the parameter sets and their range (report 99-1, Figures 4.11-4.13)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from .content import ReportData
+from .svg import Figure, colour
+from .units import number
+
+WIDTH = 1100.0  # [px] figure width on the page
+#: one panel per cycle up to this many recorded cycles; beyond, one panel per label
+MAX_CYCLE_PANELS = 24
+
+
+def _log_if_wide(values) -> bool:
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v) & (v > 0)]
+    return bool(v.size) and v.max() / v.min() >= 10
+
+
+def _sigma3_groups(cycles: pd.DataFrame, units) -> list[tuple[str, pd.DataFrame]]:
+    """Reduced cycles grouped by confining-pressure level (labels in display units)."""
+    if cycles.empty:
+        return []
+    s3 = units.show(cycles["sigma3 [Pa]"].to_numpy(float), "stress")
+    key = np.round(s3, 1)
+    return [(f"σ3 = {k:g} {units.label('stress')}", cycles[key == k]) for k in np.unique(key[np.isfinite(key)])]
+
+
+# --------------------------------------------------------------------------- repetitive loading
+def repetitions(data: ReportData) -> Figure | None:
+    red, u = data.reduction, data.units
+    if red is None:
+        return None
+    cyc = data.reduced_cycles
+    hist = red.history
+    fig = Figure(WIDTH, 330.0, cols=2)
+    reps_all = np.concatenate([cyc["repetition"].to_numpy(float) if not cyc.empty else np.zeros(0),
+                               hist["repetition"].to_numpy(float) if not hist.empty else np.zeros(0)])
+    xlog = _log_if_wide(reps_all)
+    # resilient modulus, with the reading-resolution bound of each cycle and the truth
+    p = fig.panel(title="resilient modulus against repetitions", xlabel="repetitions",
+                  ylabel=u.head("resilient modulus M_r", "modulus"), xlog=xlog, legend="lower left")
+    if not cyc.empty:
+        n = cyc["repetition"].to_numpy(float)
+        m = u.show(cyc["resilient modulus [Pa]"].to_numpy(float), "modulus")
+        b = cyc["resilient modulus resolution [-]"].to_numpy(float)
+        b = np.where(np.isfinite(b), b, 0.0)
+        p.errorbars(n, m, m * (1 - b), m * (1 + b), color="#9aa9b8")
+        p.line(n, m, color=colour(0), width=1.2)
+        p.markers(n, m, color=colour(0), label="reduced (bar: reading resolution)")
+        if data.comparison is not None:
+            t = data.comparison.cycles.set_index("cycle").loc[cyc["cycle"], "truth resilient modulus [Pa]"]
+            p.markers(n, u.show(t.to_numpy(float), "modulus"), color=colour(1), shape="square", size=3.4,
+                      filled=False, label="truth")
+    else:
+        p.note("no reduced cycle", "upper right")
+    # permanent strain from the dial readings
+    p = fig.panel(title="permanent strain against repetitions", xlabel="repetitions",
+                  ylabel="permanent axial strain [%]", xlog=xlog, legend="upper left")
+    crit = 100 * red.failure["criterion [-]"]
+    if not hist.empty and np.isfinite(hist["permanent strain [-]"]).any():
+        eps = 100 * hist["permanent strain [-]"].to_numpy(float)
+        p.line(hist["repetition"], eps, color=colour(0), width=1.4)
+        p.markers(hist["repetition"], eps, color=colour(0), size=2.8, label="dial readings")
+        top = float(np.nanmax(eps))
+        if top >= 0.5 * crit:
+            p.hline(crit, color="#b22222", label=f"arbitrary failure ({crit:g} %)")
+        else:
+            p.note(f"the {crit:g} % failure strain is off the scale: largest {top:.3g} %", "lower right")
+    else:
+        p.note("no dial readings", "upper right")
+    # volume and degree of saturation from the burette
+    for col, kind, scale, title, ylabel in (
+            ("volume [m^3]", "volume", None, "specimen volume against repetitions", u.head("volume", "volume")),
+            ("degree of saturation [-]", None, 100.0, "degree of saturation against repetitions",
+             "degree of saturation [%]")):
+        p = fig.panel(title=title, xlabel="repetitions", ylabel=ylabel, xlog=xlog, legend=None)
+        if not hist.empty and np.isfinite(hist[col]).any():
+            y = hist[col].to_numpy(float)
+            y = u.show(y, kind) if kind else scale * y
+            p.line(hist["repetition"], y, color=colour(2), width=1.4)
+            p.markers(hist["repetition"], y, color=colour(2), size=2.8)
+        else:
+            p.note("not computed (see the notes)", "upper right")
+    return fig
+
+
+# --------------------------------------------------------------------------- step-down: Eq 1.1
+def moduli_sigma3(data: ReportData) -> Figure | None:
+    red, u = data.reduction, data.units
+    cyc = data.reduced_cycles
+    if red is None or cyc.empty:
+        return None
+    fig = Figure(WIDTH * 0.62, 380.0, cols=1)
+    p = fig.panel(title="moduli against confining pressure (Eq 1.1)", xlabel=u.head("confining pressure σ3", "stress"),
+                  ylabel=u.head("modulus", "modulus"), legend="upper left")
+    s3 = u.show(cyc["sigma3 [Pa]"].to_numpy(float), "stress")
+    for i, (col, name, shape) in enumerate((("resilient modulus [Pa]", "resilient modulus M_r", "circle"),
+                                            ("secant modulus [Pa]", "secant modulus", "square"),
+                                            ("M_z [Pa]", "M_z = σ1/ε (Table V.2)", "triangle"))):
+        p.markers(s3, u.show(cyc[col].to_numpy(float), "modulus"), color=colour(i), shape=shape,
+                  filled=i == 0, label=name)
+    h = red.hypothesis
+    p.include_x = (0.0,)
+    if h.K2 is not None:
+        x = np.linspace(0.0, float(cyc["sigma3 [Pa]"].max()) * 1.05, 40)
+        p.line(u.show(x, "stress"), u.show(h.K2 + 2 * h.K3 * x, "modulus"), color="#333333", width=1.2, dash="6,3",
+               label=f"Eq 1.1 fit to the {h.modulus} modulus: K2 = {u.text(h.K2, 'modulus')}, K3 = {h.K3:.4g}")
+    else:
+        p.note("Eq 1.1 not fitted: " + "; ".join(h.notes), "lower right")
+    return fig
+
+
+# --------------------------------------------------------------------------- AASHTO T 307
+def bulk_stress(data: ReportData) -> Figure | None:
+    red, u = data.reduction, data.units
+    cyc = data.reduced_cycles
+    if red is None or cyc.empty:
+        return None
+    fig = Figure(WIDTH * 0.62, 400.0, cols=1)
+    p = fig.panel(title="resilient modulus against bulk stress (AASHTO T 307)", xlabel=u.head("bulk stress θ", "stress"),
+                  ylabel=u.head("resilient modulus M_r", "modulus"), legend="upper left")
+    uni = red.universal
+    for i, (label, g) in enumerate(_sigma3_groups(cyc, u)):
+        th = u.show(g["bulk stress [Pa]"].to_numpy(float), "stress")
+        p.markers(th, u.show(g["resilient modulus [Pa]"].to_numpy(float), "modulus"), color=colour(i), size=3.0,
+                  label=label)
+        if uni.k1 is not None:
+            # the model along this σ3: θ = 3σ3 + q, τ_oct = (√2/3) q over the level's deviators
+            s3 = float(g["sigma3 [Pa]"].mean())
+            q = np.linspace(float(g["deviator peak [Pa]"].min()) * 0.9, float(g["deviator peak [Pa]"].max()) * 1.1, 30)
+            p.line(u.show(3 * s3 + q, "stress"), u.show(uni.predict(3 * s3 + q, math.sqrt(2) / 3 * q), "modulus"),
+                   color=colour(i), width=1.1, dash="5,3")
+    if uni.k1 is not None:
+        fmt = (lambda v: "0 (fixed)" if v is None else f"{v:.4g}")
+        p.note(f"universal model (dashed): k1 = {uni.k1:.4g}, k2 = {fmt(uni.k2)}, k3 = {fmt(uni.k3)}"
+               + (f", R² = {uni.r2:.4f}" if uni.r2 is not None else ""), "lower right")
+    return fig
+
+
+# --------------------------------------------------------------------------- loops
+def resolution_band(cycle_row: pd.Series, curve: pd.DataFrame, compliance, load_sensitivity: float,
+                    deflection_sensitivity: float, strain_height: float) -> tuple[np.ndarray, np.ndarray]:
+    """Half-widths (δq [Pa], δε [-]) of the band a reading resolution allows at each point of a
+    reduced loading branch (worst case of uniform quantisation: a reading within ±step/2, a
+    difference from the rest level within ±step; docs/reduction.md step 11 evaluated at each
+    point's force instead of the peak's):
+
+        δF = q_L / s_L,   δq = δF / A,
+        δε = [q_D / s_D + (δ_c'(F) + δ_c'(F_rest)) δF / 2] / H
+
+    with the reading steps q_L, q_D [m of paper] the reduction found, the sensitivities s_L, s_D
+    [m of paper per N, per m], the static compliance slope δ_c' [m/N] and the section A [m²]."""
+    qL = float(cycle_row.get("load reading step [m]", math.nan))
+    qD = float(cycle_row.get("deflection reading step [m]", math.nan))
+    if not (math.isfinite(qL) and math.isfinite(qD)) or load_sensitivity <= 0 or deflection_sensitivity <= 0:
+        n = len(curve)
+        return np.zeros(n), np.zeros(n)
+    F = curve["deviator force [N]"].to_numpy(float)
+    F_rest = float(cycle_row["deviator force rest [N]"])
+    dF = qL / load_sensitivity
+    slope = compliance.slope_at(F) + float(compliance.slope_at(np.asarray(F_rest)))
+    d_eps = (qD / deflection_sensitivity + slope * dF / 2.0) / strain_height
+    return np.full(F.size, dF / float(cycle_row["area [m^2]"])), d_eps
+
+
+def _true_loop(data: ReportData, i: int, curve: pd.DataFrame):
+    """The true loop of cycle ``i``: deviator [Pa] and strain [-] from the same rest reference as
+    the reduced strain (the comparison's truth at the branch's first point), or None."""
+    rec = data.record
+    if rec.truth is None or i not in rec.truth.cycles:
+        return None
+    tc = rec.truth.cycles[i]
+    t = np.asarray(rec.cycles[i].time, float)
+    q = tc.sigma1 - tc.sigma3
+    e = np.asarray(tc.eps1, float)
+    ref = None
+    if data.comparison is not None and not curve.empty:
+        tcv = data.comparison.curves
+        rows = tcv[tcv["cycle"] == i]
+        if not rows.empty:
+            k = int(np.searchsorted(t, float(rows["time [s]"].iloc[0])))
+            ref = float(e[min(k, e.size - 1)] - rows["truth axial strain [-]"].iloc[0])
+    if ref is None:
+        start = float(curve["time [s]"].iloc[0]) if not curve.empty else t[0]
+        before = e[t <= start]
+        ref = float(np.median(before)) if before.size else float(e[0])
+    return q, e - ref
+
+
+def loops(data: ReportData) -> tuple[Figure | None, list[str]]:
+    """Every recorded cycle's loop (one panel per cycle, or per label beyond
+    ``MAX_CYCLE_PANELS``); also returns, per panel, the sentence explaining a loading branch that
+    starts with negative strain (empty when it does not)."""
+    red, u, rec = data.reduction, data.units, data.record
+    if red is None or not rec.cycles:
+        return None, []
+    cyc, cur = red.cycles, red.curves
+    by_cycle = {int(k): g for k, g in cur.groupby("cycle")} if not cur.empty else {}
+    sens = {ch.quantity: ch.calibration.sensitivity for ch in rec.channels.values()}
+    H0 = rec.start.specimen.height if rec.start.specimen is not None else math.nan
+    n = len(rec.cycles)
+    if n <= MAX_CYCLE_PANELS:
+        groups = [(f"cycle {i + 1} · repetition {rec.cycles[i].repetition}", [i]) for i in range(n)]
+    else:
+        labels: dict[str, list[int]] = {}
+        for i, c in enumerate(rec.cycles):
+            labels.setdefault(c.label or f"repetition {c.repetition}", []).append(i)
+        groups = [(f"{lab} ({len(ix)} cycles)", ix) for lab, ix in labels.items()]
+    cols = 4 if len(groups) > 6 else min(3, len(groups))
+    fig = Figure(WIDTH, 270.0, cols=cols)
+    stress_u = u.label("stress")
+    explanations = []
+    for g, (title, idx) in enumerate(groups):
+        p = fig.panel(title=title, xlabel="axial strain [%]", ylabel=u.head("deviator q", "stress"), legend=None)
+        why = ""
+        for j, i in enumerate(idx):
+            c = by_cycle.get(i)
+            row = cyc.iloc[i]
+            col = colour(0) if len(idx) == 1 else colour(j)
+            truth = _true_loop(data, i, c if c is not None else pd.DataFrame())
+            if truth is not None:
+                p.line(100 * truth[1], u.show(truth[0], "stress"), color="#777777", width=1.0)
+            if c is None or c.empty:
+                p.note(f"cycle {i + 1} not reduced (see its flags)", "upper left", "#b22222")
+                continue
+            e = c["axial strain [-]"].to_numpy(float)
+            q = c["deviator [Pa]"].to_numpy(float)
+            H = H0 if red.config.strain_reference == "initial" else float(row["height [m]"])
+            dq, de = resolution_band(row, c, red.compliance, sens.get("force", 0.0), sens.get("displacement", 0.0), H)
+            if np.any(de > 0):
+                p.band(100 * (e + de), 100 * (e - de), u.show(q - dq, "stress"), u.show(q + dq, "stress"),
+                       color=col, opacity=0.3)
+            p.line(100 * e, u.show(q, "stress"), color=col, width=1.4)
+            p.markers(100 * e, u.show(q, "stress"), color=col, size=2.2)
+            if not why:
+                why = _negative_start(i, row, c, red.compliance, H, u)
+        p.include_x = (0.0,)
+        p.include_y = (0.0,)
+        if why:
+            p.note("negative start: see below", "upper left", "#8a3b12")
+        explanations.append(why)
+    grey = "grey: the true loop (loading and unloading); " if rec.truth is not None else ""
+    fig.footer = (f"{grey}points: the reduced loading branch at the 0.01-s readings; shaded: what the reading "
+                  f"resolution alone allows. Deviator in {stress_u}, strain from the rest level before the pulse.")
+    return fig, explanations
+
+
+def _negative_start(i: int, row, curve: pd.DataFrame, compliance, H: float, u) -> str:
+    """Why the loading branch of cycle ``i`` starts with negative strain, with the numbers of its
+    first reading below zero; "" when it does not.
+
+    The strain is (head movement − δ_c(F) + δ_c(F_rest)) / H with δ_c the *static* calibration of
+    the cell (the concrete cylinder of Ch. V).  At its seating end the static law is steepest, so
+    at low force the correction is most of the head movement; on the fast rise of the pulse the
+    cell deflects less than its static law (the bedding of the seating lags a fast load, the
+    rate-dependent part a static calibration cannot see: virtual_lab.hardware.triaxial_cell), and
+    with readings every 0.01 s the first reading after the foot falls on that steep rise."""
+    e = curve["axial strain [-]"].to_numpy(float)
+    neg = np.flatnonzero(e[1:] < 0)
+    if neg.size == 0:
+        return ""
+    k = int(neg[0]) + 1
+    F = curve["deviator force [N]"].to_numpy(float)
+    t = curve["time [s]"].to_numpy(float)
+    F_rest = float(row["deviator force rest [N]"])
+    head = float(curve["head movement [m]"].iloc[k])
+    corr = float(compliance.correction(np.asarray([F[k]]), F_rest)[0])
+    per = (lambda slope: f"{number(u.show(slope * u.factor('force'), 'length'), 3)} {u.label('length')}/{u.label('force')}")
+    slope = float(compliance.slope_at(np.asarray([F[k]]))[0])
+    mean_slope = float(compliance.correction(np.asarray([F.max()]), F_rest)[0]) / max(float(F.max()) - F_rest, 1e-300)
+    a, b = max(k - 1, 0), min(k + 1, F.size - 1)
+    rate = (F[b] - F[a]) / (t[b] - t[a]) if t[b] > t[a] else math.nan
+    share = f" ({corr / head:.0%} of it)" if head > 0 else ""
+    return (f"Cycle {i + 1} (repetition {int(row['repetition'])}): {t[k] - t[0]:.2f} s after the foot of the pulse "
+            f"the deviator reads {u.text(curve['deviator [Pa]'].iloc[k], 'stress')} and the head has moved "
+            f"{u.text(head, 'length', 3)} from rest, but the static cell-compliance correction for that force is "
+            f"{u.text(corr, 'length', 3)}{share}, so the specimen strain comes out {100 * e[k]:.2g} %. The static "
+            f"(concrete-cylinder) calibration is steepest at its seating end ({per(slope)} at this force, "
+            f"{per(mean_slope)} on average over the pulse), and this reading falls on the steep rise (the force grows "
+            f"at about {u.text(rate, 'force', 3)}/s; the traces are read every 0.01 s): there the cell deflects less "
+            f"than its static law, since the bedding of the seating lags a fast load, and the static correction "
+            f"over-subtracts. The true loop (grey) starts at zero strain; the reading-resolution band does not cover "
+            f"the offset because it is no reading error.")
+
+
+# --------------------------------------------------------------------------- factorials
+def factorial_fans(data: ReportData) -> Figure | None:
+    df, u = data.factorial, data.units
+    if df is None or df.empty:
+        return None
+    names = list(dict.fromkeys(df["factorial"]))
+    fig = Figure(WIDTH, 360.0, cols=2 if len(names) > 1 else 1)
+    for name in names:
+        g = df[df["factorial"] == name]
+        sets = int(g["set"].nunique())
+        p = fig.panel(title=str(name), xlabel="axial strain ε1 [%]", ylabel=u.head("Δσ1", "stress"), legend="lower right")
+        for k, (s3, h) in enumerate(g.groupby("sigma3 start [Pa]")):
+            eps = h.pivot(index="dsigma1 [Pa]", columns="set", values="eps1 [-]")
+            d = u.show(eps.index.to_numpy(float), "stress")
+            vals = 100 * eps.to_numpy(float)
+            with np.errstate(all="ignore"):
+                ok = np.isfinite(vals).sum(axis=1) > 0
+                lo = np.where(ok, np.nanmin(np.where(np.isfinite(vals), vals, np.inf), axis=1), np.nan)
+                hi = np.where(ok, np.nanmax(np.where(np.isfinite(vals), vals, -np.inf), axis=1), np.nan)
+                med = np.array([np.median(r[np.isfinite(r)]) if np.isfinite(r).any() else np.nan for r in vals])
+            col = colour(k)
+            if sets > 1:
+                p.band(lo[ok], hi[ok], d[ok], d[ok], color=col, opacity=0.16)
+            p.line(med, d, color=col, width=1.6, label=f"σ3 = {u.show(s3, 'stress'):.3g} {u.label('stress')}")
+        p.note(f"line: median of {sets // max(1, g['sigma3 start [Pa]'].nunique())} parameter sets; band: their range",
+               "upper left")
+    return fig

@@ -1,0 +1,204 @@
+"""Writing a report folder: ``index.html``, the human tables (report units) and the machine
+tables (``reduction/``, SI), every file through a temporary file beside it, all renamed only
+when all are written (a failure leaves the previous report as it was).
+
+The report is made from the run file alone (after the run has closed it), so ``virtual-lab
+report RUN.h5`` rebuilds exactly what ``run`` wrote, and a slow figure never holds the data.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import InputError, VirtualLabError
+from . import tables as T
+from .content import ReportData, factorial_curves, parse_protocol_text, run_kinds
+from .page import page
+from .units import display_units
+
+INDEX = "index.html"
+
+
+@dataclass
+class Report:
+    """A written report: the page, every file written, and what they were made from."""
+
+    index: Path
+    files: list[Path] = field(default_factory=list)
+    data: ReportData | None = None
+
+    @property
+    def reduction(self):
+        return None if self.data is None else self.data.reduction
+
+    def summary_text(self) -> str:
+        """The per-cycle table for the terminal (``run``), in the report's units."""
+        return T.summary_text(self.data) if self.data is not None else ""
+
+
+def default_folder(source: str | os.PathLike) -> Path:
+    """``out/run.h5`` -> ``out/run-report`` (where ``run`` puts it)."""
+    p = Path(source)
+    return p.with_name(p.stem + "-report")
+
+
+def gather(source: str | os.PathLike, units="us", reduction=None, *, record=None, config=None) -> ReportData:
+    """Everything the report needs, from a run file or a digitised record (or the objects)."""
+    from ..reduction.output import load_record
+
+    u = display_units(units)
+    source = str(source)
+    if record is None:
+        record = load_record(source)
+    data = ReportData(source, record, u)
+    if reduction is None:
+        if record.cycles:
+            from ..reduction import reduce_record
+
+            try:
+                reduction = reduce_record(record, config, source=source)
+            except VirtualLabError as exc:
+                data.reduction_error = f"the record was not reduced: {exc}"
+    elif len(reduction.cycles) != len(record.cycles):
+        raise InputError("reduction", len(reduction.cycles), f"a reduction of this record ({len(record.cycles)} cycles)")
+    data.reduction = reduction
+    if reduction is not None and record.truth is not None and record.is_synthetic:
+        from ..reduction import compare_with_truth
+
+        data.comparison = compare_with_truth(record, reduction)
+    name = str((record.start.metadata or {}).get("protocol", ""))
+    data.protocol, data.protocol_error = parse_protocol_text(record.start.protocol_text, name)
+    data.kinds = run_kinds(data.protocol, reduction, record)
+    if data.kinds.factorial and data.protocol is not None:
+        data.factorial = factorial_curves(data.protocol)
+    return data
+
+
+def _frame_csv(df) -> bytes:
+    df = df.copy()
+    if "flags" in df.columns:
+        df["flags"] = ["; ".join(f) for f in df["flags"]]
+    return df.to_csv(index=False, lineterminator="\n").encode()
+
+
+def report_files(data: ReportData) -> tuple[dict[str, bytes], dict[str, str]]:
+    """The files beside the page (relative name -> bytes) and what each holds."""
+    from ..reduction.output import json_document
+
+    u = data.units
+    files: dict[str, bytes] = {}
+    about: dict[str, str] = {}
+    red = data.reduction
+    rows = T.cycle_rows(data)
+    if rows:
+        files["recorded_cycles.csv"] = T.csv_bytes(rows, T.cycle_columns(data), u)
+        about["recorded_cycles.csv"] = "one row per recorded cycle: stresses, resilient modulus, resolution, truth"
+    if red is not None and not red.history.empty:
+        files["readings.csv"] = T.csv_bytes(T.frame_rows(red.history), T.HISTORY_COLUMNS, u)
+        about["readings.csv"] = "height, volume, permanent strain, unit weight and saturation at each reading"
+    if red is not None and len(red.levels) >= 2:
+        files["moduli_by_sigma3.csv"] = T.csv_bytes(T.frame_rows(red.levels), T.LEVEL_COLUMNS, u)
+        about["moduli_by_sigma3.csv"] = "mean moduli at each confining-pressure level"
+    if red is not None and not red.sequences.empty:
+        files["t307_sequences.csv"] = T.csv_bytes(T.frame_rows(red.sequences), T.SEQUENCE_COLUMNS, u)
+        about["t307_sequences.csv"] = "AASHTO T 307 summary: means of the last cycles of each sequence"
+    flags = T.flag_rows(data)
+    if flags:
+        files["flags.csv"] = T.csv_bytes(flags, T.FLAG_COLUMNS, u)
+        about["flags.csv"] = "every flag of every cycle"
+    if data.record.events:
+        files["events.csv"] = T.events_csv(data.record, u)
+        about["events.csv"] = "every event of the run, stresses in the report's units"
+    if data.factorial is not None and not data.factorial.empty:
+        files["factorial_curves.csv"] = _factorial_csv(data)
+        about["factorial_curves.csv"] = "every point of every factorial curve"
+    if red is not None:
+        machine = {"cycles.csv": red.cycles, "curves.csv": red.curves, "history.csv": red.history,
+                   "levels.csv": red.levels, "sequences.csv": red.sequences}
+        text = {"cycles.csv": "every cycle column of the reduction", "curves.csv": "loading branches point by point",
+                "history.csv": "the readings' histories", "levels.csv": "moduli by σ3 level",
+                "sequences.csv": "AASHTO T 307 summary"}
+        for name, df in machine.items():
+            files[f"reduction/{name}"] = _frame_csv(df)
+            about[f"reduction/{name}"] = text[name]
+        doc = json_document(red, data.comparison)
+        files["reduction/reduction.json"] = (json.dumps(doc, indent=2, allow_nan=False) + "\n").encode()
+        about["reduction/reduction.json"] = "the whole reduction (cycles, fits, histories, options, notes)"
+        if data.comparison is not None:
+            files["reduction/truth.csv"] = _frame_csv(data.comparison.cycles)
+            files["reduction/truth_curves.csv"] = _frame_csv(data.comparison.curves)
+            about["reduction/truth.csv"] = "reduced against true, per cycle (synthetic record)"
+            about["reduction/truth_curves.csv"] = "loading branches against the truth, point by point"
+    elif data.reduction_error:
+        files["reduction/reduction_error.txt"] = (data.reduction_error + "\n").encode()
+        about["reduction/reduction_error.txt"] = "why the record was not reduced"
+    return files, about
+
+
+def _factorial_csv(data: ReportData) -> bytes:
+    u = data.units
+    df = data.factorial
+    out = df[["factorial", "array", "formulation", "test", "set", "friction [-]", "poisson [-]"]].copy()
+    for col, name, kind in (("modulus [Pa]", "modulus", "stress"), ("sigma3 start [Pa]", "sigma3 start", "stress"),
+                            ("dsigma1 [Pa]", "dsigma1", "stress"), ("sigma1 [Pa]", "sigma1", "stress"),
+                            ("sigma3 [Pa]", "sigma3", "stress")):
+        out[u.head(name, kind)] = u.show(df[col].to_numpy(float), kind)
+    out["eps1 [%]"] = 100 * df["eps1 [-]"]
+    buf = io.StringIO()
+    out.to_csv(buf, index=False, lineterminator="\n")
+    return buf.getvalue().encode()
+
+
+def write_files(folder: Path, files: dict[str, bytes]) -> list[Path]:
+    """Write every file (relative names, subfolders allowed) through a temporary file in its own
+    folder; rename them all only when all are written and synced; on an error remove the
+    temporaries and replace nothing."""
+    temps: list[tuple[Path, Path]] = []
+    try:
+        for name, blob in files.items():
+            target = folder / name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+            temps.append((target, Path(tmp)))
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(blob)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.chmod(tmp, 0o644)
+        for target, tmp in temps:
+            os.replace(tmp, target)
+        written = [t for t, _ in temps]
+        temps = []
+        return written
+    except OSError as exc:
+        raise InputError("--out", str(folder), f"a writable directory ({exc.strerror or exc})") from None
+    finally:
+        for _, tmp in temps:
+            tmp.unlink(missing_ok=True)
+
+
+def write_report(source: str | os.PathLike, out_dir: str | os.PathLike | None = None, units="us", reduction=None,
+                 *, record=None, config=None) -> Report:
+    """Write the report of a run file or record into ``out_dir`` (default: ``<stem>-report`` next
+    to it); returns the :class:`Report` (``.index`` is the page).
+
+    source    : a run file (``.h5``) or a digitised calibration sheet (``.toml``)
+    units     : ``"us"`` (psi, ksi, in) or ``"si"`` (kPa, MPa, mm): the page, figures, human CSVs
+    reduction : a :class:`~virtual_lab.reduction.Reduction` of the record, made with the caller's
+                config (``reduce --out``); None reduces it with ``config`` (default options)
+    record    : the record already read (saves reading ``source`` again)
+    """
+    folder = Path(out_dir) if out_dir is not None else default_folder(source)
+    if folder.exists() and not folder.is_dir():
+        raise InputError("--out", str(folder), "a directory (this is a file)")
+    data = gather(source, units, reduction, record=record, config=config)
+    files, about = report_files(data)
+    html = page(data, str(source), about)
+    files[INDEX] = html.encode()
+    written = write_files(folder, files)
+    return Report(folder / INDEX, written, data)
