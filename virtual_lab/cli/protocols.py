@@ -62,7 +62,7 @@ def run_cmd(args) -> int:
     from ..rig.rigfile import load_rig
     from ..protocols.engine import run_protocol
     from ..protocols.parser import load_protocol
-    from ..protocols.report import write_report
+    from ..report import write_report
 
     if args.seed < 0:
         raise InputError("--seed", args.seed, "an integer >= 0")
@@ -75,7 +75,7 @@ def run_cmd(args) -> int:
     if args.overwrite and out.exists():
         out.unlink()
     summary = run_protocol(proto, spec, out, seed=args.seed, fidelity=args.fidelity, resume=args.resume, quiet=args.quiet)
-    files = write_report(summary, out, report)
+    written = write_report(out, report)  # after the run has closed the run file
     print(f"run file: {out}  ({summary.exit_status}{': ' + summary.reason if summary.reason else ''})")
     print(f"{summary.repetitions} repetitions, {summary.simulated_time / 86400:.3f} simulated days, "
           f"{summary.recorded} dynamic records, {summary.readings} readings")
@@ -94,6 +94,6 @@ def run_cmd(args) -> int:
                 else:
                     vals.append(f"{k} = {v}")
             print(f"event {ev.kind}: " + ", ".join(vals))
-    print(f"report: {report} ({len(files)} files)")
+    print(f"report: {written.index} ({len(written.files)} files)")
     sys.stdout.flush()
     return 0 if summary.exit_status in ("success", "failed") else 1

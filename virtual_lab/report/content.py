@@ -108,8 +108,11 @@ def run_kinds(protocol, reduction, record) -> RunKinds:
                         t307="sequence" in kinds or any(sequences), factorial="factorial" in kinds)
     levels = 0 if reduction is None else len(reduction.levels)
     sequences = reduction is not None and not reduction.sequences.empty
-    reps = {r.repetition for r in record.readings}
-    return RunKinds(repetitive=len(reps) >= 2 and not sequences, stepdown=levels >= 2 and not sequences,
+    reps: dict[str, set] = {}  # readings at two or more repetitions under one label: a repetitive test
+    for r in record.readings:
+        reps.setdefault(r.label, set()).add(r.repetition)
+    repetitive = any(len(v) >= 2 for v in reps.values())
+    return RunKinds(repetitive=repetitive and not sequences, stepdown=levels >= 2 and not sequences,
                     t307=sequences, factorial=False, source="the record (no protocol)")
 
 

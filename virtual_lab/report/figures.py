@@ -158,29 +158,39 @@ def bulk_stress(data: ReportData) -> Figure | None:
 
 
 # --------------------------------------------------------------------------- loops
-def resolution_band(cycle_row: pd.Series, curve: pd.DataFrame, compliance, load_sensitivity: float,
-                    deflection_sensitivity: float, strain_height: float) -> tuple[np.ndarray, np.ndarray]:
-    """Half-widths (δq [Pa], δε [-]) of the band a reading resolution allows at each point of a
-    reduced loading branch (worst case of uniform quantisation: a reading within ±step/2, a
-    difference from the rest level within ±step; docs/reduction.md step 11 evaluated at each
-    point's force instead of the peak's):
+def resolution_band(row: pd.Series, curve: pd.DataFrame, reduction, load_sensitivity: float,
+                    deflection_sensitivity: float, strain_height: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Half-widths (δq [Pa], δε [-]) of the band the reading resolution allows at each point of a
+    reduced loading branch: the reduction's worst-case bound (docs/reduction.md step 11,
+    ``virtual_lab.reduction.cycle.resolution_bound``: a reading within ±step/2, a difference from
+    the rest level within ±step) evaluated at each point's force instead of the peak's:
 
-        δF = q_L / s_L,   δq = δF / A,
-        δε = [q_D / s_D + (δ_c'(F) + δ_c'(F_rest)) δF / 2] / H
+        δF = q_L / s_L + F_c min(1, δv / v_b),   δv = q_D / (s_D Δt)   (velocity friction model)
+        δq = δF / A,   δε = [q_D / s_D + (δ_c'(F) + δ_c'(F_rest)) δF / 2] / H
 
     with the reading steps q_L, q_D [m of paper] the reduction found, the sensitivities s_L, s_D
-    [m of paper per N, per m], the static compliance slope δ_c' [m/N] and the section A [m²]."""
-    qL = float(cycle_row.get("load reading step [m]", math.nan))
-    qD = float(cycle_row.get("deflection reading step [m]", math.nan))
-    if not (math.isfinite(qL) and math.isfinite(qD)) or load_sensitivity <= 0 or deflection_sensitivity <= 0:
-        n = len(curve)
+    [m of paper per N, per m], the static compliance slope δ_c' [m/N], the section A [m²] and
+    the strain height H [m].  At the peak, δε / ε_r is the cycle's resilient-strain bound."""
+    qL = float(row.get("load reading step [m]", math.nan))
+    qD = float(row.get("deflection reading step [m]", math.nan))
+    n = len(curve)
+    if not (qL > 0 or qD > 0) or not (load_sensitivity > 0 and deflection_sensitivity > 0):
         return np.zeros(n), np.zeros(n)
+    cfg, cell, comp = reduction.config, reduction.cell, reduction.compliance
+    sL, sD = load_sensitivity, deflection_sensitivity
+    if cfg.shunt == "rescale":
+        for ratio, which in ((row.get("load shunt ratio [-]"), "L"), (row.get("deflection shunt ratio [-]"), "D")):
+            if ratio is not None and math.isfinite(ratio):
+                sL, sD = (sL * ratio, sD) if which == "L" else (sL, sD * ratio)
+    dF = qL / sL if qL > 0 else 0.0
+    if cfg.friction_model == "velocity" and qD > 0 and dt > 0:
+        friction = cell.friction + cell.friction_per_pressure * max(float(row["sigma3 [Pa]"]), 0.0)
+        dF += abs(friction) * min(1.0, qD / sD / dt / cell.friction_velocity_band)
     F = curve["deviator force [N]"].to_numpy(float)
-    F_rest = float(cycle_row["deviator force rest [N]"])
-    dF = qL / load_sensitivity
-    slope = compliance.slope_at(F) + float(compliance.slope_at(np.asarray(F_rest)))
-    d_eps = (qD / deflection_sensitivity + slope * dF / 2.0) / strain_height
-    return np.full(F.size, dF / float(cycle_row["area [m^2]"])), d_eps
+    F_rest = float(row["deviator force rest [N]"])
+    slope = comp.slope_at(F) + float(comp.slope_at(np.asarray(F_rest)))
+    d_head = qD / sD if qD > 0 else 0.0
+    return np.full(n, dF / float(row["area [m^2]"])), (d_head + slope * dF / 2.0) / strain_height
 
 
 def _true_loop(data: ReportData, i: int, curve: pd.DataFrame):
@@ -246,7 +256,9 @@ def loops(data: ReportData) -> tuple[Figure | None, list[str]]:
             e = c["axial strain [-]"].to_numpy(float)
             q = c["deviator [Pa]"].to_numpy(float)
             H = H0 if red.config.strain_reference == "initial" else float(row["height [m]"])
-            dq, de = resolution_band(row, c, red.compliance, sens.get("force", 0.0), sens.get("displacement", 0.0), H)
+            t = np.asarray(rec.cycles[i].time, float)
+            dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+            dq, de = resolution_band(row, c, red, sens.get("force", 0.0), sens.get("displacement", 0.0), H, dt)
             if np.any(de > 0):
                 p.band(100 * (e + de), 100 * (e - de), u.show(q - dq, "stress"), u.show(q + dq, "stress"),
                        color=col, opacity=0.3)

@@ -225,8 +225,8 @@ def plots_html(data: ReportData) -> str:
         if seq:
             out.append("<p>AASHTO T 307 summary: per loading sequence the means of its last "
                        f"{data.reduction.config.last_cycles} cycles (section 10.3).</p>")
-            out.append('<div class="scroll">' + T.html_table(seq, T.SEQUENCE_COLUMNS, u,
-                                                              key_row=lambda r: str(int(r["sequence"]))) + "</div>")
+            out.append('<div class="scroll">' + T.html_table(seq, T.SEQUENCE_COLUMNS, u, key_row=lambda r: str(int(r["sequence"])),
+                                                              json_row=_sequence_path(seq)) + "</div>")
     if k.factorial:
         fig = FG.factorial_fans(data)
         if fig is not None:
@@ -236,6 +236,11 @@ def plots_html(data: ReportData) -> str:
                 "the median over the factorial's parameter sets (modulus, Poisson's ratio, friction) and the range "
                 "they span (report 99-1, Figures 4.11–4.13). Recomputed from the protocol's factorial lines.", "fac"))
     return "\n".join(out) or "<p>No plot fits this record (no reduced cycle and no factorial).</p>"
+
+
+def _sequence_path(rows: list[dict]):
+    index = {int(r["sequence"]): i for i, r in enumerate(rows)}
+    return lambda r: f"sequences/{index[int(r['sequence'])]}"
 
 
 def loops_html(data: ReportData) -> str:
@@ -360,7 +365,8 @@ def page(data: ReportData, source: str, files: dict[str, str]) -> str:
                      "on it" + (", the truth of the synthetic record and the reduction's error against it" if
                                 data.comparison is not None else "") + ".</p>",
                      '<div class="scroll">' + T.html_table(rows, T.cycle_columns(data), u,
-                                                           key_row=lambda r: str(int(r["cycle"]))) + "</div>",
+                                                           key_row=lambda r: str(int(r["cycle"])),
+                                                           json_row=lambda r: f"cycles/{int(r['cycle'])}") + "</div>",
                      "<h2>Stress–strain loops</h2>", loops_html(data),
                      "<h2>Oscillograph strips</h2>", strips_html(data)]
     hist = T.frame_rows(data.reduction.history) if data.reduction is not None else []

@@ -32,7 +32,8 @@ class Column:
     kind: str = "text"
     digits: int = 4
     csv_name: str = ""
-    key: str = ""  # a headline key: the cell carries data-key and data-si (the SI value)
+    key: str = ""  # a checked number: the cell carries data-key, data-si (the SI value) and data-json
+    json: str = ""  # its path in reduction.json below the row's (e.g. "resilient_modulus")
 
     def head(self, units: DisplayUnits, csv_form: bool = False) -> str:
         name = (self.csv_name or self.name) if csv_form else self.name
@@ -68,16 +69,18 @@ def cycle_columns(data: ReportData) -> list[Column]:
             Column("deviator peak", "deviator peak [Pa]", "stress", 5),
             Column("cyclic deviator", "deviator cyclic [Pa]", "stress", 5, "deviator cyclic"),
             Column("resilient strain", "resilient strain [-]", "strain", 4),
-            Column("resilient modulus M_r", "resilient modulus [Pa]", "modulus", 5, "resilient modulus", "M_r"),
+            Column("resilient modulus M_r", "resilient modulus [Pa]", "modulus", 5, "resilient modulus", "M_r",
+                   "resilient_modulus"),
             Column("± reading resolution", "resilient modulus resolution [-]", "percent", 2,
                    "resilient modulus resolution"),
             Column("secant modulus", "secant modulus [Pa]", "modulus", 5),
             Column("M_z", "M_z [Pa]", "modulus", 5),
             Column("permanent strain", "permanent strain [-]", "percent", 4)]
     if data.comparison is not None:
-        cols += [Column("true M_r", "truth resilient modulus [Pa]", "modulus", 5, "truth resilient modulus"),
+        cols += [Column("true M_r", "truth resilient modulus [Pa]", "modulus", 5, "truth resilient modulus",
+                        "true M_r", "truth/resilient_modulus"),
                  Column("M_r error", "relative error resilient modulus [Pa]", "percent", 3,
-                        "resilient modulus relative error")]
+                        "resilient modulus relative error", "M_r error", "relative_error/resilient_modulus")]
     return cols + [Column("cycle", "cycle number", "int"), Column("flags", "flags", "flags")]
 
 
@@ -119,15 +122,17 @@ SEQUENCE_COLUMNS = [
     Column("cyclic deviator", "deviator cyclic [Pa]", "stress", 4, "deviator cyclic"),
     Column("contact deviator", "deviator rest [Pa]", "stress", 4, "deviator rest"),
     Column("resilient strain", "resilient strain [-]", "strain", 4),
-    Column("resilient modulus M_r", "resilient modulus [Pa]", "modulus", 5, "resilient modulus", "T307_M_r"),
+    Column("resilient modulus M_r", "resilient modulus [Pa]", "modulus", 5, "resilient modulus", "T307 M_r",
+           "resilient_modulus"),
     Column("M_r standard deviation", "resilient modulus std [Pa]", "modulus", 3, "resilient modulus std"),
     Column("± reading resolution", "resilient modulus resolution [-]", "percent", 2, "resilient modulus resolution"),
 ]
 
 
 def html_table(rows: list[dict], columns: list[Column], units: DisplayUnits, css: str = "data",
-               key_row=None) -> str:
-    """An HTML table; cells of headline columns carry ``data-key`` (``key`` + row) and ``data-si``."""
+               key_row=None, json_row=None) -> str:
+    """An HTML table; cells of checked columns carry ``data-key`` (``key:`` + ``key_row(row)``),
+    ``data-si`` and, with ``json_row(row)`` (the row's path in reduction.json), ``data-json``."""
     head = "".join(f"<th>{escape(c.head(units))}</th>" for c in columns)
     body = []
     for i, row in enumerate(rows):
@@ -138,7 +143,9 @@ def html_table(rows: list[dict], columns: list[Column], units: DisplayUnits, css
                 v = row.get(c.source)
                 si = repr(float(v)) if v is not None and math.isfinite(float(v)) else ""
                 suffix = key_row(row) if key_row else str(i)
-                attrs = f' data-key="{c.key}:{suffix}" data-si="{si}" data-kind="{c.kind}"'
+                attrs = f' data-key="{c.key}:{suffix}" data-si="{si}" data-kind="{c.kind}" data-digits="{c.digits}"'
+                if json_row is not None and c.json:
+                    attrs += f' data-json="{json_row(row)}/{c.json}"'
             numeric = c.kind not in ("text", "flags")
             cls = ' class="num"' if numeric else ""
             cells.append(f"<td{cls}{attrs}>{c.cell(row, units)}</td>")

@@ -1,0 +1,90 @@
+"""Benchmark: the CPU time of the main job's report (issue 11 item 2: under 1 s of CPU).
+
+Runs the README's main job (protocols/tti_1966_repetitive.protocol on rigs/tti-1966.toml, seed
+0) in this process, as ``virtual-lab run`` does, then times ``virtual_lab.report.write_report``
+on the closed run file: CPU (``time.process_time``) and wall time, median of ``--repeat`` runs
+(the first one includes the imports the run did not need, so it is printed apart), and the
+parts: reading the run file, the reduction and truth comparison, the tables, the figures and
+the page.  Also times ``virtual-lab report RUN.h5`` as a whole process (imports included).
+
+    python tests/benchmarks/bench_report.py [--repeat 5] [--units us]
+
+Before this package (the four matplotlib PNGs with constrained layout, no page): 3.2 s CPU for
+the same report in the same process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def timed(fn):
+    c, w = time.process_time(), time.perf_counter()
+    out = fn()
+    return out, time.process_time() - c, time.perf_counter() - w
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--units", default="us", choices=("us", "si"))
+    args = ap.parse_args(argv)
+    from virtual_lab.protocols.engine import run_protocol
+    from virtual_lab.protocols.parser import load_protocol
+    from virtual_lab.rig.rigfile import load_rig
+
+    tmp = Path(tempfile.mkdtemp(prefix="bench_report_"))
+    run_file = tmp / "tti_1966_repetitive.h5"
+    proto = load_protocol(ROOT / "protocols" / "tti_1966_repetitive.protocol")
+    _, cpu, wall = timed(lambda: run_protocol(proto, load_rig(ROOT / "rigs" / "tti-1966.toml"), run_file, seed=0))
+    print(f"main job run: {cpu:.2f} s CPU, {wall:.2f} s wall")
+
+    from virtual_lab import report as R
+
+    first = None
+    cpus, walls = [], []
+    for k in range(args.repeat + 1):
+        rep, cpu, wall = timed(lambda: R.write_report(run_file, tmp / "report", units=args.units))
+        if k == 0:
+            first = (cpu, wall)
+        else:
+            cpus.append(cpu)
+            walls.append(wall)
+    print(f"report, first in the run's process (imports it needs): {first[0]:.3f} s CPU, {first[1]:.3f} s wall")
+    print(f"report, again (median of {args.repeat}): {statistics.median(cpus):.3f} s CPU, "
+          f"{statistics.median(walls):.3f} s wall; {len(rep.files)} files, index.html "
+          f"{rep.index.stat().st_size / 1e3:.0f} kB")
+
+    from virtual_lab.records import read_record
+    from virtual_lab.report import figures as FG
+    from virtual_lab.report import page as PG
+    from virtual_lab.report import writer as W
+
+    record, c_read, _ = timed(lambda: read_record(run_file))
+    data, c_gather, _ = timed(lambda: W.gather(run_file, args.units, record=record))
+    (files, about), c_files, _ = timed(lambda: W.report_files(data))
+    _, c_figs, _ = timed(lambda: [f.svg() for f in (FG.repetitions(data), FG.loops(data)[0])])
+    _, c_page, _ = timed(lambda: PG.page(data, str(run_file), about))
+    print(f"parts [s CPU]: read run file {c_read:.3f}, reduce + truth + protocol {c_gather:.3f}, "
+          f"tables {c_files:.3f}, page {c_page:.3f} (of which repetitions + loops figures {c_figs:.3f})")
+
+    cmd = [sys.executable, "-m", "virtual_lab.cli", "report", str(run_file), "--out", str(tmp / "cli-report")]
+    res = subprocess.run(["/usr/bin/time", "-f", "%U %S %e", *cmd], capture_output=True, text=True, cwd=ROOT)
+    if res.returncode == 0:
+        user, system, elapsed = (float(x) for x in res.stderr.strip().splitlines()[-1].split())
+        print(f"virtual-lab report (whole process): {user + system:.2f} s CPU, {elapsed:.2f} s wall")
+    else:
+        print("virtual-lab report failed:", res.stderr.strip().splitlines()[-1:])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
