@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from .content import ReportData
-from .svg import Figure, colour
+from .svg import Figure, colour, data_limits
 from .units import number
 
 WIDTH = 1100.0  # [px] figure width on the page
@@ -56,9 +56,10 @@ def repetitions(data: ReportData) -> Figure | None:
     reps_all = np.concatenate([cyc["repetition"].to_numpy(float) if not cyc.empty else np.zeros(0),
                                hist["repetition"].to_numpy(float) if not hist.empty else np.zeros(0)])
     xlog = _log_if_wide(reps_all)
+    xlim = data_limits([reps_all], xlog)  # one repetitions axis for the four panels
     # resilient modulus, with the reading-resolution bound of each cycle and the truth
     p = fig.panel(title="resilient modulus against repetitions", xlabel="repetitions",
-                  ylabel=u.head("resilient modulus M_r", "modulus"), xlog=xlog, legend="lower left")
+                  ylabel=u.head("resilient modulus M_r", "modulus"), xlog=xlog, xlim=xlim, legend="lower left")
     if not cyc.empty:
         n = cyc["repetition"].to_numpy(float)
         m = u.show(cyc["resilient modulus [Pa]"].to_numpy(float), "modulus")
@@ -75,7 +76,7 @@ def repetitions(data: ReportData) -> Figure | None:
         p.note("no reduced cycle", "upper right")
     # permanent strain from the dial readings
     p = fig.panel(title="permanent strain against repetitions", xlabel="repetitions",
-                  ylabel="permanent axial strain [%]", xlog=xlog, legend="upper left")
+                  ylabel="permanent axial strain [%]", xlog=xlog, xlim=xlim, legend="upper left")
     crit = 100 * red.failure["criterion [-]"]
     if not hist.empty and np.isfinite(hist["permanent strain [-]"]).any():
         eps = 100 * hist["permanent strain [-]"].to_numpy(float)
@@ -93,7 +94,7 @@ def repetitions(data: ReportData) -> Figure | None:
             ("volume [m^3]", "volume", None, "specimen volume against repetitions", u.head("volume", "volume")),
             ("degree of saturation [-]", None, 100.0, "degree of saturation against repetitions",
              "degree of saturation [%]")):
-        p = fig.panel(title=title, xlabel="repetitions", ylabel=ylabel, xlog=xlog, legend=None)
+        p = fig.panel(title=title, xlabel="repetitions", ylabel=ylabel, xlog=xlog, xlim=xlim, legend=None)
         if not hist.empty and np.isfinite(hist[col]).any():
             y = hist[col].to_numpy(float)
             y = u.show(y, kind) if kind else scale * y

@@ -95,16 +95,20 @@ class Scale:
         """(value, label, major) of the ticks inside the interval."""
         if self.log:
             k0, k1 = math.floor(math.log10(self.lo) + 1e-9), math.ceil(math.log10(self.hi) - 1e-9)
+            inside = (lambda v: self.lo * (1 - 1e-9) <= v <= self.hi * (1 + 1e-9))
+            decades = sum(1 for k in range(k0, k1 + 1) if inside(10.0**k))
             out = []
             every = max(1, math.ceil((k1 - k0) / 8))
             for k in range(k0, k1 + 1):
                 for m in (1, 2, 5):
                     v = m * 10.0**k
-                    if self.lo * (1 - 1e-9) <= v <= self.hi * (1 + 1e-9):
-                        if m == 1:
-                            out.append((v, decade_text(k) if (k - k0) % every == 0 else "", True))
-                        elif k1 - k0 <= 2:
-                            out.append((v, f"{m * 10.0**k:g}" if k1 - k0 <= 1 else "", False))
+                    if not inside(v):
+                        continue
+                    if m == 1:
+                        out.append((v, decade_text(k) if (k - k0) % every == 0 else "", True))
+                    elif k1 - k0 <= 3:
+                        # label the 2s and 5s when fewer than two decades show
+                        out.append((v, f"{v:g}" if decades < 2 else "", False))
             return out
         step = nice_step(self.hi - self.lo, count)
         first = math.ceil(self.lo / step - 1e-9)
