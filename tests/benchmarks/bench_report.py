@@ -76,7 +76,7 @@ def main(argv=None) -> int:
     print(f"parts [s CPU]: read run file {c_read:.3f}, reduce + truth + protocol {c_gather:.3f}, "
           f"tables {c_files:.3f}, page {c_page:.3f} (of which repetitions + loops figures {c_figs:.3f})")
 
-    cmd = [sys.executable, "-m", "virtual_lab.cli", "report", str(run_file), "--out", str(tmp / "cli-report")]
+    cmd = [sys.executable, "-m", "virtual_lab", "report", str(run_file), "--out", str(tmp / "cli-report")]
     res = subprocess.run(["/usr/bin/time", "-f", "%U %S %e", *cmd], capture_output=True, text=True, cwd=ROOT)
     if res.returncode == 0:
         user, system, elapsed = (float(x) for x in res.stderr.strip().splitlines()[-1].split())

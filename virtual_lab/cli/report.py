@@ -12,16 +12,18 @@ import sys
 UNIT_SYSTEMS = ("us", "si")  # virtual_lab.report.UNIT_SYSTEMS (not imported: keeps --help light)
 
 
+HELP = "(re)build the report page of a run file or record"
+DESCRIPTION = ("Write the report of a run file (or a digitised record): index.html, one self-contained page (figures "
+               "chosen by the test, tables, what was run, flags and events; no script, no network), tables for people "
+               "in the chosen units, and the reduction's tables in SI under reduction/.")
+
+
 def add_parser(subparsers):
-    p = subparsers.add_parser(
-        "report", help="(re)build the report page of a run file or record",
-        description="Write the report of a run file (or a digitised record): index.html, one self-contained page "
-                    "(figures chosen by the test, tables, what was run, flags and events; no script, no network), "
-                    "tables for people in the chosen units, and the reduction's tables in SI under reduction/.")
+    p = subparsers.add_parser("report", help=HELP, description=DESCRIPTION)
     p.add_argument("file", metavar="RUN", help="run file (.h5) or digitised calibration sheet (<stem>_calibration.toml)")
-    p.add_argument("--out", metavar="DIR", default=None, help="report folder (default: <RUN without .h5>-report next to it)")
-    p.add_argument("--units", choices=UNIT_SYSTEMS, default="us",
-                   help="units of the page, its plots and the human tables: us = psi, ksi, in (default); si = kPa, MPa, mm")
+    p.add_argument("--out", metavar="DIR", help="report folder (default: <RUN without .h5>-report next to it)")
+    p.add_argument("--units", choices=UNIT_SYSTEMS, default="us", help="units of the page, its plots and the human "
+                   "tables: us = psi, ksi, in (default); si = kPa, MPa, mm")
     p.set_defaults(handler=report_cmd)
     return p
 

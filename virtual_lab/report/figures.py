@@ -106,21 +106,25 @@ def repetitions(data: ReportData) -> Figure | None:
 
 
 # --------------------------------------------------------------------------- step-down: Eq 1.1
+def _one_panel(height: float, **options):
+    """A figure of one panel, 62 % of the page's figure width."""
+    fig = Figure(WIDTH * 0.62, height, cols=1)
+    return fig, fig.panel(legend="upper left", **options)
+
+
 def moduli_sigma3(data: ReportData) -> Figure | None:
-    red, u = data.reduction, data.units
-    cyc = data.reduced_cycles
-    if red is None or cyc.empty:
+    cyc, u = data.reduced_cycles, data.units
+    if cyc.empty:
         return None
-    fig = Figure(WIDTH * 0.62, 380.0, cols=1)
-    p = fig.panel(title="moduli against confining pressure (Eq 1.1)", xlabel=u.head("confining pressure σ3", "stress"),
-                  ylabel=u.head("modulus", "modulus"), legend="upper left")
     s3 = u.show(cyc["sigma3 [Pa]"].to_numpy(float), "stress")
+    fig, p = _one_panel(380.0, title="moduli against confining pressure (Eq 1.1)",
+                        xlabel=u.head("confining pressure σ3", "stress"), ylabel=u.head("modulus", "modulus"))
     for i, (col, name, shape) in enumerate((("resilient modulus [Pa]", "resilient modulus M_r", "circle"),
                                             ("secant modulus [Pa]", "secant modulus", "square"),
                                             ("M_z [Pa]", "M_z = σ1/ε (Table V.2)", "triangle"))):
         p.markers(s3, u.show(cyc[col].to_numpy(float), "modulus"), color=colour(i), shape=shape,
                   filled=i == 0, label=name)
-    h = red.hypothesis
+    h = data.reduction.hypothesis
     p.include_x = (0.0,)
     if h.K2 is not None:
         x = np.linspace(0.0, float(cyc["sigma3 [Pa]"].max()) * 1.05, 40)
@@ -133,15 +137,14 @@ def moduli_sigma3(data: ReportData) -> Figure | None:
 
 # --------------------------------------------------------------------------- AASHTO T 307
 def bulk_stress(data: ReportData) -> Figure | None:
-    red, u = data.reduction, data.units
-    cyc = data.reduced_cycles
-    if red is None or cyc.empty:
+    """Resilient modulus against θ by σ3 level; the universal model along each level."""
+    groups = _sigma3_groups(data.reduced_cycles, data.units)
+    if not groups:
         return None
-    fig = Figure(WIDTH * 0.62, 400.0, cols=1)
-    p = fig.panel(title="resilient modulus against bulk stress (AASHTO T 307)", xlabel=u.head("bulk stress θ", "stress"),
-                  ylabel=u.head("resilient modulus M_r", "modulus"), legend="upper left")
-    uni = red.universal
-    for i, (label, g) in enumerate(_sigma3_groups(cyc, u)):
+    u, uni = data.units, data.reduction.universal
+    fig, p = _one_panel(400.0, title="resilient modulus against bulk stress (AASHTO T 307)",
+                        xlabel=u.head("bulk stress θ", "stress"), ylabel=u.head("resilient modulus M_r", "modulus"))
+    for i, (label, g) in enumerate(groups):
         th = u.show(g["bulk stress [Pa]"].to_numpy(float), "stress")
         p.markers(th, u.show(g["resilient modulus [Pa]"].to_numpy(float), "modulus"), color=colour(i), size=3.0,
                   label=label)

@@ -193,48 +193,53 @@ def trust_html(data: ReportData) -> str:
 
 
 # --------------------------------------------------------------------------- sections
+def _levels_table(data: ReportData) -> str:
+    return T.html_table(T.frame_rows(data.reduction.levels), T.LEVEL_COLUMNS, data.units,
+                        key_row=lambda r: f"{r['sigma3 [Pa]']:.6g}")
+
+
+def _sequences_table(data: ReportData) -> str:
+    seq = T.frame_rows(data.reduction.sequences) if data.reduction is not None else []
+    if not seq:
+        return ""
+    return (f"<p>AASHTO T 307 summary: per loading sequence the means of its last {data.reduction.config.last_cycles} "
+            "cycles (section 10.3).</p>" + '<div class="scroll">' + T.html_table(
+                seq, T.SEQUENCE_COLUMNS, data.units, key_row=lambda r: str(int(r["sequence"])),
+                json_row=_sequence_path(seq)) + "</div>")
+
+
+#: the plot sections: (shown for, figure, heading, alt text, caption, table after it)
+PLOTS = (
+    ("repetitive", FG.repetitions, "Repetitive loading",
+     "resilient modulus, permanent strain, volume and saturation against repetitions",
+     "Resilient modulus (cyclic deviator over recoverable strain) of every recorded cycle with the bound the reading "
+     "resolution puts on it, and the permanent axial strain, specimen volume and degree of saturation from the dial "
+     "and burette readings, against repetitions (report 99-1, Ch. IV).", None),
+    ("stepdown", FG.moduli_sigma3, "Moduli against confining pressure",
+     "moduli against confining pressure with the Eq 1.1 line",
+     "Moduli of the recorded cycles at each confining pressure and the line M(σ3) = K2 + 2 K3 σ3 of Eq 1.1 fitted to "
+     "them (report 99-1, Eq 1.1, Figures 1.1 and 5.18).", _levels_table),
+    ("t307", FG.bulk_stress, "AASHTO T 307", "resilient modulus against bulk stress with the universal model",
+     "Resilient modulus of every recorded cycle against the bulk stress θ = σ1 + 2σ3, one colour per confining "
+     "pressure, and the universal model (NCHRP 1-28A) along each σ3 (dashed).", _sequences_table),
+    ("factorial", FG.factorial_fans, "Factorial curve fans", "curve fans of the factorials",
+     "Stress–strain curves of each factorial from the hydrostatic state, by initial confining pressure: the median "
+     "over the factorial's parameter sets (modulus, Poisson's ratio, friction) and the range they span (report 99-1, "
+     "Figures 4.11–4.13). Recomputed from the protocol's factorial lines.", None),
+)
+
+
 def plots_html(data: ReportData) -> str:
-    u = data.units
+    """The plots that fit the test (:data:`PLOTS`, chosen by :attr:`ReportData.kinds`)."""
     out = []
-    k = data.kinds
-    if k.repetitive:
-        fig = FG.repetitions(data)
+    for kind, make, heading, alt, caption, table in PLOTS:
+        if not getattr(data.kinds, kind):
+            continue
+        fig = make(data)
         if fig is not None:
-            out.append("<h3>Repetitive loading</h3>" + figure_html(
-                fig, "resilient modulus, permanent strain, volume and saturation against repetitions",
-                "Resilient modulus (cyclic deviator over recoverable strain) of every recorded cycle with the bound "
-                "the reading resolution puts on it, and the permanent axial strain, specimen volume and degree of "
-                "saturation from the dial and burette readings, against repetitions (report 99-1, Ch. IV).", "rep"))
-    if k.stepdown or (data.reduction is not None and len(data.reduction.levels) >= 2 and not k.t307):
-        fig = FG.moduli_sigma3(data)
-        if fig is not None:
-            out.append("<h3>Moduli against confining pressure</h3>" + figure_html(
-                fig, "moduli against confining pressure with the Eq 1.1 line",
-                "Moduli of the recorded cycles at each confining pressure and the line M(σ3) = K2 + 2 K3 σ3 of "
-                "Eq 1.1 fitted to them (report 99-1, Eq 1.1, Figures 1.1 and 5.18).", "s3"))
-            out.append(T.html_table(T.frame_rows(data.reduction.levels), T.LEVEL_COLUMNS, u,
-                                    key_row=lambda r: f"{r['sigma3 [Pa]']:.6g}"))
-    if k.t307:
-        fig = FG.bulk_stress(data)
-        if fig is not None:
-            out.append("<h3>AASHTO T 307</h3>" + figure_html(
-                fig, "resilient modulus against bulk stress with the universal model",
-                "Resilient modulus of every recorded cycle against the bulk stress θ = σ1 + 2σ3, one colour per "
-                "confining pressure, and the universal model (NCHRP 1-28A) along each σ3 (dashed).", "t307"))
-        seq = T.frame_rows(data.reduction.sequences) if data.reduction is not None else []
-        if seq:
-            out.append("<p>AASHTO T 307 summary: per loading sequence the means of its last "
-                       f"{data.reduction.config.last_cycles} cycles (section 10.3).</p>")
-            out.append('<div class="scroll">' + T.html_table(seq, T.SEQUENCE_COLUMNS, u, key_row=lambda r: str(int(r["sequence"])),
-                                                              json_row=_sequence_path(seq)) + "</div>")
-    if k.factorial:
-        fig = FG.factorial_fans(data)
-        if fig is not None:
-            out.append("<h3>Factorial curve fans</h3>" + figure_html(
-                fig, "curve fans of the factorials",
-                "Stress–strain curves of each factorial from the hydrostatic state, by initial confining pressure: "
-                "the median over the factorial's parameter sets (modulus, Poisson's ratio, friction) and the range "
-                "they span (report 99-1, Figures 4.11–4.13). Recomputed from the protocol's factorial lines.", "fac"))
+            out.append(f"<h3>{heading}</h3>" + figure_html(fig, alt, caption, kind))
+            if table is not None:
+                out.append(table(data))
     return "\n".join(out) or "<p>No plot fits this record (no reduced cycle and no factorial).</p>"
 
 

@@ -262,20 +262,20 @@ class Panel:
     def _axes(self, sx, sy, left, right, top, bottom) -> list[str]:
         out = []
         grid, marks = [], []
-        for v, lab, major in sx.ticks(6):
-            p = float(sx(v))
-            if self.grid:
-                grid.append(f"M{_f(p)} {_f(top)}V{_f(bottom)}")
-            marks.append(f"M{_f(p)} {_f(bottom)}v{4 if major else 2.5}")
-            if lab:
-                out.append(_text(p, bottom + 15.0, lab, size=10.5, anchor="middle"))
-        for v, lab, major in sy.ticks(5):
-            p = float(sy(v))
-            if self.grid:
-                grid.append(f"M{_f(left)} {_f(p)}H{_f(right)}")
-            marks.append(f"M{_f(left)} {_f(p)}h{-4 if major else -2.5}")
-            if lab:
-                out.append(_text(left - 6.0, p + 3.5, lab, size=10.5, anchor="end"))
+        # x ticks below the bottom edge, y ticks left of the left edge: (grid line, tick mark, label place)
+        sides = ((sx, 6, lambda p: f"M{_f(p)} {_f(top)}V{_f(bottom)}", lambda p, t: f"M{_f(p)} {_f(bottom)}v{t}",
+                  lambda p: (p, bottom + 15.0, "middle")),
+                 (sy, 5, lambda p: f"M{_f(left)} {_f(p)}H{_f(right)}", lambda p, t: f"M{_f(left)} {_f(p)}h{-t}",
+                  lambda p: (left - 6.0, p + 3.5, "end")))
+        for scale, count, grid_line, mark, place in sides:
+            for v, lab, major in scale.ticks(count):
+                p = float(scale(v))
+                if self.grid:
+                    grid.append(grid_line(p))
+                marks.append(mark(p, 4 if major else 2.5))
+                if lab:
+                    x, y, anchor = place(p)
+                    out.append(_text(x, y, lab, size=10.5, anchor=anchor))
         if grid:
             out.insert(0, f'<path d="{"".join(grid)}" stroke="#000000" stroke-opacity="0.09" stroke-width="1"/>')
         out.append(f'<path d="{"".join(marks)}" stroke="#555555" stroke-width="0.8"/>')
@@ -398,15 +398,16 @@ def _draw(it: _Item, sx: Scale, sy: Scale, top: float, bottom: float) -> str:
         return f'<polygon points="{pts}" fill="{st["color"]}" fill-opacity="{st["opacity"]}" stroke="none"/>'
     if it.kind == "errorbars":
         segs = []
+        vertical = st["vertical"]
+        along, across = (sy, sx) if vertical else (sx, sy)  # the bar runs along one axis
         for x, y, lo, hi in zip(it.x, it.y, st["low"], st["high"]):
-            if st["vertical"]:
-                a, b, c = float(sx(x)), float(sy(lo)), float(sy(hi))
-                if all(map(math.isfinite, (a, b, c))):
-                    segs.append(f"M{_f(a)} {_f(b)}V{_f(c)}M{_f(a - 3)} {_f(b)}h6M{_f(a - 3)} {_f(c)}h6")
+            a, b, c = float(across(x if vertical else y)), float(along(lo)), float(along(hi))
+            if not all(map(math.isfinite, (a, b, c))):
+                continue
+            if vertical:
+                segs.append(f"M{_f(a)} {_f(b)}V{_f(c)}M{_f(a - 3)} {_f(b)}h6M{_f(a - 3)} {_f(c)}h6")
             else:
-                a, b, c = float(sy(y)), float(sx(lo)), float(sx(hi))
-                if all(map(math.isfinite, (a, b, c))):
-                    segs.append(f"M{_f(b)} {_f(a)}H{_f(c)}M{_f(b)} {_f(a - 3)}v6M{_f(c)} {_f(a - 3)}v6")
+                segs.append(f"M{_f(b)} {_f(a)}H{_f(c)}M{_f(b)} {_f(a - 3)}v6M{_f(c)} {_f(a - 3)}v6")
         return f'<path d="{"".join(segs)}" stroke="{st["color"]}" stroke-width="1" fill="none"/>' if segs else ""
     if it.kind == "hline":
         p = float(sy(it.y[0]))

@@ -1,6 +1,6 @@
 """Writing a report folder: ``index.html``, the human tables (report units) and the machine
-tables (``reduction/``, SI), every file through a temporary file beside it, all renamed only
-when all are written (a failure leaves the previous report as it was).
+tables (``reduction/``, SI), every file through a temporary file beside it, renamed only when
+all the files of its folder are written (a failure leaves the previous files as they were).
 
 The report is made from the run file alone (after the run has closed it), so ``virtual-lab
 report RUN.h5`` rebuilds exactly what ``run`` wrote, and a slow figure never holds the data.
@@ -11,7 +11,6 @@ from __future__ import annotations
 import io
 import json
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -79,16 +78,9 @@ def gather(source: str | os.PathLike, units="us", reduction=None, *, record=None
     return data
 
 
-def _frame_csv(df) -> bytes:
-    df = df.copy()
-    if "flags" in df.columns:
-        df["flags"] = ["; ".join(f) for f in df["flags"]]
-    return df.to_csv(index=False, lineterminator="\n").encode()
-
-
 def report_files(data: ReportData) -> tuple[dict[str, bytes], dict[str, str]]:
     """The files beside the page (relative name -> bytes) and what each holds."""
-    from ..reduction.output import json_document
+    from ..reduction.output import _frame_csv, json_document  # the tables as ``reduce --out`` writes them
 
     u = data.units
     files: dict[str, bytes] = {}
@@ -155,31 +147,20 @@ def _factorial_csv(data: ReportData) -> bytes:
 
 
 def write_files(folder: Path, files: dict[str, bytes]) -> list[Path]:
-    """Write every file (relative names, subfolders allowed) through a temporary file in its own
-    folder; rename them all only when all are written and synced; on an error remove the
-    temporaries and replace nothing."""
-    temps: list[tuple[Path, Path]] = []
-    try:
-        for name, blob in files.items():
-            target = folder / name
-            target.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-            temps.append((target, Path(tmp)))
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(blob)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.chmod(tmp, 0o644)
-        for target, tmp in temps:
-            os.replace(tmp, target)
-        written = [t for t, _ in temps]
-        temps = []
-        return written
-    except OSError as exc:
-        raise InputError("--out", str(folder), f"a writable directory ({exc.strerror or exc})") from None
-    finally:
-        for _, tmp in temps:
-            tmp.unlink(missing_ok=True)
+    """Write the files with the reduction's atomic writer (``virtual_lab.reduction.output.write_all``:
+    temporary files, fsync, then every rename; nothing replaced on an error), one batch per
+    folder: the machine tables first, then the page and the tables for people, so that a page
+    never links to a table that is not there."""
+    from ..reduction.output import write_all
+
+    batches: dict[Path, dict[str, bytes]] = {}
+    for name, blob in files.items():
+        target = folder / name
+        batches.setdefault(target.parent, {})[target.name] = blob
+    written = []
+    for sub in sorted(batches, key=lambda d: d == folder):  # the report folder itself last
+        written += write_all(sub, batches[sub])
+    return written
 
 
 def write_report(source: str | os.PathLike, out_dir: str | os.PathLike | None = None, units="us", reduction=None,
