@@ -47,12 +47,12 @@ def main(argv=None) -> int:
     _, cpu, wall = timed(lambda: run_protocol(proto, load_rig(ROOT / "rigs" / "tti-1966.toml"), run_file, seed=0))
     print(f"main job run: {cpu:.2f} s CPU, {wall:.2f} s wall")
 
-    from virtual_lab import report as R
+    from virtual_lab.report import write_report
 
     first = None
     cpus, walls = [], []
     for k in range(args.repeat + 1):
-        rep, cpu, wall = timed(lambda: R.write_report(run_file, tmp / "report", units=args.units))
+        rep, cpu, wall = timed(lambda: write_report(run_file, tmp / "report", units=args.units))
         if k == 0:
             first = (cpu, wall)
         else:
@@ -64,15 +64,13 @@ def main(argv=None) -> int:
           f"{rep.index.stat().st_size / 1e3:.0f} kB")
 
     from virtual_lab.records import read_record
-    from virtual_lab.report import figures as FG
-    from virtual_lab.report import page as PG
-    from virtual_lab.report import writer as W
+    from virtual_lab.report import figures, page, writer
 
     record, c_read, _ = timed(lambda: read_record(run_file))
-    data, c_gather, _ = timed(lambda: W.gather(run_file, args.units, record=record))
-    (files, about), c_files, _ = timed(lambda: W.report_files(data))
-    _, c_figs, _ = timed(lambda: [f.svg() for f in (FG.repetitions(data), FG.loops(data)[0])])
-    _, c_page, _ = timed(lambda: PG.page(data, str(run_file), about))
+    data, c_gather, _ = timed(lambda: writer.gather(run_file, args.units, record=record))
+    (files, about), c_files, _ = timed(lambda: writer.report_files(data))
+    _, c_figs, _ = timed(lambda: [f.svg() for f in (figures.repetitions(data), figures.loops(data)[0])])
+    _, c_page, _ = timed(lambda: page.page(data, str(run_file), about))
     print(f"parts [s CPU]: read run file {c_read:.3f}, reduce + truth + protocol {c_gather:.3f}, "
           f"tables {c_files:.3f}, page {c_page:.3f} (of which repetitions + loops figures {c_figs:.3f})")
 

@@ -2,23 +2,18 @@
 the protocol's steps, else from the record's labels), the factorial curves, and what was run
 (protocol, rig and its changes against the shipped rig file, seed, fidelity, versions, date).
 
-The test decides the plots (issue 12):
+The test decides the plots (issue 12; docs/report.md has the table):
 
-=============  ======================================================================  =========================
-test           shown when                                                              plots
-=============  ======================================================================  =========================
-repetitive     a ``load`` step, or readings at two or more repetitions                 M_r and permanent strain
-                                                                                       against repetitions (log),
-                                                                                       volume and saturation
-step-down      a ``stepdown`` step, or reduced cycles at two or more σ3 levels          moduli against σ3, Eq 1.1
-AASHTO T 307   a ``sequence`` step, or cycles labelled ``sequence N``                   M_r against bulk stress,
-                                                                                       universal model, T 307 table
-factorial      a ``factorial`` step                                                    the curve fans
-every record   recorded cycles                                                         stress-strain loops (truth
-                                                                                       and resolution band for a
-                                                                                       synthetic record), the
-                                                                                       first and last strips
-=============  ======================================================================  =========================
+- repetitive loading (a ``load`` step not labelled ``sequence N``; without a protocol, readings at
+  two or more repetitions under one label): M_r and permanent strain against repetitions (log),
+  volume and saturation;
+- step-down (a ``stepdown`` step; without a protocol, reduced cycles at two or more σ3 levels):
+  moduli against σ3 with Eq 1.1;
+- AASHTO T 307 (a ``sequence`` step or load steps labelled ``sequence N``; without a protocol,
+  the reduction's sequences): M_r against bulk stress with the universal model, the T 307 table;
+- factorial (a ``factorial`` step): the curve fans;
+- every record with recorded cycles: the stress-strain loops (with the truth and the resolution
+  band of the reading for a synthetic record) and the strips of the first and last cycles.
 """
 
 from __future__ import annotations

@@ -17,8 +17,7 @@ from html import escape
 
 import numpy as np
 
-from . import figures as FG
-from . import tables as T
+from . import figures, tables
 from .content import ReportData, compare_rig, finite, report_versions, run_date
 from .strip import strips
 from .units import number
@@ -175,7 +174,7 @@ def trust_html(data: ReportData) -> str:
         if parts:
             items.append("Synthetic record: largest |reduced − true| / true over the reduced cycles: "
                          + ", ".join(parts) + ".")
-    flags = T.flag_rows(data)
+    flags = tables.flag_rows(data)
     if flags:
         kinds: dict[str, int] = {}
         for fl in flags:
@@ -194,35 +193,35 @@ def trust_html(data: ReportData) -> str:
 
 # --------------------------------------------------------------------------- sections
 def _levels_table(data: ReportData) -> str:
-    return T.html_table(T.frame_rows(data.reduction.levels), T.LEVEL_COLUMNS, data.units,
+    return tables.html_table(tables.frame_rows(data.reduction.levels), tables.LEVEL_COLUMNS, data.units,
                         key_row=lambda r: f"{r['sigma3 [Pa]']:.6g}")
 
 
 def _sequences_table(data: ReportData) -> str:
-    seq = T.frame_rows(data.reduction.sequences) if data.reduction is not None else []
+    seq = tables.frame_rows(data.reduction.sequences) if data.reduction is not None else []
     if not seq:
         return ""
     return (f"<p>AASHTO T 307 summary: per loading sequence the means of its last {data.reduction.config.last_cycles} "
-            "cycles (section 10.3).</p>" + '<div class="scroll">' + T.html_table(
-                seq, T.SEQUENCE_COLUMNS, data.units, key_row=lambda r: str(int(r["sequence"])),
+            "cycles (section 10.3).</p>" + '<div class="scroll">' + tables.html_table(
+                seq, tables.SEQUENCE_COLUMNS, data.units, key_row=lambda r: str(int(r["sequence"])),
                 json_row=_sequence_path(seq)) + "</div>")
 
 
 #: the plot sections: (shown for, figure, heading, alt text, caption, table after it)
 PLOTS = (
-    ("repetitive", FG.repetitions, "Repetitive loading",
+    ("repetitive", figures.repetitions, "Repetitive loading",
      "resilient modulus, permanent strain, volume and saturation against repetitions",
      "Resilient modulus (cyclic deviator over recoverable strain) of every recorded cycle with the bound the reading "
      "resolution puts on it, and the permanent axial strain, specimen volume and degree of saturation from the dial "
      "and burette readings, against repetitions (report 99-1, Ch. IV).", None),
-    ("stepdown", FG.moduli_sigma3, "Moduli against confining pressure",
+    ("stepdown", figures.moduli_sigma3, "Moduli against confining pressure",
      "moduli against confining pressure with the Eq 1.1 line",
      "Moduli of the recorded cycles at each confining pressure and the line M(σ3) = K2 + 2 K3 σ3 of Eq 1.1 fitted to "
      "them (report 99-1, Eq 1.1, Figures 1.1 and 5.18).", _levels_table),
-    ("t307", FG.bulk_stress, "AASHTO T 307", "resilient modulus against bulk stress with the universal model",
+    ("t307", figures.bulk_stress, "AASHTO T 307", "resilient modulus against bulk stress with the universal model",
      "Resilient modulus of every recorded cycle against the bulk stress θ = σ1 + 2σ3, one colour per confining "
      "pressure, and the universal model (NCHRP 1-28A) along each σ3 (dashed).", _sequences_table),
-    ("factorial", FG.factorial_fans, "Factorial curve fans", "curve fans of the factorials",
+    ("factorial", figures.factorial_fans, "Factorial curve fans", "curve fans of the factorials",
      "Stress–strain curves of each factorial from the hydrostatic state, by initial confining pressure: the median "
      "over the factorial's parameter sets (modulus, Poisson's ratio, friction) and the range they span (report 99-1, "
      "Figures 4.11–4.13). Recomputed from the protocol's factorial lines.", None),
@@ -249,7 +248,7 @@ def _sequence_path(rows: list[dict]):
 
 
 def loops_html(data: ReportData) -> str:
-    fig, why = FG.loops(data)
+    fig, why = figures.loops(data)
     if fig is None:
         return ""
     synthetic = data.record.truth is not None
@@ -285,7 +284,7 @@ def run_html(data: ReportData, source: str) -> str:
     st = rec.start
     md = st.metadata or {}
     rows = [("run file", escape(source)), ("record source", escape(st.source)),
-            ("run file written", escape(run_date(source))),
+            ("file written", escape(run_date(source))),
             ("protocol", escape(str(md.get("protocol", "–")))),
             ("test", escape(", ".join(data.kinds.names())) + f" <small>(from {escape(data.kinds.source)})</small>"),
             ("seed", escape(str(st.seed)) if st.seed is not None else "–"),
@@ -363,25 +362,26 @@ def page(data: ReportData, source: str, files: dict[str, str]) -> str:
                 "<h2>What the test showed</h2>", headline_html(data),
                 "<h3>How far to trust it</h3>", trust_html(data),
                 "<h2>Plots</h2>", plots_html(data)]
-    rows = T.cycle_rows(data)
+    rows = tables.cycle_rows(data)
     if rows:
         sections += ["<h2>Recorded cycles</h2>",
                      "<p>Per recorded cycle: stresses, the resilient modulus and the bound the reading resolution puts "
                      "on it" + (", the truth of the synthetic record and the reduction's error against it" if
                                 data.comparison is not None else "") + ".</p>",
-                     '<div class="scroll">' + T.html_table(rows, T.cycle_columns(data), u,
+                     '<div class="scroll">' + tables.html_table(rows, tables.cycle_columns(data), u,
                                                            key_row=lambda r: str(int(r["cycle"])),
                                                            json_row=lambda r: f"cycles/{int(r['cycle'])}") + "</div>",
-                     "<h2>Stress–strain loops</h2>", loops_html(data),
-                     "<h2>Oscillograph strips</h2>", strips_html(data)]
-    hist = T.frame_rows(data.reduction.history) if data.reduction is not None else []
+                     "<h2>Stress–strain loops</h2>", loops_html(data)]
+    if rec.cycles:  # the strips need the record only (a cycle that was not reduced is drawn too)
+        sections += ["<h2>Oscillograph strips</h2>", strips_html(data)]
+    hist = tables.frame_rows(data.reduction.history) if data.reduction is not None else []
     if hist:
-        sections += ["<h2>Readings</h2>", '<div class="scroll">' + T.html_table(hist, T.HISTORY_COLUMNS, u) + "</div>"]
-    flags = T.flag_rows(data)
+        sections += ["<h2>Readings</h2>", '<div class="scroll">' + tables.html_table(hist, tables.HISTORY_COLUMNS, u) + "</div>"]
+    flags = tables.flag_rows(data)
     sections += ["<h2>Flags and events</h2>",
-                 ('<div class="scroll">' + T.html_table(flags, T.FLAG_COLUMNS, u) + "</div>") if flags
+                 ('<div class="scroll">' + tables.html_table(flags, tables.FLAG_COLUMNS, u) + "</div>") if flags
                  else "<p>No cycle carries a flag.</p>",
-                 T.events_html(rec, u),
+                 tables.events_html(rec, u),
                  "<h2>What was run</h2>", run_html(data, source),
                  "<h2>Files beside this page</h2>", files_html(files)]
     body = "\n".join(s for s in sections if s)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import InputError, VirtualLabError
-from . import tables as T
+from . import tables
 from .content import ReportData, factorial_curves, parse_protocol_text, run_kinds
 from .page import page
 from .units import display_units
@@ -37,7 +37,7 @@ class Report:
 
     def summary_text(self) -> str:
         """The per-cycle table for the terminal (``run``), in the report's units."""
-        return T.summary_text(self.data) if self.data is not None else ""
+        return tables.summary_text(self.data) if self.data is not None else ""
 
 
 def default_folder(source: str | os.PathLike) -> Path:
@@ -86,25 +86,25 @@ def report_files(data: ReportData) -> tuple[dict[str, bytes], dict[str, str]]:
     files: dict[str, bytes] = {}
     about: dict[str, str] = {}
     red = data.reduction
-    rows = T.cycle_rows(data)
+    rows = tables.cycle_rows(data)
     if rows:
-        files["recorded_cycles.csv"] = T.csv_bytes(rows, T.cycle_columns(data), u)
+        files["recorded_cycles.csv"] = tables.csv_bytes(rows, tables.cycle_columns(data), u)
         about["recorded_cycles.csv"] = "one row per recorded cycle: stresses, resilient modulus, resolution, truth"
     if red is not None and not red.history.empty:
-        files["readings.csv"] = T.csv_bytes(T.frame_rows(red.history), T.HISTORY_COLUMNS, u)
+        files["readings.csv"] = tables.csv_bytes(tables.frame_rows(red.history), tables.HISTORY_COLUMNS, u)
         about["readings.csv"] = "height, volume, permanent strain, unit weight and saturation at each reading"
     if red is not None and len(red.levels) >= 2:
-        files["moduli_by_sigma3.csv"] = T.csv_bytes(T.frame_rows(red.levels), T.LEVEL_COLUMNS, u)
+        files["moduli_by_sigma3.csv"] = tables.csv_bytes(tables.frame_rows(red.levels), tables.LEVEL_COLUMNS, u)
         about["moduli_by_sigma3.csv"] = "mean moduli at each confining-pressure level"
     if red is not None and not red.sequences.empty:
-        files["t307_sequences.csv"] = T.csv_bytes(T.frame_rows(red.sequences), T.SEQUENCE_COLUMNS, u)
+        files["t307_sequences.csv"] = tables.csv_bytes(tables.frame_rows(red.sequences), tables.SEQUENCE_COLUMNS, u)
         about["t307_sequences.csv"] = "AASHTO T 307 summary: means of the last cycles of each sequence"
-    flags = T.flag_rows(data)
+    flags = tables.flag_rows(data)
     if flags:
-        files["flags.csv"] = T.csv_bytes(flags, T.FLAG_COLUMNS, u)
+        files["flags.csv"] = tables.csv_bytes(flags, tables.FLAG_COLUMNS, u)
         about["flags.csv"] = "every flag of every cycle"
     if data.record.events:
-        files["events.csv"] = T.events_csv(data.record, u)
+        files["events.csv"] = tables.events_csv(data.record, u)
         about["events.csv"] = "every event of the run, stresses in the report's units"
     if data.factorial is not None and not data.factorial.empty:
         files["factorial_curves.csv"] = _factorial_csv(data)

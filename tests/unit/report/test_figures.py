@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from virtual_lab.records import read_record
-from virtual_lab.report import figures as FG
-from virtual_lab.report import strip as ST
+from virtual_lab.report import figures
+from virtual_lab.report import strip
 from virtual_lab.report.writer import gather
 
 
@@ -32,7 +32,7 @@ def test_the_band_at_the_peak_is_the_reductions_resolution_bound(repetitive):
     for i, row in red.cycles.iterrows():
         curve = red.curves[red.curves["cycle"] == i]
         t = rec.cycles[i].time
-        dq, de = FG.resolution_band(row, curve, red, sens["force"], sens["displacement"], rec.start.specimen.height,
+        dq, de = figures.resolution_band(row, curve, red, sens["force"], sens["displacement"], rec.start.specimen.height,
                                     float(np.median(np.diff(t))))
         assert de[-1] / row["resilient strain [-]"] == pytest.approx(row["resilient strain resolution [-]"], rel=1e-12)
         F = row["deviator force peak [N]"] - row["deviator force rest [N]"]
@@ -47,7 +47,7 @@ def test_a_continuous_trace_has_no_band(repetitive):
     row["load reading step [m]"] = 0.0
     row["deflection reading step [m]"] = 0.0
     curve = repetitive.reduction.curves[repetitive.reduction.curves["cycle"] == 0]
-    dq, de = FG.resolution_band(row, curve, repetitive.reduction, 1.0, 1.0, 0.3, 0.01)
+    dq, de = figures.resolution_band(row, curve, repetitive.reduction, 1.0, 1.0, 0.3, 0.01)
     assert not dq.any() and not de.any()
 
 
@@ -57,7 +57,7 @@ def test_loops_explain_a_negative_start_with_the_cycles_numbers(repetitive):
     head movement and the correction of that reading: their difference over the height is the
     strain shown."""
     data = repetitive
-    fig, why = FG.loops(data)
+    fig, why = figures.loops(data)
     assert len(fig.panels) == 3 and len(why) == 3
     curve = data.reduction.curves[data.reduction.curves["cycle"] == 0]
     eps = curve["axial strain [-]"].to_numpy()
@@ -76,14 +76,14 @@ def test_loops_explain_a_negative_start_with_the_cycles_numbers(repetitive):
 
 def test_no_explanation_when_the_branch_starts_at_zero(runs):
     data = gather(runs["stepdown"], "si")  # the ideal rig: no cell compliance
-    fig, why = FG.loops(data)
+    fig, why = figures.loops(data)
     assert len(fig.panels) == 3 and why == ["", "", ""]
 
 
 def test_many_cycles_are_drawn_one_panel_per_label(runs, monkeypatch):
     data = gather(runs["t307"], "us")
-    monkeypatch.setattr(FG, "MAX_CYCLE_PANELS", 4)
-    fig, _ = FG.loops(data)
+    monkeypatch.setattr(figures, "MAX_CYCLE_PANELS", 4)
+    fig, _ = figures.loops(data)
     assert [p.title for p in fig.panels] == [f"sequence {k} (2 cycles)" for k in (1, 2, 3)]
 
 
@@ -92,7 +92,7 @@ def test_the_truth_loop_shares_the_reduced_rest_reference(repetitive):
     there (same reference: the rest level before the pulse)."""
     data = repetitive
     curve = data.reduction.curves[data.reduction.curves["cycle"] == 0]
-    q, e = FG._true_loop(data, 0, curve)
+    q, e = figures._true_loop(data, 0, curve)
     t = data.record.cycles[0].time
     k = int(np.searchsorted(t, curve["time [s]"].iloc[0]))
     tc = data.comparison.curves[data.comparison.curves["cycle"] == 0]
@@ -102,11 +102,11 @@ def test_the_truth_loop_shares_the_reduced_rest_reference(repetitive):
 
 def test_strips_read_the_paper_from_the_rig_text(runs):
     rec = read_record(runs["repetitive"])
-    width, speed = ST.paper_geometry(rec.start.rig_text)
+    width, speed = strip.paper_geometry(rec.start.rig_text)
     assert width == pytest.approx(8 * 0.0254, rel=1e-15) and speed == pytest.approx(0.0254, rel=1e-15)
-    assert ST.paper_geometry('[visicorder]\npaper_width = { value = 200, unit = "furlong" }\n') == (None, None)
-    assert ST.paper_geometry("") == (None, None)
-    fig = ST.strips(rec, [0, len(rec.cycles) - 1], "si")
+    assert strip.paper_geometry('[visicorder]\npaper_width = { value = 200, unit = "furlong" }\n') == (None, None)
+    assert strip.paper_geometry("") == (None, None)
+    fig = strip.strips(rec, [0, len(rec.cycles) - 1], "si")
     assert len(fig.panels) == 2 and fig.panels[0].ylabel == "paper position [mm]"
     assert fig.panels[0].ylim == pytest.approx((0.0, 8 * 25.4))
     assert math.isclose(fig.panels[0].top_axis[0](fig.panels[0].xlim[0] + 1.0), 25.4)
@@ -118,7 +118,7 @@ def test_strips_read_the_paper_from_the_rig_text(runs):
 def test_each_figure_draws_for_its_test(runs, kind, makers):
     data = gather(runs[kind], "us")
     for name in makers:
-        fig = getattr(FG, name)(data)
+        fig = getattr(figures, name)(data)
         assert fig is not None and fig.panels
         svg = fig.svg("x")
         assert svg.startswith("<svg") and "nan" not in svg.lower().replace("nan-", "")

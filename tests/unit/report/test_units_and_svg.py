@@ -8,7 +8,7 @@ conversions are single multiplications or divisions, so they are checked to 1e-1
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
+from xml.etree import ElementTree
 
 import numpy as np
 import pytest
@@ -94,7 +94,7 @@ def test_figure_is_well_formed_svg_with_size_escaped_text_and_broken_lines():
     q = fig.panel()
     q.note("nothing here", "upper right")
     doc = fig.svg("t")
-    root = ET.fromstring(doc)
+    root = ElementTree.fromstring(doc)
     assert root.get("width") == "600" and float(root.get("height")) == pytest.approx(fig.height)
     assert fig.height > 300 + 24  # the title and a footer of several lines
     texts = ["".join(t.itertext()) for t in root.iter("{http://www.w3.org/2000/svg}text")]

@@ -8,7 +8,7 @@ import csv
 import io
 import json
 import os
-import xml.etree.ElementTree as ET
+from xml.etree import ElementTree
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -105,7 +105,7 @@ def test_the_page_is_self_contained(reports, kind):
     for img in page.images:
         src = img["src"]
         assert src.startswith("data:image/svg+xml;base64,")
-        svg = ET.fromstring(base64.b64decode(src.split(",", 1)[1]))
+        svg = ElementTree.fromstring(base64.b64decode(src.split(",", 1)[1]))
         assert float(svg.get("width")) == float(img["width"]) > 0 and float(svg.get("height")) > 0
     for href in page.links:
         assert (rep.index.parent / href).is_file(), href
@@ -232,3 +232,29 @@ def test_a_file_where_the_folder_should_be_is_refused(runs, tmp_path):
     with pytest.raises(InputError) as err:
         write_report(runs["stepdown"], tmp_path / "x")
     assert err.value.field == "--out"
+
+
+def test_a_digitised_record_gets_the_same_page(runs, tmp_path):
+    """A digitised record (CSV traces + calibration sheet; no protocol, no truth, no nested
+    metadata) reports like a run file: the kind of test from its readings, loops without a truth,
+    the strips; given the operator's data (σ3, the cell) through the reduction's config."""
+    from virtual_lab.reduction import CellCalibration
+    from virtual_lab.records import export_digitised
+
+    files = export_digitised(read_record(runs["repetitive"]), tmp_path / "dig", stem="rec")
+    sheet = tmp_path / "dig" / "rec_calibration.toml"
+    assert sheet.is_file()
+    bare = write_report(sheet, tmp_path / "bare")  # no σ3, no cell: not reduced, still a page
+    assert bare.data.reduction is None and "not reduced" in bare.data.reduction_error
+    assert (tmp_path / "bare" / "reduction" / "reduction_error.txt").is_file()
+    assert "oscillograph strips of the first and last recorded cycles" in Page(bare.index.read_text()).alts
+    cfg = ReductionConfig(sigma3=10 * PSI, cell=CellCalibration.none())
+    rep = write_report(sheet, tmp_path / "r", config=cfg)
+    text = rep.index.read_text(encoding="utf-8")
+    assert rep.data.kinds.repetitive and rep.data.kinds.source.startswith("the record")
+    assert rep.data.comparison is None and "A real record has no truth" in text
+    page = Page(text)
+    assert "stress-strain loops of the recorded cycles" in page.alts
+    doc = json.loads((tmp_path / "r" / "reduction" / "reduction.json").read_text())
+    assert check_numbers(page, doc, "us") >= 3
+    assert files is not None
