@@ -60,6 +60,8 @@ class Column:
             return escape(v)
         if v is None:
             return "–"
+        if self.kind == "strain":  # one format down a column of strains (1.903e-04, 9.749e-05)
+            return f"{v:.{self.digits - 1}e}"
         return str(v) if self.kind == "int" else number(v, self.digits)
 
 
