@@ -269,7 +269,7 @@ def loops(data: ReportData) -> tuple[Figure | None, list[str]]:
             p.line(100 * e, u.show(q, "stress"), color=col, width=1.4)
             p.markers(100 * e, u.show(q, "stress"), color=col, size=2.2)
             if not why:
-                why = _negative_start(i, row, c, red.compliance, H, u)
+                why = _negative_start(data, i, row, c, red.compliance)
         p.include_x = (0.0,)
         p.include_y = (0.0,)
         if why:
@@ -281,21 +281,26 @@ def loops(data: ReportData) -> tuple[Figure | None, list[str]]:
     return fig, explanations
 
 
-def _negative_start(i: int, row, curve: pd.DataFrame, compliance, H: float, u) -> str:
+def _negative_start(data: ReportData, i: int, row, curve: pd.DataFrame, compliance) -> str:
     """Why the loading branch of cycle ``i`` starts with negative strain, with the numbers of its
     first reading below zero; "" when it does not.
 
     The strain is (head movement − δ_c(F) + δ_c(F_rest)) / H with δ_c the *static* calibration of
-    the cell (the concrete cylinder of Ch. V).  At its seating end the static law is steepest, so
-    at low force the correction is most of the head movement; on the fast rise of the pulse the
-    cell deflects less than its static law (the bedding of the seating lags a fast load, the
-    rate-dependent part a static calibration cannot see: virtual_lab.hardware.triaxial_cell), and
-    with readings every 0.01 s the first reading after the foot falls on that steep rise."""
+    the cell (the concrete cylinder of Ch. V), steepest at its seating end: at low force the
+    correction is as large as the head movement itself.  On the fast rise of the pulse each light
+    spot lags its signal by its galvanometer's delay 2ζ/ω_n (Eq K3 of the reduction); the
+    deflection galvanometer of the 1966 station is the slower one (40 Hz against 100 Hz), so at
+    the first 0.01-s reading after the foot the head movement is read further below its value
+    than the force, and the correction computed from that force exceeds it.  For a synthetic
+    record the truth at that instant shows how far each channel lagged."""
+    from ..reduction.calibration import galvanometer_delay
+
     e = curve["axial strain [-]"].to_numpy(float)
     neg = np.flatnonzero(e[1:] < 0)
     if neg.size == 0:
         return ""
     k = int(neg[0]) + 1
+    u, rec = data.units, data.record
     F = curve["deviator force [N]"].to_numpy(float)
     t = curve["time [s]"].to_numpy(float)
     F_rest = float(row["deviator force rest [N]"])
@@ -307,16 +312,48 @@ def _negative_start(i: int, row, curve: pd.DataFrame, compliance, H: float, u) -
     a, b = max(k - 1, 0), min(k + 1, F.size - 1)
     rate = (F[b] - F[a]) / (t[b] - t[a]) if t[b] > t[a] else math.nan
     share = f" ({corr / head:.0%} of it)" if head > 0 else ""
-    return (f"Cycle {i + 1} (repetition {int(row['repetition'])}): {t[k] - t[0]:.2f} s after the foot of the pulse "
+    lags = []
+    for role in ("force", "displacement"):
+        ch = next((c for c in rec.channels.values() if c.quantity == role), None)
+        if ch is not None and ch.galvanometer.natural_frequency:
+            delay = galvanometer_delay(ch.galvanometer.natural_frequency, ch.galvanometer.damping)
+            lags.append(f"the {ch.name} galvanometer ({ch.galvanometer.natural_frequency:g} Hz) by "
+                        f"{1e3 * delay:.1f} ms")
+    text = (f"Cycle {i + 1} (repetition {int(row['repetition'])}): {t[k] - t[0]:.2f} s after the foot of the pulse "
             f"the deviator reads {u.text(curve['deviator [Pa]'].iloc[k], 'stress')} and the head has moved "
             f"{u.text(head, 'length', 3)} from rest, but the static cell-compliance correction for that force is "
-            f"{u.text(corr, 'length', 3)}{share}, so the specimen strain comes out {100 * e[k]:.2g} %. The static "
-            f"(concrete-cylinder) calibration is steepest at its seating end ({per(slope)} at this force, "
-            f"{per(mean_slope)} on average over the pulse), and this reading falls on the steep rise (the force grows "
-            f"at about {u.text(rate, 'force', 3)}/s; the traces are read every 0.01 s): there the cell deflects less "
-            f"than its static law, since the bedding of the seating lags a fast load, and the static correction "
-            f"over-subtracts. The true loop (grey) starts at zero strain; the reading-resolution band does not cover "
-            f"the offset because it is no reading error.")
+            f"{u.text(corr, 'length', 3)}{share}, so the specimen strain comes out {100 * e[k]:.2g} %. ")
+    if lags:
+        text += ("On the fast rise of the pulse (about " + u.text(rate, "force", 3) + "/s at this reading) each light "
+                 "spot lags its signal: " + " and ".join(lags) + ". ")
+    truth = _truth_at(data, i, t[0], t[k])
+    if truth is not None:
+        F_true, head_true = truth
+        text += (f"The truth at that instant: the head had moved {u.text(head_true, 'length', 3)} (read "
+                 f"{head / head_true:.0%} of it) and the force was {u.text(F_true, 'force', 3)} (read "
+                 f"{(F[k] - F_rest) / F_true:.0%} of it). " if head_true > 0 and F_true > 0 else "")
+    text += (f"The correction is the static (concrete-cylinder) calibration, steepest at its seating end "
+             f"({per(slope)} at this force, {per(mean_slope)} on average over the pulse): with the force read less "
+             f"short than the head movement, the correction computed from it exceeds the head movement read, and "
+             f"the strain of the first reading after the foot comes out negative (the traces are read every "
+             f"0.01 s). The reduction's option galvanometer_delay = \"correct\" (reduce "
+             f"--galvanometer-delay correct) advances each trace by its galvanometer's delay. The true loop (grey) "
+             f"starts at zero strain; the reading-resolution band does not cover the offset, since it is a lag, not "
+             f"a reading error.")
+    return text
+
+
+def _truth_at(data: ReportData, i: int, t_foot: float, t_k: float):
+    """(true deviator-force rise [N], true head movement [m]) from the foot to ``t_k``, or None."""
+    rec = data.record
+    if rec.truth is None or i not in rec.truth.cycles:
+        return None
+    tc = rec.truth.cycles[i]
+    t = np.asarray(rec.cycles[i].time, float)
+    j0, j = int(np.searchsorted(t, t_foot)), int(np.searchsorted(t, t_k))
+    if j >= t.size:
+        return None
+    return float(tc.force[j] - tc.force[j0]), float(tc.head_movement[j] - tc.head_movement[j0])
 
 
 # --------------------------------------------------------------------------- factorials

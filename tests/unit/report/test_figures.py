@@ -52,10 +52,12 @@ def test_a_continuous_trace_has_no_band(repetitive):
 
 
 def test_loops_explain_a_negative_start_with_the_cycles_numbers(repetitive):
-    """On the realistic rig the first reading after the foot has negative strain (the static
-    compliance correction at the seating end during the fast rise); the page says why, with the
-    head movement and the correction of that reading: their difference over the height is the
-    strain shown."""
+    """On the realistic rig the first reading after the foot has negative strain: on the fast rise
+    the deflection galvanometer (40 Hz) lags more than the load galvanometer (100 Hz), and the
+    static compliance correction at the seating end, computed from the force read, exceeds the
+    head movement read.  The page says so with that reading's numbers: head movement minus
+    correction over the height is the strain shown, and the truth shows the head movement read
+    further short of its true value than the force."""
     data = repetitive
     fig, why = figures.loops(data)
     assert len(fig.panels) == 3 and len(why) == 3
@@ -64,14 +66,31 @@ def test_loops_explain_a_negative_start_with_the_cycles_numbers(repetitive):
     assert eps[1] < 0  # the record does start below zero: what the sentence explains
     text = why[0]
     assert "static cell-compliance correction" in text and "0.01 s" in text and "true loop" in text
+    assert "deflection galvanometer (40 Hz) by 5.1 ms" in text and "load galvanometer (100 Hz) by 2.0 ms" in text
     k = 1
     row = data.reduction.cycles.iloc[0]
     head = curve["head movement [m]"].iloc[k]
+    force = curve["deviator force [N]"].iloc[k] - row["deviator force rest [N]"]
     corr = float(data.reduction.compliance.correction(np.asarray([curve["deviator force [N]"].iloc[k]]),
                                                       row["deviator force rest [N]"])[0])
     assert (head - corr) / data.record.start.specimen.height == pytest.approx(eps[k], rel=1e-9)
     assert f"head has moved {data.units.text(head, 'length', 3)} from rest" in text
     assert f"for that force is {data.units.text(corr, 'length', 3)}" in text
+    true_force, true_head = figures._truth_at(data, 0, curve["time [s]"].iloc[0], curve["time [s]"].iloc[k])
+    assert head / true_head < force / true_force < 1  # the deflection lags more than the force
+    assert f"read {head / true_head:.0%} of it" in text and f"read {force / true_force:.0%} of it" in text
+
+
+def test_correcting_the_galvanometer_delays_removes_the_negative_start(runs):
+    """What the page suggests does what it says: advanced by their galvanometers' delays, the
+    traces give branches that start at zero (no explanation needed)."""
+    from virtual_lab.reduction import ReductionConfig, reduce_record
+
+    rec = read_record(runs["repetitive"])
+    red = reduce_record(rec, ReductionConfig(galvanometer_delay="correct"))
+    data = gather(runs["repetitive"], "us", red, record=rec)
+    _, why = figures.loops(data)
+    assert why == ["", "", ""]
 
 
 def test_no_explanation_when_the_branch_starts_at_zero(runs):
