@@ -174,6 +174,19 @@ class FactorialSweep:
     def n_curves(self) -> int:
         return len(self.modulus) * len(self.poisson) * len(self.friction) * len(self.sigma3)
 
+    def run(self):
+        """The sweep's curves: ``(grid, curve)`` with ``grid`` as :meth:`grid` gives it and
+        ``curve`` the drivers' :class:`~virtual_lab.specimen.drivers.Curve` of every set (the
+        one computation behind the run's factorial rows and the report's curve fans)."""
+        from ..specimen.drivers import run_test
+        from ..specimen.factory import make_specimen
+
+        friction, poisson, modulus, sigma3 = grid = self.grid()
+        model = make_specimen("particulate", array=self.array, formulation=self.formulation, modulus=modulus,
+                              poisson=poisson, friction=friction, radius=self.radius)
+        increments = np.linspace(self.to / self.steps, self.to, self.steps)
+        return grid, run_test(model, self.test, sigma3, increments, self.ratio)
+
 
 #: the commands of a run of cycles: a stop condition skips those left
 CYCLE_COMMANDS = (Advance, Record, Read)

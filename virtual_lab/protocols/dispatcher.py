@@ -19,8 +19,6 @@ import numpy as np
 
 from ..events import Event
 from ..records import Reading
-from ..specimen.drivers import run_test
-from ..specimen.factory import make_specimen
 from .commands import (
     CYCLE_COMMANDS, Advance, Emit, FactorialSweep, Read, Record, SetConfining, SetContact, SetPermanentLaw,
     SetPorePressures, StartLoading, Stops, Wait,
@@ -223,11 +221,7 @@ class Dispatcher:
 
     # --------------------------------------------------------------- specimen only
     def factorial(self, sweep: FactorialSweep):
-        friction, poisson, modulus, sigma3 = sweep.grid()
-        model = make_specimen("particulate", array=sweep.array, formulation=sweep.formulation, modulus=modulus,
-                              poisson=poisson, friction=friction, radius=sweep.radius)
-        d = np.linspace(sweep.to / sweep.steps, sweep.to, sweep.steps)
-        c = run_test(model, sweep.test, sigma3, d, sweep.ratio)
+        (friction, poisson, modulus, sigma3), c = sweep.run()
         for p in range(c.P):
             for row in c.rows(p):
                 self.factorial_rows.append({

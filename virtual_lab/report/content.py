@@ -115,28 +115,18 @@ def factorial_curves(protocol) -> pd.DataFrame:
     """The curves of every ``factorial`` step of a protocol, recomputed (the run file does not hold
     them; the drivers are deterministic): one row per curve point, SI units.
 
-    The grid is the engine's (virtual_lab.protocols.engine, ``run_factorial``): friction ×
-    Poisson's ratio × modulus × σ3, the radius of the factory's default (the strains of these
-    arrays do not depend on it)."""
-    from ..specimen.drivers import run_test
-    from ..specimen.factory import DEFAULT_RADIUS, make_specimen
-
+    The curves are the run's own (``FactorialSweep.run``, the computation the dispatcher runs)."""
     frames = []
     for step in protocol.steps:
         if step.kind != "factorial":
             continue
-        g = np.meshgrid(np.array(step.friction), np.array(step.poisson), np.array(step.modulus),
-                        np.array(step.sigma3), indexing="ij")
-        f, nu, E, s3 = (a.ravel() for a in g)
-        model = make_specimen("particulate", array=step.array, formulation=step.formulation, modulus=E, poisson=nu,
-                              friction=f, radius=DEFAULT_RADIUS)
-        d = np.linspace(step.to / step.steps, step.to, step.steps)
-        curve = run_test(model, step.test, s3, d, step.ratio)
+        sweep = step.sweep
+        (f, nu, E, s3), curve = sweep.run()
         P, S = curve.sigma1.shape
         eps1 = np.ma.filled(np.ma.asarray(curve.eps1, dtype=float), np.nan)
         frames.append(pd.DataFrame({
-            "factorial": step.label or f"{step.array} {step.test}",
-            "array": step.array, "formulation": step.formulation, "test": step.test,
+            "factorial": sweep.name,
+            "array": sweep.array, "formulation": sweep.formulation, "test": sweep.test,
             "set": np.repeat(np.arange(P), S), "friction [-]": np.repeat(f, S), "poisson [-]": np.repeat(nu, S),
             "modulus [Pa]": np.repeat(E, S), "sigma3 start [Pa]": np.repeat(s3, S),
             "dsigma1 [Pa]": np.tile(curve.dsigma1, P), "sigma1 [Pa]": curve.sigma1.ravel(),

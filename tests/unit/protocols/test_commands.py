@@ -120,8 +120,10 @@ def test_factorial_specimen_from_the_factory(monkeypatch):
         seen.append(kwargs)
         return real(*args, **kwargs)
 
-    real = dispatcher_module.make_specimen
-    monkeypatch.setattr(dispatcher_module, "make_specimen", spy)
+    import virtual_lab.specimen.factory as factory_module
+
+    real = factory_module.make_specimen
+    monkeypatch.setattr(factory_module, "make_specimen", spy)
     proto = parse_protocol('factorial array=loose-3d test=triaxial modulus=10e6 poisson=0.2 friction=0.2 sigma3=10 '
                            'to=2 steps=4 radius="0.2 in"\n', "f.protocol")
     d = Dispatcher(compile_protocol(proto), None, None, SceneFidelity())
