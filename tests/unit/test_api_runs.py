@@ -107,16 +107,16 @@ def test_run_protocol_errors_name_the_api_parameters(run_file, tmp_path):
 
 
 def test_run_protocol_overwrite_and_report(run_file, tmp_path, monkeypatch):
-    import virtual_lab.protocols.report as report_module
+    import virtual_lab.report as report_module
 
-    calls = []  # the report writer is the protocols package's (and slow): check the wiring only
+    calls = []  # the report writer is the report package's: check the wiring only
     monkeypatch.setattr(report_module, "write_report", lambda *args: calls.append(args) or [])
     folder, _ = run_file
     out = tmp_path / "again.h5"
     out.write_bytes(b"old")
     summary = vl.run_protocol(folder / "short.protocol", out=out, seed=3, overwrite=True, report=tmp_path / "report")
     assert summary.exit_status == "success" and vl.read_record(out).cycles
-    assert calls == [(summary, out, tmp_path / "report")]
+    assert calls == [(out, tmp_path / "report")]
     vl.run_protocol(folder / "short.protocol", out=tmp_path / "none.h5", seed=3)
     assert len(calls) == 1  # report=None writes none
 

@@ -62,9 +62,9 @@ def run_protocol(protocol, rig=DEFAULT_RIG, out=None, *, seed: int = 0, fidelity
         summary = engine_run(proto, spec, out, seed=seed, fidelity=fidelity, resume=resume, quiet=quiet,
                              progress=progress)
     if report is not None:
-        from ..protocols.report import write_report
+        from ..report import write_report
 
-        write_report(summary, out, Path(report))
+        write_report(out, Path(report))  # after the engine has closed the run file
     return summary
 
 
