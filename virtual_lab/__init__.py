@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import importlib
 
-__version__ = "0.1.0"
+from .version import __version__  # noqa: F401  (re-exported)
 
 #: public name -> module that defines it (imported on first access)
 _EXPORTS = {

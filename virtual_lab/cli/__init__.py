@@ -15,7 +15,7 @@ import os
 import sys
 from typing import Callable, Iterable
 
-from .. import __version__
+from ..version import __version__
 from ..errors import VirtualLabError
 from .common import PROG, _Parser
 

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from .. import __version__
+from ..version import __version__
 from .. import units as U
 from .common import (
     DEFAULT_RADIUS, FORMULATIONS, _material, _material_parameters, _Options, add_material_options,

@@ -54,7 +54,7 @@ def software_versions():
     import h5py
     import scipy
 
-    from .. import __version__
+    from ..version import __version__
 
     return {"virtual_lab": __version__, "numpy": np.__version__, "scipy": scipy.__version__,
             "h5py": h5py.__version__, "python": platform.python_version()}

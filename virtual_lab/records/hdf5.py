@@ -49,7 +49,7 @@ from typing import Any, Iterable, Iterator, Mapping
 import h5py
 import numpy as np
 
-from virtual_lab import __version__ as _VL_VERSION
+from ..version import __version__ as _VL_VERSION
 from virtual_lab.errors import InputError
 from virtual_lab.events import Event
 

@@ -213,7 +213,7 @@ def report_versions() -> dict[str, str]:
 
     import numpy
 
-    from .. import __version__
+    from ..version import __version__
 
     return {"virtual_lab": __version__, "numpy": numpy.__version__, "pandas": pd.__version__,
             "python": platform.python_version()}
