@@ -15,10 +15,10 @@ from virtual_lab.specimen.contact import Material
 from virtual_lab.specimen.models import make_model
 
 PSI = 6894.757293168  # [Pa]
-SHORT = ('specimen array=fcc formulation=consistent modulus="10e6 psi" poisson=0.2 friction=0.5\n'
-         'seat sigma3="3 psi" air_release=yes\n'
-         'confine sigma3="30 psi"\n'
-         'load deviator="20 psi" on="0.2 s" off="1.8 s" cycles=5 read=1,5 record=1,5\n')
+STEPS = ['specimen array=fcc formulation=consistent modulus="10e6 psi" poisson=0.2 friction=0.5',
+         'seat sigma3="3 psi" air_release=yes', 'confine sigma3="30 psi"',
+         'load deviator="20 psi" on="0.2 s" off="1.8 s" cycles=5 read=1,5 record=1,5']
+SHORT = "".join(step + "\n" for step in STEPS)
 
 
 @pytest.fixture(scope="module")
