@@ -160,3 +160,11 @@ def test_reduce_refuses_unknown_and_bad_options(run_file):
     with pytest.raises(InputError) as err:
         vl.read_record(3)
     assert err.value.field == "path"
+
+
+def test_record_paths_are_not_looked_for_in_the_checkout(tmp_path, monkeypatch):
+    from virtual_lab.records import RecordError
+
+    monkeypatch.chdir(tmp_path)  # rigs/ideal.toml exists in the checkout, not here
+    with pytest.raises(RecordError, match="no such file"):
+        vl.read_record("rigs/ideal.toml")

@@ -52,7 +52,7 @@ def run_protocol(protocol, rig=DEFAULT_RIG, out=None, *, seed: int = 0, fidelity
     from .rig import rig_spec
 
     with api_names():
-        proto = protocol if isinstance(protocol, Protocol) else load_protocol(_path("protocol", protocol))
+        proto = protocol if isinstance(protocol, Protocol) else load_protocol(_path("protocol", protocol, shipped=True))
         spec = rig_spec(rig)
         out = Path(out) if out is not None else Path("out") / f"{proto.name}.h5"
         if overwrite and resume:
@@ -68,10 +68,11 @@ def run_protocol(protocol, rig=DEFAULT_RIG, out=None, *, seed: int = 0, fidelity
     return summary
 
 
-def _path(field: str, value) -> Path:
+def _path(field: str, value, shipped: bool = False) -> Path:
+    """A file path; with ``shipped``, a relative one missing here may be a shipped file."""
     if not isinstance(value, (str, os.PathLike)):
         raise InputError(field, type(value).__name__, "a file path")
-    return resolve(value)
+    return resolve(value) if shipped else Path(value)
 
 
 def read_record(path):

@@ -69,13 +69,13 @@ class Specimen:
         si = {k: to_si(v, _KINDS[PARTICULATE_UNITS[k]], k) for k, v in given.items()}
         sets = _parameter_sets(si)
         Material(*sets.values())  # the allowed ranges, blamed on the parameter's name
-        self._recipe = {"model": "particulate", "array": array, "formulation": formulation,
-                        "tangential": tangential, **si}
-        self._setup(make_specimen(**self._recipe), sets, PARTICULATE_UNITS,
+        recipe = {"model": "particulate", "array": array, "formulation": formulation, "tangential": tangential, **si}
+        self._setup(recipe, make_specimen(**recipe), sets, PARTICULATE_UNITS,
                     f"{array} array, {formulation} formulation, {tangential} contacts")
         self.array, self.formulation, self.tangential = array, formulation, tangential
 
-    def _setup(self, model, sets: dict, units: dict, description: str) -> None:
+    def _setup(self, recipe: dict | None, model, sets: dict, units: dict, description: str) -> None:
+        self._recipe = recipe  # make_specimen's arguments (None: a wrapped model)
         self._model = model
         self._sets = sets
         self.parameter_units = dict(units)
@@ -89,12 +89,12 @@ class Specimen:
         with their unit or pint Quantities."""
         si = {k: to_si(v, _KINDS[HYPOTHESIS_UNITS[k]], k) for k, v in (("K1", K1), ("K2", K2), ("K3", K3))}
         sets = _parameter_sets(si)
-        self = cls.__new__(cls)
-        self._recipe = {"model": "hypothesis", **si}
-        self._setup(make_specimen(**self._recipe), sets, HYPOTHESIS_UNITS, "deformation hypothesis (Eq 1.1)")
-        self.array = self.tangential = None
-        self.formulation = "deformation-hypothesis"
-        return self
+        recipe = {"model": "hypothesis", **si}
+        specimen = cls.__new__(cls)
+        specimen._setup(recipe, make_specimen(**recipe), sets, HYPOTHESIS_UNITS, "deformation hypothesis (Eq 1.1)")
+        specimen.array = specimen.tangential = None
+        specimen.formulation = "deformation-hypothesis"
+        return specimen
 
     @classmethod
     def from_model(cls, model, description: str = "") -> "Specimen":
@@ -102,13 +102,11 @@ class Specimen:
         inside) so that the API's tests and the rig take it; ``description`` names it in plots."""
         if not isinstance(model, SpecimenModel):
             raise InputError("model", type(model).__name__, "an object satisfying virtual_lab.specimen.base.SpecimenModel")
-        self = cls.__new__(cls)
-        self._recipe = None
-        self._setup(model, {}, {}, description or type(model).__name__)
-        self.array = getattr(model, "array", None)
-        self.formulation = getattr(model, "formulation", None)
-        self.tangential = getattr(model, "tangential", None)
-        return self
+        specimen = cls.__new__(cls)
+        specimen._setup(None, model, {}, {}, description or type(model).__name__)
+        for name in ("array", "formulation", "tangential"):
+            setattr(specimen, name, getattr(model, name, None))
+        return specimen
 
     # ------------------------------------------------------------------ model
     @property
