@@ -15,10 +15,10 @@ from virtual_lab.specimen.contact import Material
 from virtual_lab.specimen.models import make_model
 
 PSI = 6894.757293168  # [Pa]
-SHORT = ('specimen array=fcc formulation=consistent modulus="10e6 psi" poisson=0.2 friction=0.5\n'
-         'seat sigma3="3 psi" air_release=yes\n'
-         'confine sigma3="30 psi"\n'
-         'load deviator="20 psi" on="0.2 s" off="1.8 s" cycles=5 read=1,5 record=1,5\n')
+STEPS = ['specimen array=fcc formulation=consistent modulus="10e6 psi" poisson=0.2 friction=0.5',
+         'seat sigma3="3 psi" air_release=yes', 'confine sigma3="30 psi"',
+         'load deviator="20 psi" on="0.2 s" off="1.8 s" cycles=5 read=1,5 record=1,5']
+SHORT = "".join(step + "\n" for step in STEPS)
 
 
 @pytest.fixture(scope="module")
@@ -160,3 +160,11 @@ def test_reduce_refuses_unknown_and_bad_options(run_file):
     with pytest.raises(InputError) as err:
         vl.read_record(3)
     assert err.value.field == "path"
+
+
+def test_record_paths_are_not_looked_for_in_the_checkout(tmp_path, monkeypatch):
+    from virtual_lab.records import RecordError
+
+    monkeypatch.chdir(tmp_path)  # rigs/ideal.toml exists in the checkout, not here
+    with pytest.raises(RecordError, match="no such file"):
+        vl.read_record("rigs/ideal.toml")
