@@ -144,6 +144,9 @@ ALLOWED = {
     "records": set(),
     "reduction": {"records"},
     "rig": {"specimen", "hardware", "records"},
+    "protocols": {"rig", "specimen", "records", "reduction"},
+    "report": {"protocols", "rig", "specimen", "records", "reduction"},
+    "api": {"protocols", "rig", "specimen", "records", "reduction", "report"},
 }
 
 
@@ -168,9 +171,10 @@ def test_shared_modules_import_no_package():
     assert not bad, "\n".join(sorted(bad))
 
 
-@pytest.mark.parametrize("top", ["cli", "studies"])
-def test_nothing_imports_the_command_line_or_the_studies(top):
-    users = {"cli": {"cli", "__main__"}, "studies": {"cli", "studies"}}[top]
+@pytest.mark.parametrize("top", ["cli", "studies", "api"])
+def test_nothing_imports_the_command_line_the_studies_or_the_api(top):
+    # the package root loads the API by name on first use (PEP 562), not by an import statement
+    users = {"cli": {"cli", "__main__"}, "studies": {"cli", "studies"}, "api": {"cli", "api"}}[top]
     bad = [f"{m} -> {d}" for m, deps in GRAPH.items() for d in deps
            if _package(d) == top and _package(m) not in users]
     assert not bad, "\n".join(sorted(bad))
