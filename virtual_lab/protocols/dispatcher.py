@@ -35,13 +35,9 @@ class Outcome(Enum):
 
 
 def take_reading(rig, label: str) -> Reading:
-    """Burette (water, air) and dial readings after the rig's current repetition (the rig's
-    reading stream 7: ``default_rng([seed, repetition, 7])``)."""
-    rng = rig._rng(rig.repetition, 7)
-    e1, e3 = rig.strain()
-    water = float(rig.burette.reading(rig.volume0 * (e1 + 2 * e3), rng=rng))
-    air = float(rig.burette.reading(0.0, rng=rng, phase="air"))
-    return Reading(rig.repetition, burette_water=water, burette_air=air, dial_height=rig.height0 * (1 - e1), label=label)
+    """Burette (water, air) and dial readings after the rig's current repetition: the rig's own
+    (``Rig.take_reading``, from its reading stream)."""
+    return rig.take_reading(label)
 
 
 class Dispatcher:

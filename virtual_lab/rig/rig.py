@@ -128,10 +128,6 @@ class Rig:
         self.events.append(ev)
         return ev
 
-    def _rng(self, repetition: int, stream_number: int) -> np.random.Generator:
-        """The generator of stream number ``stream_number`` (:data:`STREAMS`) in a cycle."""
-        return np.random.default_rng([self.seed, int(repetition), stream_number])
-
     # ------------------------------------------------------------------ protocol controls
     def set_permanent_law(self, a, b):
         """Empirical permanent axial strain ε_p = a N^b over the load cycles N counted from
@@ -204,9 +200,6 @@ class Rig:
 
     #: the soil of the virtual specimen: the caliche gravel of report 99-1 Ch. IV (records.CALICHE_GRAVEL)
     SOIL = CALICHE_GRAVEL
-    # read by protocols/engine.py until it writes Rig.operator_sheet (then these two go)
-    WATER_CONTENT = CALICHE_GRAVEL.water_content
-    SPECIFIC_GRAVITY = CALICHE_GRAVEL.specific_gravity
 
     def specimen_block(self) -> Specimen:
         """The specimen block of a record: dimensions and the dry mass of the soil (SOIL)."""
