@@ -158,3 +158,15 @@ def write_csv(out, columns: list[Column], rows: list[dict], system: str) -> None
 def write_json(out, obj: dict) -> None:
     """JSON; NaN or inf anywhere is a bug and raises (allow_nan=False)."""
     out.write(json.dumps(obj, indent=2, allow_nan=False) + "\n")
+
+
+@contextmanager
+def option_names(options: dict[str, str]):
+    """Re-raise an InputError about a library parameter (``out``) as one about the command-line
+    option the user typed (``--out``): ``options`` maps parameter -> option."""
+    try:
+        yield
+    except InputError as exc:
+        if isinstance(exc.field, str) and exc.field in options:
+            raise InputError(options[exc.field], exc.value, exc.allowed) from None
+        raise

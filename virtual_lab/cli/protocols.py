@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
+from .common import option_names
 
 DEFAULT_RIG = Path(__file__).resolve().parents[2] / "rigs" / "tti-1966.toml"
 
@@ -16,7 +17,7 @@ def add_parser(subparsers):
         "run", help="replay a protocol on the virtual rig",
         description="Replay a protocol (protocols/*.protocol) on a modelled rig; write the run file "
                     "(HDF5 record, written incrementally: a kill leaves every completed cycle) and "
-                    "a report folder; print a summary table (stresses in psi, strains in %).")
+                    "a report folder (index.html); print the recorded cycles with their resilient modulus in the units of --units.")
     p.add_argument("protocol", metavar="PROTOCOL", help="protocol file")
     p.add_argument("--rig", default=str(DEFAULT_RIG), help="rig file (default: rigs/tti-1966.toml)")
     p.add_argument("--out", default=None, help="run file to write (default: out/<protocol>.h5)")
@@ -27,6 +28,8 @@ def add_parser(subparsers):
     p.add_argument("--resume", action="store_true", help="continue an interrupted run file")
     p.add_argument("--overwrite", action="store_true", help="replace an existing run file (and its report) instead of refusing")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--units", choices=("us", "si"), default="us",
+                   help="units of the summary and the report: us = psi, ksi, in, in/in, %% (default); si = kPa, MPa, mm")
     p.set_defaults(handler=run_cmd)
 
     q = subparsers.add_parser("protocol", help="inspect protocol files")
@@ -60,37 +63,36 @@ def show_cmd(args) -> int:
     return 0
 
 
-def run_cmd(args) -> int:
-    from ..rig.rigfile import load_rig
-    from ..protocols.engine import run_protocol
-    from ..protocols.parser import load_protocol
-    from ..report import write_report
+#: run_protocol's parameters -> the options of ``virtual-lab run`` (errors name what was typed)
+RUN_OPTIONS = {"protocol": "PROTOCOL", "rig": "--rig", "out": "--out", "seed": "--seed", "fidelity": "--fidelity",
+               "resume": "--resume", "overwrite": "--overwrite"}
 
+
+def run_cmd(args) -> int:
+    from ..api.runs import run_protocol
+    from ..report import write_report
+    from ..report.units import display_units
+
+    units = display_units(args.units)
     if args.seed < 0:
         raise InputError("--seed", args.seed, "an integer >= 0")
-    proto = load_protocol(args.protocol)
-    spec = load_rig(args.rig)
-    out = Path(args.out) if args.out else Path("out") / f"{proto.name}.h5"
+    out = Path(args.out) if args.out else None
+    with option_names(RUN_OPTIONS):
+        summary = run_protocol(args.protocol, rig=args.rig, out=out, seed=args.seed, fidelity=args.fidelity,
+                               resume=args.resume, overwrite=args.overwrite, quiet=args.quiet)
+    out = Path(summary.path)
     report = Path(args.report) if args.report else out.with_suffix("").with_name(out.stem + "-report")
-    if args.overwrite and args.resume:
-        raise InputError("--overwrite", True, "not together with --resume")
-    if args.overwrite and out.exists():
-        out.unlink()
-    summary = run_protocol(proto, spec, out, seed=args.seed, fidelity=args.fidelity, resume=args.resume, quiet=args.quiet)
-    written = write_report(out, report)  # after the run has closed the run file
+    written = write_report(out, report, units=units.system)  # after the run has closed the run file
     print(f"run file: {out}  ({summary.exit_status}{': ' + summary.reason if summary.reason else ''})")
     print(f"{summary.repetitions} repetitions, {summary.simulated_time / 86400:.3f} simulated days, "
           f"{summary.recorded} dynamic records, {summary.readings} readings")
-    if summary.rows:
-        print(f"{'repetition':>10} {'sigma3 [psi]':>12} {'deviator [psi]':>14} {'eps1 after [%]':>14}  flags")
-        for r in summary.rows:
-            print(f"{r['repetition']:10d} {r['sigma3 [psi]']:12.2f} {r['deviator peak [psi]']:14.3f} {r['eps1 after [%]']:14.5f}  {r['flags']}")
+    sys.stdout.write(written.summary_text())
     for ev in summary.events:
         if ev.kind in ("specimen_failure", "arbitrary_failure", "max_time", "collapse"):
             vals = []
             for k, v in ev.values.items():
                 if k.startswith("sigma") or k.startswith("deviator"):
-                    vals.append(f"{k} = {v / 6894.757293168:.4g} psi")
+                    vals.append(f"{k} = {units.show(v, 'stress'):.4g} {units.label('stress')}")
                 elif isinstance(v, float):
                     vals.append(f"{k} = {v:.6g}")
                 else:
