@@ -24,10 +24,11 @@ import json
 import sys
 
 from ..errors import InputError, VirtualLabError
+from .common import option_names
 from ..records import unit_factor
 from ..reduction.calibration_record import read_compliance_file
 from ..reduction.config import ReductionConfig
-from ..reduction.output import json_document, load_record, output_files, write_all
+from ..reduction.output import json_document, load_record
 from ..reduction.pipeline import reduce_record
 from ..reduction.result import Reduction
 
@@ -55,7 +56,7 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--format", choices=FORMATS, default="table", help="output on stdout (default table)")
     p.add_argument("--units", choices=UNIT_SYSTEMS, default="us",
                    help="display units of table/csv: us (psi, ksi) or si (kPa, MPa); JSON and --out files are SI")
-    p.add_argument("--out", metavar="DIR", help="also write tables (CSV, SI), reduction.json and the plots to DIR")
+    p.add_argument("--out", metavar="DIR", help="also write the report to DIR: index.html, tables in the --units system, and the SI machine tables with reduction.json under DIR/reduction/ (the page run writes)")
     p.add_argument("--against-truth", action="store_true",
                    help="add the truth and the relative error of every reduced quantity (synthetic records only)")
     p.add_argument("--compliance", metavar="FILE",
@@ -200,7 +201,6 @@ def run(args, out=None) -> int:
         from ..reduction.truth import compare_with_truth
 
         comparison = compare_with_truth(record, red)
-    files = output_files(red, comparison) if args.out else None
     if args.format == "json":
         text = json.dumps(json_document(red, comparison), indent=2, allow_nan=False) + "\n"
     elif args.format == "csv":
@@ -211,10 +211,15 @@ def run(args, out=None) -> int:
             text += "\nlargest |relative error| against the truth:\n"
             for k, v in comparison.summary.items():
                 text += f"  {k}: {'-' if v is None else format(v, '.3e')}\n"
-    if files is not None:
-        written = write_all(args.out, files)
+    if args.out:
+        # the same page and tables as a run's report (virtual_lab.report): index.html, the human
+        # tables in the display units, the machine tables (SI) under reduction/
+        from ..report import write_report
+
+        with option_names({"out_dir": "--out", "units": "--units"}):
+            report = write_report(args.file, args.out, units=args.units, reduction=red, record=record)
         if args.format == "table":
-            text += "".join(f"wrote {p}\n" for p in written)
+            text += f"wrote {report.index} ({len(report.files)} files)\n"
     out.write(text)
     return 0
 

@@ -157,9 +157,18 @@ def write_files(folder: Path, files: dict[str, bytes]) -> list[Path]:
     for name, blob in files.items():
         target = folder / name
         batches.setdefault(target.parent, {})[target.name] = blob
+    created = [d for d in sorted(batches, key=lambda d: len(d.parts), reverse=True) if not d.exists()]
     written = []
-    for sub in sorted(batches, key=lambda d: d == folder):  # the report folder itself last
-        written += write_all(sub, batches[sub])
+    try:
+        for sub in sorted(batches, key=lambda d: d == folder):  # the report folder itself last
+            written += write_all(sub, batches[sub])
+    except BaseException:
+        for d in created:  # a failed report leaves no empty folders behind
+            try:
+                d.rmdir()
+            except OSError:
+                pass
+        raise
     return written
 
 

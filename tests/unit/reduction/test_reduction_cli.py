@@ -78,15 +78,17 @@ def test_digitised_record_from_its_calibration_sheet(files):
 
 
 def test_out_writes_everything_at_once(files, tmp_path):
+    # reduce --out writes the run's report (the same code as run): the page, and the machine
+    # tables (SI) with reduction.json under reduction/
     out = tmp_path / "out"
     text = run([str(files["seq"]), "--out", str(out), "--against-truth"])
-    names = {p.name for p in out.iterdir()}
+    assert (out / "index.html").read_text(encoding="utf-8").lstrip().lower().startswith("<!doctype html")
+    machine = {p.name for p in (out / "reduction").iterdir()}
     assert {"cycles.csv", "curves.csv", "history.csv", "levels.csv", "sequences.csv", "reduction.json", "truth.csv",
-            "truth_curves.csv", "stress_strain.png", "modulus_sigma3.png", "permanent_strain.png",
-            "volume_saturation.png"} == names
-    assert "wrote" in text
-    assert (out / "stress_strain.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    json.loads((out / "reduction.json").read_text())
+            "truth_curves.csv"} <= machine
+    assert "wrote" in text and "index.html" in text
+    doc = json.loads((out / "reduction" / "reduction.json").read_text())
+    assert len(doc["cycles"]) == len(json.loads(run([str(files["seq"]), "--format", "json"]))["cycles"])
 
 
 def test_out_writes_nothing_half(files, tmp_path, monkeypatch):
@@ -107,7 +109,7 @@ def test_out_writes_nothing_half(files, tmp_path, monkeypatch):
     monkeypatch.setattr(output.os, "fsync", failing_fsync)
     with pytest.raises(InputError, match="--out"):
         run([str(files["syn"]), "--out", str(out)])
-    assert sorted(p.name for p in out.iterdir()) == ["cycles.csv"]  # no temporaries, old file untouched
+    assert sorted(p.name for p in out.iterdir()) == ["cycles.csv"]  # no temporaries, old file untouched (and no page)
     assert (out / "cycles.csv").read_text() == "old\n"
 
 

@@ -52,7 +52,7 @@ def test_the_report_imports_only_what_it_reads():
             where = f"{path.name}:{line} imports {name}"
             if name == "__future__" or top in sys.stdlib_module_names or top in ALLOWED_TOP:
                 continue
-            assert name in ("virtual_lab", "virtual_lab.__version__") or name.startswith(ALLOWED_VL), where
+            assert name in ("virtual_lab.version", "virtual_lab.constants", "virtual_lab.errors") or name.startswith(ALLOWED_VL), where
 
 
 def test_only_the_command_line_imports_the_report():
