@@ -55,12 +55,12 @@ def test_the_report_imports_only_what_it_reads():
             assert name in ("virtual_lab.version", "virtual_lab.constants", "virtual_lab.errors") or name.startswith(ALLOWED_VL), where
 
 
-def test_only_the_command_line_imports_the_report():
+def test_only_the_command_line_and_the_api_import_the_report():
     for path in sorted(ROOT.rglob("*.py")):
         rel = path.relative_to(ROOT.parent)
         package = ".".join(rel.with_suffix("").parts[:-1]) if path.name != "__init__.py" else ".".join(
             rel.parent.parts)
-        if rel.parts[1] in ("report", "cli"):
+        if rel.parts[1] in ("report", "cli", "api"):  # the layers above it (tests/unit/test_layers.py)
             continue
         for name, line in imports(path, package):
             assert not (name or "").startswith("virtual_lab.report"), f"{rel}:{line} imports {name}"
