@@ -15,7 +15,8 @@ import sys
 
 import pytest
 
-from virtual_lab.cli import main
+# the in-process runners of the command line, shared with the ``curve`` tests
+from test_cli_curve import run, run_json
 
 IN = 0.0254  # [m]
 LBF = 4.4482216152605  # [N]
@@ -27,18 +28,6 @@ E, NU, F, R = 10e6, 0.2, 0.3, 0.1  # psi, -, -, in
 RTOL = 1e-9
 BASE = ["contact", "--modulus", str(E), "--poisson", str(NU), "--friction", str(F), "--radius", str(R)]
 KEYS = {"N", "T", "alpha", "delta", "stick_radius", "state", "dissipated"}
-
-
-def run(argv, capsys):
-    rc = main(argv)
-    cap = capsys.readouterr()
-    return rc, cap.out, cap.err
-
-
-def run_json(argv, capsys):
-    rc, out, err = run([*argv, "--format", "json"], capsys)
-    assert rc == 0, err
-    return json.loads(out)
 
 
 def hertz(N):
