@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ast
 import importlib.util
+import sys
 from pathlib import Path
 
 import pytest
@@ -55,36 +56,21 @@ def import_graph(package: str) -> dict[str, set[str]]:
     return graph
 
 
+def _layers_test():
+    """tests/unit/test_layers.py, whose cycle finder this test shares (the module pytest imported
+    when the whole suite runs, else loaded from its file)."""
+    if "test_layers" in sys.modules:
+        return sys.modules["test_layers"]
+    spec = importlib.util.spec_from_file_location("test_layers", Path(__file__).parents[1] / "test_layers.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
-    """The strongly connected components with more than one module, or a module importing itself
-    (Tarjan)."""
-    index, low, stack, on_stack, out = {}, {}, [], set(), []
-
-    def visit(v):
-        index[v] = low[v] = len(index)
-        stack.append(v)
-        on_stack.add(v)
-        for w in sorted(graph[v]):
-            if w not in index:
-                visit(w)
-                low[v] = min(low[v], low[w])
-            elif w in on_stack:
-                low[v] = min(low[v], index[w])
-        if low[v] == index[v]:
-            component = []
-            while True:
-                w = stack.pop()
-                on_stack.discard(w)
-                component.append(w)
-                if w == v:
-                    break
-            if len(component) > 1 or v in graph[v]:
-                out.append(sorted(component))
-
-    for v in sorted(graph):
-        if v not in index:
-            visit(v)
-    return out
+    """The strongly connected components with more than one module (Tarjan, shared with
+    test_layers.py), then every module importing itself."""
+    return _layers_test().strongly_connected(graph) + [[m] for m in sorted(graph) if m in graph[m]]
 
 
 def test_the_cycle_finder_finds_a_function_level_cycle(tmp_path):
