@@ -12,6 +12,7 @@ accumulation of ~10 operations per breakpoint).
 import numpy as np
 import pytest
 
+from virtual_lab.constants import INCH, POUND_FORCE
 from virtual_lab.specimen.contact import (
     Material,
     MindlinDeresiewicz,
@@ -27,18 +28,16 @@ from virtual_lab.specimen.contact import (
     noslip_proportional_delta,
 )
 
-LBF = 4.4482216152605
-IN = 0.0254
 PSI = 6894.757293168
 
 # quartz-like spheres of the report's range (Table IV.1): E = 10e6 psi, ν = 0.2, f = 0.3
-MAT = Material(E=10e6 * PSI, nu=0.2, f=0.3, r=0.1 * IN)
-N0 = 2.0 * LBF
+MAT = Material(E=10e6 * PSI, nu=0.2, f=0.3, r=0.1 * INCH)
+N0 = 2.0 * POUND_FORCE
 
 
 def test_hertz_against_eq_2_1_and_2_2():
     # Eq 2.1 / 2.2 evaluated by hand for the material above
-    E, nu, r = 10e6 * PSI, 0.2, 0.1 * IN
+    E, nu, r = 10e6 * PSI, 0.2, 0.1 * INCH
     a = (3 * (1 - nu**2) * N0 * r / (4 * E)) ** (1 / 3)
     alpha = 2 * (3 * (1 - nu**2) * N0 / (4 * E)) ** (2 / 3) * r ** (-1 / 3)
     assert hertz_radius(N0, MAT) == pytest.approx(a, rel=1e-14)

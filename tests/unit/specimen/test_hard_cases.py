@@ -4,11 +4,15 @@ Closed forms as in tests/validation/test_contact_closed_forms.py; tolerances are
 case by case from the conditioning of the closed form itself.
 """
 
+import runpy
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from virtual_lab.constants import INCH
 from virtual_lab.specimen.contact import (
     Material,
     MindlinDeresiewicz,
@@ -19,11 +23,9 @@ from virtual_lab.specimen.contact import (
 from virtual_lab.specimen.drivers import one_dimensional, triaxial
 from virtual_lab.specimen.models import ConsistentModel, PublishedModel
 
-PSI = 6894.757293168
-IN = 0.0254
-LBF = 4.4482216152605
-MAT = Material(E=10e6 * PSI, nu=0.2, f=0.3, r=0.1 * IN)
-N0 = 2.0 * LBF
+# the spheres and the normal force of the closed-form validation, one definition for both files
+_CLOSED_FORMS = runpy.run_path(str(Path(__file__).parents[2] / "validation" / "test_contact_closed_forms.py"))
+PSI, MAT, N0 = _CLOSED_FORMS["PSI"], _CLOSED_FORMS["MAT"], _CLOSED_FORMS["N0"]
 
 
 def test_T_just_below_and_exactly_at_the_friction_limit():
@@ -45,7 +47,7 @@ def test_T_just_below_and_exactly_at_the_friction_limit():
     assert res["state"][1] == "sliding"
 
 
-@pytest.mark.parametrize("N", [1e-12 * PSI * (0.1 * IN) ** 2, 1e-9, 1e3])
+@pytest.mark.parametrize("N", [1e-12 * PSI * (0.1 * INCH) ** 2, 1e-9, 1e3])
 def test_tiny_and_large_normal_forces(N):
     fN = MAT.f * N
     T = np.array([0.0, 0.5, -0.3, 0.7]) * fN
@@ -87,7 +89,7 @@ def test_a_million_alternating_tiny_reversals_bounded_memory():
 @pytest.mark.parametrize("nu", [0.0, 0.25, 0.499])
 @pytest.mark.parametrize("f", [0.0, 0.3, 10.0])
 def test_parameter_extremes_are_finite_and_exact(E_psi, nu, f):
-    mat = Material(E=E_psi * PSI, nu=nu, f=f, r=0.1 * IN)
+    mat = Material(E=E_psi * PSI, nu=nu, f=f, r=0.1 * INCH)
     N = np.full(5, N0)
     T = np.array([0, 0.2, 0.4, -0.1, 0.3]) * max(f, 1e-300) * N0
     res = contact_path(mat, N, T)
@@ -117,7 +119,7 @@ def test_one_dimensional_compression_starting_at_the_sliding_limit(formulation):
     # f → 0: the loose planar array slides from the first increment; with ε3 = 0 the sliding
     # branch holds T = fN, i.e. σ3/σ1 = (1 − f)/(1 + f) (Eq 3.3–3.4).
     f = 1e-4
-    mat = Material(E=10e6 * PSI, nu=0.2, f=f, r=0.1 * IN)
+    mat = Material(E=10e6 * PSI, nu=0.2, f=f, r=0.1 * INCH)
     model = (PublishedModel if formulation == "published" else ConsistentModel)("loose-planar", mat)
     c = one_dimensional(model, 5 * PSI, np.array([1.0, 5.0, 20.0]) * PSI)
     assert np.isfinite(c.eps1[0]).all() and not np.ma.getmaskarray(c.eps1).any()
@@ -176,7 +178,7 @@ def test_dissipation_never_negative_and_outputs_finite(path):
 @given(st.lists(st.floats(0.001, 1.0), min_size=2, max_size=20, unique=True))
 def test_monotone_loading_gives_monotone_strain(fracs):
     fr = np.sort(np.array(fracs))
-    mat = Material(E=5e6 * PSI, nu=0.2, f=0.3, r=0.1 * IN)
+    mat = Material(E=5e6 * PSI, nu=0.2, f=0.3, r=0.1 * INCH)
     c = triaxial(ConsistentModel("loose-3d", mat), 10 * PSI, fr * 8 * PSI)
     e = c.eps1[0].compressed()
     assert np.all(np.isfinite(e))
@@ -208,7 +210,7 @@ def test_displacement_control_dissipation_and_force_bound(path):
 @pytest.mark.parametrize("array", ["loose-planar", "dense-planar", "loose-3d"])
 @pytest.mark.parametrize("E_psi, nu, f", [(1e3, 0.0, 0.3), (1e9, 0.499, 0.3), (5e6, 0.2, 0.0), (5e6, 0.2, 10.0)])
 def test_arrays_at_parameter_extremes_never_return_nan(formulation, array, E_psi, nu, f):
-    mat = Material(E=E_psi * PSI, nu=nu, f=f, r=0.1 * IN)
+    mat = Material(E=E_psi * PSI, nu=nu, f=f, r=0.1 * INCH)
     for run in (triaxial, one_dimensional):
         c = run((PublishedModel if formulation == "published" else ConsistentModel)(array, mat), 10 * PSI,
                 np.array([0.5, 2.0, 8.0]) * PSI)
@@ -225,7 +227,7 @@ def test_arrays_at_parameter_extremes_never_return_nan(formulation, array, E_psi
 def test_confining_pressure_down_to_1e_12_psi(formulation):
     # N ∝ σ: at σ3 = 1e-12 psi the contact forces are ~1e-17 N; Hertz scaling makes the
     # strain ∝ σ^{2/3}, so the solve must converge relative to the stress itself.
-    mat = Material(E=10e6 * PSI, nu=0.2, f=0.3, r=0.1 * IN)
+    mat = Material(E=10e6 * PSI, nu=0.2, f=0.3, r=0.1 * INCH)
     s3 = 1e-12 * PSI
     c = triaxial((PublishedModel if formulation == "published" else ConsistentModel)("loose-3d", mat), s3,
                  np.array([0.1, 0.2]) * s3)
