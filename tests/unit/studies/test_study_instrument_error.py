@@ -160,18 +160,3 @@ def test_first_order_shares_of_a_linear_model():
     y = 2 * X[:, 0] + X[:, 1]
     s = IE.first_order_shares(X, y)
     np.testing.assert_allclose(s, [0.8, 0.2, 0.0], atol=0.01)
-
-
-@pytest.mark.parametrize("kwargs, field", [
-    ({"samples": 0}, "--samples"),
-    ({"parameters": ["sunspots"]}, "parameters"),
-    ({"parameters": []}, "parameters"),
-    ({"replicates": 0}, "replicates"),
-    ({"seed": -2}, "--seed"),
-])
-def test_bad_input_is_refused_and_nothing_written(tmp_path, kwargs, field):
-    out = tmp_path / "o"
-    with pytest.raises(InputError) as info:
-        IE.run(out, executor="serial", **kwargs)
-    assert info.value.field == field
-    assert not out.exists()

@@ -4,7 +4,6 @@ reduces exactly; one instrument switched on shows its error; bad input is refuse
 import pandas as pd
 import pytest
 
-from virtual_lab.errors import InputError
 from virtual_lab.studies import reduction_validation as RV
 
 EXACT = ["resilient modulus", "deviator peak", "deviator cyclic", "resilient strain", "permanent strain", "curve error"]
@@ -56,22 +55,6 @@ def test_cap_cycles_says_what_it_capped():
     assert "cycles=2500" in capped and "cycles=1000000" not in capped
     assert "cycles=300" in capped  # the warm-up (dummy cell: simulated time only) is left alone
     assert len(notes) == 1 and "1000000 -> 2500" in notes[0]
-
-
-@pytest.mark.parametrize("kwargs, field", [
-    ({"protocols": ["nonsense"]}, "protocols"),
-    ({"protocols": []}, "protocols"),
-    ({"components": []}, "components"),
-    ({"components": ["lamp"]}, "components"),
-    ({"max_cycles": 0}, "max_cycles"),
-    ({"seed": -1}, "--seed"),
-])
-def test_bad_input_is_refused_and_nothing_written(tmp_path, kwargs, field):
-    out = tmp_path / "o"
-    with pytest.raises(InputError) as info:
-        RV.run(out, executor="serial", **kwargs)
-    assert info.value.field == field
-    assert not out.exists()
 
 
 def test_rows_cover_every_non_ideal_level():

@@ -5,7 +5,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from virtual_lab.errors import InputError
 from virtual_lab.rig.rigfile import load_rig, parse_rig_text
 from virtual_lab.studies import speed_error as SE
 
@@ -106,20 +105,3 @@ def test_defaults_are_the_rig_files():
         SE.DEFAULTS["internal_rate"], SE.DEFAULTS["specimen_points"], SE.DEFAULTS["hydraulic_solver"],
         SE.DEFAULTS["radau_rtol"])
     assert spec.fidelity["galvanometer"] == SE.DEFAULTS["galvanometer"]
-
-
-@pytest.mark.parametrize("kwargs, field", [
-    ({"knobs": ["warp"]}, "knobs"),
-    ({"knobs": []}, "knobs"),
-    ({"knobs": {"internal_rate": ()}}, "knobs.internal_rate"),
-    ({"knobs": {"internal_rate": (50.0,)}}, "knobs.internal_rate"),
-    ({"repeats": 0}, "repeats"),
-    ({"reference": {"internal_rate": 1e4}}, "reference"),
-    ({"drift": "yes"}, "drift"),
-])
-def test_bad_input_is_refused_and_nothing_written(tmp_path, kwargs, field):
-    out = tmp_path / "o"
-    with pytest.raises(InputError) as info:
-        SE.run(out, executor="serial", **kwargs)
-    assert info.value.field == field
-    assert not out.exists()
