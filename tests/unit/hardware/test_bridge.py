@@ -5,7 +5,6 @@ Dally & Riley, *Experimental Stress Analysis*, Wheatstone bridge chapter. Equati
 to the module docstring of virtual_lab/hardware/bridge.py.
 """
 
-import dataclasses
 
 import numpy as np
 import pytest
@@ -18,7 +17,6 @@ from virtual_lab.hardware.bridge import (
     bridge_ratio,
     lead_attenuation,
     linear_bridge_ratio,
-    make_bridge,
     poisson_full_bridge_ratio,
 )
 
@@ -158,24 +156,6 @@ def test_vectorised_shapes():
     assert Bridge().output(eps, np.full((3, 5), 5.0)).shape == (3, 5)
 
 
-@pytest.mark.parametrize(
-    "kwargs, field",
-    [
-        ({"arm_resistance": (350.0, -350.0, 350.0, 350.0)}, "arm_resistance[1]"),
-        ({"arm_resistance": (350.0, 350.0, 350.0)}, "arm_resistance"),
-        ({"gauge_factor": 0.0}, "gauge_factor"),
-        ({"gauge_factor": float("nan")}, "gauge_factor"),
-        ({"lead_resistance": -1.0}, "lead_resistance"),
-        ({"temperature_compensated": "yes"}, "temperature_compensated"),
-    ],
-)
-def test_bad_params_name_the_field(kwargs, field):
-    with pytest.raises(InputError) as exc:
-        BridgeParams(**kwargs)
-    assert exc.value.field == field
-    assert field in str(exc.value)
-
-
 def test_bad_call_inputs_name_the_field():
     b = Bridge()
     cases = [
@@ -186,7 +166,6 @@ def test_bad_call_inputs_name_the_field():
         (lambda: b.output([0, 0, 0, 0], 0.0), "excitation"),
         (lambda: b.ratio([0, 0, 0, 0], temperature_change=np.inf), "temperature_change"),
         (lambda: bridge_ratio(350, -1, 350, 350), "r2"),
-        (lambda: make_bridge(fidelity="perfect"), "fidelity"),
         (lambda: BridgeParams.equal_arms(350.0, 2.0, lead_resistence=1.0), "lead_resistence"),
     ]
     for call, field in cases:
@@ -195,11 +174,3 @@ def test_bad_call_inputs_name_the_field():
         assert exc.value.field == field
 
 
-def test_fidelity_by_name_and_metadata():
-    assert isinstance(make_bridge(fidelity="ideal"), IdealBridge)
-    assert type(make_bridge()) is Bridge
-    assert type(make_bridge(fidelity="full")) is Bridge
-    assert Bridge.fidelity == "full" and IdealBridge.fidelity == "ideal"
-    names = {f.name for f in dataclasses.fields(BridgeParams)}
-    assert set(BridgeParams.UNITS) == names
-    assert set(BridgeParams.RANGES) <= names

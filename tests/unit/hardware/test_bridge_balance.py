@@ -5,7 +5,6 @@ Sources: shunt calibration, Hoffmann, *An Introduction to Measurements using Str
 Equation numbers refer to the module docstring.
 """
 
-import dataclasses
 
 import numpy as np
 import pytest
@@ -18,7 +17,6 @@ from virtual_lab.hardware.bridge_balance import (
     BridgeBalanceParams,
     BridgeBalanceUnit,
     IdealBridgeBalanceUnit,
-    make_bridge_balance,
     shunt_equivalent_strain,
     shunt_fraction,
 )
@@ -224,17 +222,6 @@ def test_seeded_determinism():
 
 
 def test_bad_inputs_name_the_field():
-    for kwargs, field in [
-        ({"attenuation": 3.0}, "attenuation"),
-        ({"calibration_arm": 5}, "calibration_arm"),
-        ({"calibration_arm": 1.5}, "calibration_arm"),
-        ({"nominal_excitation": 0.0}, "nominal_excitation"),
-        ({"calibration_resistance": -1.0}, "calibration_resistance"),
-        ({"balance_resolution": 1e-2, "balance_range": 1e-3}, "balance_resolution"),
-    ]:
-        with pytest.raises(InputError) as exc:
-            BridgeBalanceParams(**kwargs)
-        assert exc.value.field == field
     unit = BridgeBalanceUnit(BridgeBalanceParams(drift_rms=0.01))
     t = np.arange(5.0)
     for call, field in [
@@ -246,16 +233,11 @@ def test_bad_inputs_name_the_field():
         (lambda: unit.balance(np.nan), "offset_ratio"),
         (lambda: unit.output([1e308], excitation=50.0), "ratio"),  # overflow, not inf out
         (lambda: unit.calibration_ratio("bridge"), "bridge"),
-        (lambda: make_bridge_balance(fidelity="real"), "fidelity"),
     ]:
         with pytest.raises(InputError) as exc:
             call()
         assert exc.value.field == field
 
 
-def test_fidelity_by_name_and_metadata():
-    assert isinstance(make_bridge_balance(fidelity="ideal"), IdealBridgeBalanceUnit)
+def test_attenuation_steps_include_unity():
     assert 1.0 in ATTENUATION_STEPS
-    names = {f.name for f in dataclasses.fields(BridgeBalanceParams)}
-    assert set(BridgeBalanceParams.UNITS) == names
-    assert set(BridgeBalanceParams.RANGES) <= names

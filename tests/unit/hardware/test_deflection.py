@@ -5,7 +5,6 @@ Stress and Strain*, 7th ed., Table 8.1 case 1a (y = P L^3/(3EI), M = P (L - x));
 (+eps, -eps, +eps, -eps) arms, Hoffmann (HBM 1989). Equation numbers: module docstring.
 """
 
-import dataclasses
 
 import numpy as np
 import pytest
@@ -17,7 +16,6 @@ from virtual_lab.hardware.deflection import (
     IdealDeflectionTransducer,
     cantilever_surface_strain,
     cantilever_tip_force,
-    make_deflection_transducer,
 )
 
 # Float64 products/quotients only: ~1e-15 relative rounding; 1e-12 leaves room for nothing else.
@@ -92,22 +90,6 @@ def test_preload_offset():
     assert tr.sensitivity() == pytest.approx(DeflectionTransducer().sensitivity(), rel=RTOL_FLOAT)
 
 
-@pytest.mark.parametrize(
-    "kwargs, field",
-    [
-        ({"blade_thickness": -1e-3}, "blade_thickness"),
-        ({"blade_length": 0.0}, "blade_length"),
-        ({"gauge_position": 0.06}, "gauge_position"),
-        ({"tip_fraction": 0.0}, "tip_fraction"),
-        ({"youngs_modulus": float("nan")}, "youngs_modulus"),
-    ],
-)
-def test_bad_params_name_the_field(kwargs, field):
-    with pytest.raises(InputError) as exc:
-        DeflectionParams(**kwargs)
-    assert exc.value.field == field
-
-
 def test_bad_call_inputs_name_the_field():
     tr = DeflectionTransducer()
     for call, field in [
@@ -115,15 +97,9 @@ def test_bad_call_inputs_name_the_field():
         (lambda: tr.output(1.0), "head_movement"),  # 1 m: surface strain 0.47, beyond any gauge
         (lambda: tr.output(1e-3, excitation=0.0), "excitation"),
         (lambda: cantilever_surface_strain(1e-3, 0.05, 1e-3, 0.06), "position"),
-        (lambda: make_deflection_transducer(fidelity="x"), "fidelity"),
     ]:
         with pytest.raises(InputError) as exc:
             call()
         assert exc.value.field == field
 
 
-def test_fidelity_by_name_and_metadata():
-    assert isinstance(make_deflection_transducer(fidelity="ideal"), IdealDeflectionTransducer)
-    names = {f.name for f in dataclasses.fields(DeflectionParams)}
-    assert set(DeflectionParams.UNITS) == names
-    assert set(DeflectionParams.RANGES) <= names

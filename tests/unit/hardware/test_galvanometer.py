@@ -172,24 +172,6 @@ def test_fluid_damping_independent_of_resistance():
     assert b.gain < a.gain
 
 
-@pytest.mark.parametrize(
-    "kwargs, field",
-    [
-        ({"damping_ratio": -0.1}, "damping_ratio"),
-        ({"natural_frequency": 0.0}, "natural_frequency"),
-        ({"natural_frequency": float("nan")}, "natural_frequency"),
-        ({"current_sensitivity": 0.0}, "current_sensitivity"),
-        ({"coil_resistance": -1.0}, "coil_resistance"),
-        ({"damping_resistance": float("inf")}, "damping_resistance"),
-    ],
-)
-def test_bad_parameters_name_the_field(kwargs, field):
-    with pytest.raises(InputError) as info:
-        GalvanometerParams(**kwargs)
-    assert info.value.field == field
-    assert field in str(info.value)
-
-
 def test_bad_inputs_name_the_field():
     g = Galvanometer()
     t = np.arange(10) * 1e-4

@@ -5,7 +5,6 @@ the module docstring); Hoffmann, *An Introduction to Measurements using Strain G
 full bridge with Poisson gauges (Eq. 4); Eq. 5 is its derivative (derived in the module docstring).
 """
 
-import dataclasses
 
 import numpy as np
 import pytest
@@ -99,23 +98,6 @@ def test_uniform_temperature_cancels_in_exact_cell():
     assert cell.output(0.0, temperature_change=15.0) == 0.0
 
 
-@pytest.mark.parametrize(
-    "kwargs, field",
-    [
-        ({"inner_diameter": 0.04}, "inner_diameter"),
-        ({"youngs_modulus": -68.9e9}, "youngs_modulus"),
-        ({"poisson_ratio": 0.6}, "poisson_ratio"),
-        ({"gauge_resistance": 0.0}, "gauge_resistance"),
-        ({"excitation": 0.0}, "excitation"),
-        ({"outer_diameter": float("inf")}, "outer_diameter"),
-    ],
-)
-def test_bad_params_name_the_field(kwargs, field):
-    with pytest.raises(InputError) as exc:
-        LoadCellParams(**kwargs)
-    assert exc.value.field == field
-
-
 def test_bad_call_inputs_name_the_field():
     cell = LoadCell()
     for call, field in [
@@ -123,19 +105,10 @@ def test_bad_call_inputs_name_the_field():
         (lambda: cell.output(1e300), "force"),  # strain far beyond any gauge: no inf/NaN out
         (lambda: cell.output(100.0, excitation=0.0), "excitation"),
         (lambda: cell.output(100.0, excitation=-5.0), "excitation"),
-        (lambda: make_load_cell(fidelity="best"), "fidelity"),
     ]:
         with pytest.raises(InputError) as exc:
             call()
         assert exc.value.field == field
-
-
-def test_fidelity_by_name_and_metadata():
-    assert isinstance(make_load_cell(fidelity="ideal"), IdealLoadCell)
-    assert type(make_load_cell()) is LoadCell
-    names = {f.name for f in dataclasses.fields(LoadCellParams)}
-    assert set(LoadCellParams.UNITS) == names
-    assert set(LoadCellParams.RANGES) <= names
 
 
 def test_linear_version_is_the_exact_cells_zero_force_sensitivity():

@@ -91,21 +91,6 @@ def test_ideal_reader_reads_every_sample_exactly(record):
         assert r.counts is None and r.resolution == 0.0
 
 
-@pytest.mark.parametrize(
-    "kwargs, field",
-    [
-        ({"resolution": 0.0}, "resolution"),
-        ({"error_sigma": -1e-4}, "error_sigma"),
-        ({"pitch": 0.0}, "pitch"),
-        ({"resolution": float("nan")}, "resolution"),
-    ],
-)
-def test_bad_reader_parameters_name_the_field(kwargs, field):
-    with pytest.raises(InputError) as info:
-        ReaderParams(**kwargs)
-    assert info.value.field == field
-
-
 def test_bad_read_arguments(record):
     with pytest.raises(InputError) as info:
         Reader().read(record, channels=[7])

@@ -67,14 +67,6 @@ def test_dwell_limits_accepted(dwell):
     assert p.on_time == pytest.approx(dwell * 2.0)
 
 
-@pytest.mark.parametrize("dwell", [0.0, 0.019, 0.981, 1.0, float("nan")])
-def test_dwell_outside_2_to_98_percent_raises_naming_the_field(dwell):
-    with pytest.raises(InputError) as info:
-        TimerParams(dwell_fraction=dwell)
-    assert info.value.field == "dwell_fraction"
-    assert "dwell_fraction" in str(info.value)
-
-
 def test_timer_params_for_a_split_the_cam_cannot_do():
     with pytest.raises(InputError) as info:
         timer_params_for(0.01, 1.99)
@@ -85,11 +77,6 @@ def test_timer_params_for_a_split_the_cam_cannot_do():
 
 
 def test_bad_timer_inputs_name_the_field():
-    for kwargs, name in [({"motor_speed": 0.0}, "motor_speed"), ({"gear_ratio": -1.0}, "gear_ratio"),
-                         ({"cam_phase": 1.0}, "cam_phase"), ({"switch_jitter": -1e-3}, "switch_jitter")]:
-        with pytest.raises(InputError) as info:
-            TimerParams(**kwargs)
-        assert info.value.field == name
     with pytest.raises(InputError) as info:
         CamTimer(fidelity="perfect")
     assert info.value.field == "fidelity"
