@@ -128,28 +128,36 @@ def _describe_event(e: dict, system: str) -> str:
     return text
 
 
-def run_curve(args, out=None) -> int:
+def _print_result(args, out, res: dict, columns: list[Column], write_text) -> int:
+    """Print a command's result ``res`` in ``--format``: JSON, CSV of the rows, or the table of the
+    rows with the text of ``write_text(out, res, system)`` around it."""
     out = out or sys.stdout
-    res = curve_result(args)
-    system = args.units
     if args.format == "json":
         write_json(out, res)
     elif args.format == "csv":
-        write_csv(out, CURVE_COLUMNS, res["rows"], system)
+        write_csv(out, columns, res["rows"], args.units)
     else:
-        p = res["parameters"]
-        su, lu = units.unit_label("stress", system), units.unit_label("length", system)
-        out.write(f"{res['array']} array, {res['formulation']} formulation, {res['tangential']} "
-                  f"contacts, {res['test']} test\n")
-        out.write(f"E = {p['modulus']:.6g} {su}, nu = {p['poisson']:g}, f = {p['friction']:g}, "
-                  f"r = {p['radius']:.6g} {lu}, sigma3 = {p['sigma3']:.6g} {su}"
-                  + (f", m = {p['ratio']:g}" if "ratio" in p else "") + "\n")
-        out.write("strains: increments from the hydrostatic state, compression positive\n\n")
-        write_table(out, CURVE_COLUMNS, res["rows"], system)
-        out.write("\nevents:" + ("" if res["events"] else " none") + "\n")
-        for e in res["events"]:
-            out.write("  " + _describe_event(e, system) + "\n")
+        write_text(out, res, args.units)
     return 0
+
+
+def run_curve(args, out=None) -> int:
+    return _print_result(args, out, curve_result(args), CURVE_COLUMNS, _write_curve_text)
+
+
+def _write_curve_text(out, res: dict, system: str) -> None:
+    p = res["parameters"]
+    su, lu = units.unit_label("stress", system), units.unit_label("length", system)
+    out.write(f"{res['array']} array, {res['formulation']} formulation, {res['tangential']} "
+              f"contacts, {res['test']} test\n")
+    out.write(f"E = {p['modulus']:.6g} {su}, nu = {p['poisson']:g}, f = {p['friction']:g}, "
+              f"r = {p['radius']:.6g} {lu}, sigma3 = {p['sigma3']:.6g} {su}"
+              + (f", m = {p['ratio']:g}" if "ratio" in p else "") + "\n")
+    out.write("strains: increments from the hydrostatic state, compression positive\n\n")
+    write_table(out, CURVE_COLUMNS, res["rows"], system)
+    out.write("\nevents:" + ("" if res["events"] else " none") + "\n")
+    for e in res["events"]:
+        out.write("  " + _describe_event(e, system) + "\n")
 
 
 # --------------------------------------------------------------------------- contact
@@ -222,20 +230,15 @@ def contact_result(args) -> dict:
 
 
 def run_contact(args, out=None) -> int:
-    out = out or sys.stdout
-    res = contact_result(args)
-    system = args.units
-    if args.format == "json":
-        write_json(out, res)
-    elif args.format == "csv":
-        write_csv(out, CONTACT_COLUMNS, res["rows"], system)
-    else:
-        p = res["parameters"]
-        out.write(f"two identical spheres, {res['tangential']} tangential law\n")
-        out.write(f"E = {p['modulus']:.6g} {units.unit_label('stress', system)}, nu = {p['poisson']:g}, "
-                  f"f = {p['friction']:g}, r = {p['radius']:.6g} {units.unit_label('length', system)}\n\n")
-        write_table(out, CONTACT_COLUMNS, res["rows"], system)
-    return 0
+    return _print_result(args, out, contact_result(args), CONTACT_COLUMNS, _write_contact_text)
+
+
+def _write_contact_text(out, res: dict, system: str) -> None:
+    p = res["parameters"]
+    out.write(f"two identical spheres, {res['tangential']} tangential law\n")
+    out.write(f"E = {p['modulus']:.6g} {units.unit_label('stress', system)}, nu = {p['poisson']:g}, "
+              f"f = {p['friction']:g}, r = {p['radius']:.6g} {units.unit_label('length', system)}\n\n")
+    write_table(out, CONTACT_COLUMNS, res["rows"], system)
 
 
 def add_parser(subparsers) -> None:
