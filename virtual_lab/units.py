@@ -16,7 +16,7 @@ quarter of a second to build; it is created on first use (:func:`registry`).
 References
 ----------
 NIST Special Publication 811 (2008), Appendix B: 1 in = 0.0254 m exactly,
-1 lbf = 4.448 221 615 260 5 N exactly, hence 1 psi = 6894.757 293 168 Pa.
+1 lbf = 4.448 221 615 260 5 N exactly, hence 1 psi = 6894.757 293 168 361 Pa.
 """
 
 from __future__ import annotations

@@ -23,7 +23,7 @@ def test_import_virtual_lab_loads_no_dependency(tmp_path):
         f"heavy = [m for m in sys.modules if m.split('.')[0] in {HEAVY!r}]\n"
         "assert not heavy, heavy\n"
         "own = sorted(m for m in sys.modules if m.startswith('virtual_lab'))\n"
-        "assert own == ['virtual_lab'], own\n", tmp_path)
+        "assert own == ['virtual_lab', 'virtual_lab.version'], own\n", tmp_path)
 
 
 def test_reduce_and_read_record_do_not_load_the_rig(tmp_path):

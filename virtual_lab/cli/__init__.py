@@ -24,6 +24,11 @@ COMMAND_MODULES: tuple[str, ...] = ("specimen", "demo", "rig", "protocols", "red
 
 
 # --------------------------------------------------------------------------- parser, main
+#: the commands' descriptions (argparse reflows them)
+COMMAND_DESCRIPTION = """\
+A virtual 1966 TTI repetitive triaxial laboratory (TTI Research Report 99-1)."""
+
+
 def command_adders() -> Iterable[Callable]:
     """The registry: the ``add_parser`` of each of ``COMMAND_MODULES``."""
     for name in COMMAND_MODULES:
@@ -31,8 +36,7 @@ def command_adders() -> Iterable[Callable]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog=PROG, description="A virtual 1966 TTI repetitive triaxial laboratory "
-                                            "(TTI Research Report 99-1).")
+    parser = _Parser(prog=PROG, description=COMMAND_DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for add in command_adders():

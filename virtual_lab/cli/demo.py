@@ -43,6 +43,15 @@ FORMULATIONS = ("published", "consistent")
 DEFAULT_OUT = "out/demo"
 
 
+#: the commands' descriptions (argparse reflows them)
+DEMO_DESCRIPTION = """\
+The main job until the virtual rig exists: stress-strain curves of the report's parametric study
+(loose planar array under one-dimensional compression, Fig 4.11 box F = 0.15, nu = 0.20, E =
+10e6 psi; loose 3D array under triaxial compression, Fig 4.13 box F = 0.2, nu = 0.2, E = 10e6
+psi), sigma3 = 5, 10, 20, 30 psi, both formulations. Prints them as tables (psi, %) and writes
+curves.png and curves.csv to --out."""
+
+
 @dataclass(frozen=True)
 class Family:
     """One family of curves: an array, a test, one box of a factorial, four confining pressures.
@@ -206,11 +215,7 @@ def _handler(args) -> int:
 def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "demo", help="the main job: a set of the report's stress-strain curves, table and plot",
-        description="The main job until the virtual rig exists: stress-strain curves of the report's "
-                    "parametric study (loose planar array under one-dimensional compression, Fig 4.11 box "
-                    "F = 0.15, nu = 0.20, E = 10e6 psi; loose 3D array under triaxial compression, Fig 4.13 "
-                    "box F = 0.2, nu = 0.2, E = 10e6 psi), sigma3 = 5, 10, 20, 30 psi, both formulations. "
-                    "Prints them as tables (psi, %) and writes curves.png and curves.csv to --out.")
+        description=DEMO_DESCRIPTION)
     p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
                    help=f"directory for curves.png and curves.csv (default {DEFAULT_OUT})")
     p.set_defaults(handler=_handler)

@@ -12,12 +12,17 @@ from .common import option_names
 DEFAULT_RIG = Path(__file__).resolve().parents[2] / "rigs" / "tti-1966.toml"
 
 
+#: the commands' descriptions (argparse reflows them)
+RUN_DESCRIPTION = """\
+Replay a protocol (protocols/*.protocol) on a modelled rig; write the run file (HDF5 record,
+written incrementally: a kill leaves every completed cycle) and a report folder (index.html);
+print the recorded cycles with their resilient modulus in the units of --units."""
+
+
 def add_parser(subparsers):
     p = subparsers.add_parser(
         "run", help="replay a protocol on the virtual rig",
-        description="Replay a protocol (protocols/*.protocol) on a modelled rig; write the run file "
-                    "(HDF5 record, written incrementally: a kill leaves every completed cycle) and "
-                    "a report folder (index.html); print the recorded cycles with their resilient modulus in the units of --units.")
+        description=RUN_DESCRIPTION)
     p.add_argument("protocol", metavar="PROTOCOL", help="protocol file")
     p.add_argument("--rig", default=str(DEFAULT_RIG), help="rig file (default: rigs/tti-1966.toml)")
     p.add_argument("--out", default=None, help="run file to write (default: out/<protocol>.h5)")

@@ -50,6 +50,14 @@ _FACTOR = {"us": {"stress": (_PSI, "psi"), "modulus": (_KSI, "ksi"), "strain": (
            "si": {"stress": (1e3, "kPa"), "modulus": (1e6, "MPa"), "strain": (1.0, "-")}}
 
 
+#: the commands' descriptions (argparse reflows them)
+REDUCE_DESCRIPTION = """\
+Reduce a synthetic or digitised record with the one reduction pipeline (docs/reduction.md): per
+cycle the peak deviator, resilient strain, resilient and secant moduli, M_z, permanent strain;
+histories of height, volume, unit weight and saturation; moduli against sigma3 with Eq 1.1 and
+universal-model constants; AASHTO T 307 summary."""
+
+
 def _add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="FILE",
                    help="record file (.h5) or digitised calibration sheet (<stem>_calibration.toml)")
@@ -79,10 +87,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add ``reduce`` to the ``virtual-lab`` subcommands."""
     p = subparsers.add_parser(
         "reduce", help="reduce a record: stress-strain curves, moduli, permanent strain, volume histories",
-        description="Reduce a synthetic or digitised record with the one reduction pipeline "
-                    "(docs/reduction.md): per cycle the peak deviator, resilient strain, resilient and secant "
-                    "moduli, M_z, permanent strain; histories of height, volume, unit weight and saturation; "
-                    "moduli against sigma3 with Eq 1.1 and universal-model constants; AASHTO T 307 summary.")
+        description=REDUCE_DESCRIPTION)
     _add_arguments(p)
     p.set_defaults(handler=run)
     return p

@@ -56,6 +56,14 @@ _WIDTHS = (10, 20, 16)
 
 
 # --------------------------------------------------------------------------- record: library part
+#: the commands' descriptions (argparse reflows them)
+PLOT_DESCRIPTION = """\
+Draw recorded cycle N of a record file (synthetic or digitised) as an oscillograph strip like
+report 99-1 Figure 4.10: the load and deflection traces (paper position against time), the
+timing lines (heavier every 0.1 s), the shunt-calibration steps, and each channel's calibration.
+Writes DIR/cycle-NNN.png atomically."""
+
+
 @dataclass
 class RecordRun:
     """What :func:`record_run` made: the record as written (in memory), and each cycle's result."""
@@ -150,19 +158,20 @@ def record_run(rig, deviator: float, cycles: int, out: str | Path, *, start_meta
 
 
 # --------------------------------------------------------------------------- record: command
+RECORD_DESCRIPTION = """\
+Run N consecutive recorded load cycles of the virtual rig (rig file --rig) on a particulate
+specimen (the options of 'virtual-lab curve') at the confining pressure --sigma3 and the peak
+deviator --deviator, and write them to an HDF5 record (docs/records.md): oscillograph traces in
+paper position, calibration sheet, readings, events and the ground truth. The file is valid
+after every cycle; it closes with exit status 'success', or 'failed' with the reason when the
+specimen fails (the cycles before are kept). Prints one line per cycle: repetition, peak
+deviator, axial strain eps1 after the cycle (from the hydrostatic state, compression positive),
+flags."""
+
+
 def add_record_parser(subparsers) -> argparse.ArgumentParser:
-    p = subparsers.add_parser(
-        "record", help="record load cycles of the virtual rig into an HDF5 record",
-        description="Run N consecutive recorded load cycles of the virtual rig (rig file --rig) "
-                    "on a particulate specimen (the options of 'virtual-lab curve') at the "
-                    "confining pressure --sigma3 and the peak deviator --deviator, and write "
-                    "them to an HDF5 record (docs/records.md): oscillograph traces in paper "
-                    "position, calibration sheet, readings, events and the ground truth. The "
-                    "file is valid after every cycle; it closes with exit status 'success', or "
-                    "'failed' with the reason when the specimen fails (the cycles before are "
-                    "kept). Prints one line per cycle: repetition, peak deviator, axial strain "
-                    "eps1 after the cycle (from the hydrostatic state, compression positive), "
-                    "flags.")
+    p = subparsers.add_parser("record", help="record load cycles of the virtual rig into an HDF5 record",
+                              description=RECORD_DESCRIPTION)
     p.add_argument("--rig", required=True, metavar="RIG",
                    help="rig description file (TOML), e.g. rigs/tti-1966.toml or rigs/ideal.toml")
     p.add_argument("--array", required=True, choices=ARRAY_NAMES, help="regular array of spheres")
@@ -352,11 +361,7 @@ def run_record(args, out=None) -> int:
 def add_plot_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "plot", help="draw a recorded cycle as an oscillograph strip (PNG)",
-        description="Draw recorded cycle N of a record file (synthetic or digitised) as an "
-                    "oscillograph strip like report 99-1 Figure 4.10: the load and deflection "
-                    "traces (paper position against time), the timing lines (heavier every "
-                    "0.1 s), the shunt-calibration steps, and each channel's calibration. "
-                    "Writes DIR/cycle-NNN.png atomically.")
+        description=PLOT_DESCRIPTION)
     p.add_argument("file", metavar="FILE.h5",
                    help="HDF5 record file: from virtual-lab record, or a digitised real record imported "
                         "with virtual_lab.records.import_digitised and saved with write_record")

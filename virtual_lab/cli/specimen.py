@@ -29,6 +29,19 @@ CURVE_COLUMNS: list[Column] = [
 _STRESS_KEYS = ("sigma1", "sigma3", "dsigma1")  # the stresses in curve rows and events [Pa]
 
 
+#: the commands' descriptions (argparse reflows them)
+CURVE_DESCRIPTION = """\
+Stress-strain curve of a regular array of equal elastic spheres from the hydrostatic state
+sigma1 = sigma3 (report 99-1, Chapter III). Strains are increments from the hydrostatic state,
+compression positive; a point beyond collapse is a row with state 'failed' and no strains."""
+
+CONTACT_DESCRIPTION = """\
+Two identical elastic spheres in contact (Hertz normal, Mindlin-Deresiewicz tangential; report
+99-1 Eq 2.1-2.4) driven through the points (N, T) of --path; prints per point the forces
+carried, the approach alpha, the tangential displacement delta, the slide, the stick radius, the
+slip state and the energy dissipated so far."""
+
+
 def stresses_display(d: dict, system: str) -> dict:
     """A copy of a row or event dict with its stresses in display units."""
     return {k: (units.to_display(v, "stress", system) if k in _STRESS_KEYS else v) for k, v in d.items()}
@@ -37,10 +50,7 @@ def stresses_display(d: dict, system: str) -> dict:
 def add_curve_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "curve", help="stress-strain curve of a regular array of spheres",
-        description="Stress-strain curve of a regular array of equal elastic spheres from the "
-                    "hydrostatic state sigma1 = sigma3 (report 99-1, Chapter III). Strains are "
-                    "increments from the hydrostatic state, compression positive; a point beyond "
-                    "collapse is a row with state 'failed' and no strains.")
+        description=CURVE_DESCRIPTION)
     p.add_argument("--array", required=True, choices=ARRAY_NAMES, help="regular array of spheres")
     p.add_argument("--formulation", required=True, choices=FORMULATIONS,
                    help="published: the report's equations; consistent: affine kinematics and "
@@ -176,11 +186,7 @@ CONTACT_COLUMNS: list[Column] = [
 def add_contact_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "contact", help="one Hertz-Mindlin contact driven along a path of forces",
-        description="Two identical elastic spheres in contact (Hertz normal, Mindlin-Deresiewicz "
-                    "tangential; report 99-1 Eq 2.1-2.4) driven through the points (N, T) of "
-                    "--path; prints per point the forces carried, the approach alpha, the "
-                    "tangential displacement delta, the slide, the stick radius, the slip state "
-                    "and the energy dissipated so far.")
+        description=CONTACT_DESCRIPTION)
     add_material_options(p, radius_required=True)
     p.add_argument("--path", required=True, metavar="N1:T1,N2:T2,...",
                    help="normal and tangential forces at each point (lb, or N), e.g. '10:0,10:2,10:-2'")

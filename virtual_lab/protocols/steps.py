@@ -25,7 +25,7 @@ from .commands import (
 )
 
 #: 1 psi [Pa] for display (the truncated literal every run file has been written with)
-PSI = 6894.757293168
+from ..constants import PSI
 
 
 @dataclass(frozen=True)

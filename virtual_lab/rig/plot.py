@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..constants import INCH, POUND_FORCE, PSI
 from ..errors import InputError
 
 PAPER = "#f2ecd8"  # direct-print paper after exposure to light
@@ -40,9 +41,9 @@ CAL = "#8a3b12"  # calibration bars (the shunt step of the calibration sheet)
 HEAVY_EVERY = 0.1  # [s] a heavier timing line every 0.1 s
 
 #: system -> paper length unit (label, metres per unit) and quantity units (label, SI per unit)
-_PAPER_UNIT = {"us": ("in", 0.0254), "si": ("mm", 0.001)}
+_PAPER_UNIT = {"us": ("in", INCH), "si": ("mm", 0.001)}
 _QUANTITY_UNIT = {
-    "us": {"force": ("lb", 4.4482216152605), "displacement": ("in", 0.0254), "pressure": ("psi", 6894.757293168361)},
+    "us": {"force": ("lb", POUND_FORCE), "displacement": ("in", INCH), "pressure": ("psi", PSI)},
     "si": {"force": ("N", 1.0), "displacement": ("mm", 0.001), "pressure": ("kPa", 1000.0)},
 }
 
@@ -138,7 +139,7 @@ def plot_cycle(record, index: int, path, *, units: str = "us", title: str | None
     if width is not None:
         y0, y1 = 0.0, width
     else:
-        pad = max(0.15 * (hi - lo), 0.25 * 0.0254)
+        pad = max(0.15 * (hi - lo), 0.25 * INCH)
         y0, y1 = lo - pad, hi + pad
     ax.set_xlim(t0, t1)
     ax.set_ylim(y0 / pfac, y1 / pfac)

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..constants import INCH
 from ..errors import InputError, VirtualLabError
 from ..hardware import registry
 from ..hardware.bridge_balance import BridgeBalanceParams
@@ -48,7 +49,7 @@ class TraceParams:
     trace_width   : width of the light-spot trace [m]
     """
 
-    zero_position: float = 0.0254
+    zero_position: float = INCH
     trace_width: float = 0.000254
     UNITS = {"zero_position": "m", "trace_width": "m"}
     RANGES = {"zero_position": (0.0, 0.5), "trace_width": (1e-6, 0.005)}

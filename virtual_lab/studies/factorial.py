@@ -22,7 +22,7 @@ import pandas as pd
 from .executors import run_tasks
 from .output import StudyOutput, markdown_table
 
-PSI = 6894.757293168
+from ..constants import PSI
 
 FACTORIALS = {
     # name: (array, test, F, nu, E [psi], to [psi])

@@ -83,9 +83,8 @@ from ..errors import InputError
 from .executors import run_tasks
 from .output import StudyOutput
 
-PSI = 6894.757293168
-INCH = 0.0254
-LBF = 4.4482216152605
+from ..constants import INCH, PSI
+from ..constants import POUND_FORCE as LBF
 CM3 = 1e-6
 ROOT = Path(__file__).resolve().parents[2]
 RIG_FILE = ROOT / "rigs" / "tti-1966.toml"
