@@ -598,3 +598,17 @@ def test_entry_point_bad_input(tmp_path):
                           "--quiet"], capture_output=True, text=True, cwd=tmp_path)
     assert res.returncode == 2 and res.stdout == ""
     assert res.stderr.count("\n") == 1 and res.stderr.startswith(f"virtual-lab: error: {path}:3: load.shape"), res.stderr
+
+
+def test_run_file_carries_the_operator_sheet(short_run):
+    """The start block holds the rig's operator data sheet (records.OperatorSheet): σ3 by cycle
+    label as the protocol sets it, the ideal cell's corrections (none), the soil of report 99-1
+    Ch. IV (Gs 2.653, w 6.8 %)."""
+    from virtual_lab.protocols.program import confining_by_label
+    from virtual_lab.records import operator_sheet
+
+    path, out, rec = short_run
+    sheet = operator_sheet(rec)
+    assert sheet.confining == confining_by_label(load_protocol(path)) == {"repetitive": pytest.approx(10 * PSI, rel=1e-12)}
+    assert sheet.cell.piston_area == 0.0 and sheet.specific_gravity == 2.653 and sheet.water_content == 0.068
+    assert sheet.dry_mass == pytest.approx(rec.start.specimen.dry_mass, rel=1e-12)

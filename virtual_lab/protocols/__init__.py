@@ -11,8 +11,8 @@ module             holds
 ``scene``          the scene's fidelity (``SceneFidelity``) and the shakedown detector
 ``dispatcher``     executes the stream on a rig (one ``match`` over command types)
 ``engine``         ``run_protocol``: specimen, rig, start block, resume, the run file
-``report``         the report folder of a run
 =================  ==========================================================================
 
-docs/protocols.md describes the format, the step → command table and where a new step goes.
+The report of a run is :mod:`virtual_lab.report`.  docs/protocols.md describes the format,
+the step → command table and where a new step goes.
 """

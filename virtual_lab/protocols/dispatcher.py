@@ -15,10 +15,7 @@ from __future__ import annotations
 
 from enum import Enum
 
-import numpy as np
-
 from ..events import Event
-from ..records import Reading
 from .commands import (
     CYCLE_COMMANDS, Advance, Emit, FactorialSweep, Read, Record, SetConfining, SetContact, SetPermanentLaw,
     SetPorePressures, StartLoading, Stops, Wait,
@@ -32,16 +29,6 @@ class Outcome(Enum):
     DONE = "done"
     STOPPED = "stopped"  # a stop condition: the run of cycles ends, the protocol goes on
     FAILED = "failed"  # the specimen failed: the run ends
-
-
-def take_reading(rig, label: str) -> Reading:
-    """Burette (water, air) and dial readings after the rig's current repetition (the rig's
-    reading stream 7: ``default_rng([seed, repetition, 7])``)."""
-    rng = rig._rng(rig.repetition, 7)
-    e1, e3 = rig.strain()
-    water = float(rig.burette.reading(rig.volume0 * (e1 + 2 * e3), rng=rng))
-    air = float(rig.burette.reading(0.0, rng=rng, phase="air"))
-    return Reading(rig.repetition, burette_water=water, burette_air=air, dial_height=rig.height0 * (1 - e1), label=label)
 
 
 class Dispatcher:
@@ -127,7 +114,7 @@ class Dispatcher:
             case Record():
                 return self.record(command)
             case Read(label=label):
-                self.sink.reading(take_reading(rig, label), self.pending_events())
+                self.sink.reading(rig.take_reading(label), self.pending_events())
             case FactorialSweep():
                 self.factorial(command)
             case _:
@@ -216,7 +203,7 @@ class Dispatcher:
         self.reason = f"arbitrary failure: {100 * self.stops.strain:g} % strain reached"
         self.event(Event("arbitrary_failure", time=self.time, step=self.rig.repetition,
                          values={"repetition": self.rig.repetition, "eps1": e1}))
-        self.sink.reading(take_reading(self.rig, "arbitrary failure"), self.pending_events())
+        self.sink.reading(self.rig.take_reading("arbitrary failure"), self.pending_events())
         return True
 
     # --------------------------------------------------------------- specimen only

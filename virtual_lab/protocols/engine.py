@@ -2,7 +2,8 @@
 
 :func:`run_protocol` compiles the protocol to its command stream (:mod:`.program`), builds the
 specimen (:func:`virtual_lab.specimen.factory.make_specimen`) and the rig, writes the start
-block — with the scene's fidelity (:class:`~.scene.SceneFidelity`) — and hands the stream to
+block — with the rig's operator data sheet (``Rig.operator_sheet``) and the scene's fidelity
+(:class:`~.scene.SceneFidelity`) — and hands the stream to
 the dispatcher (:mod:`.dispatcher`), which makes the scene decisions (specimen-only cycles,
 shakedown jumps, the whole chain for recorded cycles).
 
@@ -175,8 +176,9 @@ def start_block(program: Program, spec: RigSpec, rig: Rig | None, seed: int, sce
                   "initial confining pressure [Pa]": program.initial_sigma3},
         specimen=rig.specimen_block() if rig else None,
     )
-    if rig is not None:
-        start = _with_calibration_metadata(start, program, spec)
+    if rig is not None:  # the operator's data sheet: cell, compliance, σ3 by cycle label, soil
+        sheet = rig.operator_sheet(confining=program.confining_by_label)
+        start = replace(start, metadata={**start.metadata, **sheet.to_metadata()})
     return scene.to_start(start)
 
 
@@ -221,26 +223,3 @@ def _reopen(out: Path, old):
     writer.path = out
     writer.publish_every = 1
     return writer, _Sink(writer, len(old.cycles), len(old.readings))
-
-
-def _with_calibration_metadata(start: Start, program: Program, spec: RigSpec) -> Start:
-    """What the operator's data sheets give the reduction: confining pressure per step, the
-    cell (piston area, head weight, nominal friction) and the static cell calibration (the
-    concrete-cylinder calibration of Ch V measures the static part only)."""
-    cell = spec.params["cell"]
-    if spec.fidelity["cell"] == "ideal":
-        cell_md = {"piston area [m^2]": 0.0, "source": "ideal cell: no piston corrections"}
-        comp_md = {"model": "none", "source": "ideal cell"}
-    else:
-        cell_md = {"piston diameter [m]": cell.piston_diameter, "piston head weight [N]": cell.piston_head_weight,
-                   "friction force [N]": cell.friction_force, "friction per pressure [N/Pa]": cell.friction_per_pressure,
-                   "source": "rig file, nominal values"}
-        comp_md = {"model": "seating", "compliance [m/N]": cell.frame_compliance, "seating [m]": cell.seating_deflection,
-                   "seating force [N]": cell.seating_force, "source": "static calibration (concrete cylinder)"}
-    md = dict(start.metadata)
-    md["confining pressure [Pa]"] = dict(program.confining_by_label)
-    md["cell"] = cell_md
-    md["cell compliance"] = comp_md
-    md["water content [-]"] = Rig.WATER_CONTENT
-    md["specific gravity [-]"] = Rig.SPECIFIC_GRAVITY
-    return replace(start, metadata=md)

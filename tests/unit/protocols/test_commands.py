@@ -16,7 +16,6 @@ import pytest
 from virtual_lab import constants
 from virtual_lab.errors import InputError
 from virtual_lab.events import Event
-from virtual_lab.protocols import dispatcher as dispatcher_module
 from virtual_lab.protocols.commands import (
     Advance, Emit, FactorialSweep, Pulse, Read, Record, SetConfining, SetContact, SetPermanentLaw, SetPorePressures,
     StartLoading, Stops, Wait,
@@ -177,6 +176,9 @@ class StubRig:
     def strain(self):
         return self.strain_rate * self.repetition, 0.0
 
+    def take_reading(self, label=""):
+        return Reading(self.repetition, label=label)
+
     def state_key(self):
         return np.ones(2)
 
@@ -213,8 +215,7 @@ class CountingSink:
 
 @pytest.fixture
 def stub_readings(monkeypatch):
-    """Readings of the stub rig; factorial sweeps (specimen curves, no rig, no time) not computed."""
-    monkeypatch.setattr(dispatcher_module, "take_reading", lambda rig, label: Reading(rig.repetition, label=label))
+    """Factorial sweeps (specimen curves, no rig, no time) not computed."""
     monkeypatch.setattr(Dispatcher, "factorial", lambda self, sweep: None)
 
 
