@@ -109,30 +109,25 @@ class _Line:
             raise self.err(key, v, "a length > 0")
         return x
 
+    def _finite(self, key, text, lo, hi, shown, what, in_range):
+        """``float(text)`` if finite and in [lo, hi]; errors name ``shown`` and ``what`` or
+        ``in_range``."""
+        try:
+            x = float(text)
+        except ValueError:
+            raise self.err(key, shown, what) from None
+        if not (math.isfinite(x) and lo <= x <= hi):
+            raise self.err(key, shown, f"{in_range} in [{lo:g}, {hi:g}]")
+        return x
+
     def number(self, key, default=None, lo=-math.inf, hi=math.inf, required=False):
         v = self._given(key, required, "a number")
-        if v is None:
-            return default
-        try:
-            x = float(v)
-        except ValueError:
-            raise self.err(key, v, "a number") from None
-        if not (math.isfinite(x) and lo <= x <= hi):
-            raise self.err(key, v, f"a number in [{lo:g}, {hi:g}]")
-        return x
+        return default if v is None else self._finite(key, v, lo, hi, v, "a number", "a number")
 
     def number_list(self, key, lo=-math.inf, hi=math.inf):
         v = self._given(key, True, "a comma-separated list of numbers")
-        out = []
-        for item in v.split(","):
-            try:
-                x = float(item)
-            except ValueError:
-                raise self.err(key, v, "a comma-separated list of numbers") from None
-            if not (math.isfinite(x) and lo <= x <= hi):
-                raise self.err(key, v, f"numbers in [{lo:g}, {hi:g}]")
-            out.append(x)
-        return tuple(out)
+        return tuple(self._finite(key, item, lo, hi, v, "a comma-separated list of numbers", "numbers")
+                     for item in v.split(","))
 
     def integer(self, key, default=None, lo=0, hi=MAX_CYCLES, required=False):
         v = self._given(key, required, f"an integer in [{lo}, {hi}]")
@@ -146,18 +141,22 @@ class _Line:
             raise self.err(key, v, f"an integer in [{lo}, {hi}]")
         return int(x)
 
+    def _magnitude(self, key, text, unit, example):
+        """A bare number, or a quantity with its unit (pint) in ``unit``."""
+        try:
+            return float(text)
+        except ValueError:
+            pass
+        try:
+            return float(registry().Quantity(text).to(unit).magnitude)
+        except Exception:  # noqa: BLE001 — pint raises many types
+            raise self.err(key, text, example) from None
+
     def time(self, key, default=None, lo=0.0, hi=10 * 365 * 86400.0):
         v = self.get(key)
         if v is None:
             return default
-        try:
-            x = float(v)
-        except ValueError:
-            try:
-                q = registry().Quantity(v)
-                x = float(q.to("s").magnitude)
-            except Exception:  # noqa: BLE001 — pint raises many types
-                raise self.err(key, v, "a time, e.g. \"0.2 s\" or \"30 day\"") from None
+        x = self._magnitude(key, v, "s", 'a time, e.g. "0.2 s" or "30 day"')
         if not (math.isfinite(x) and lo <= x <= hi):
             raise self.err(key, v, f"a time in [{lo:g}, {hi:g}] s")
         return x
@@ -182,13 +181,7 @@ class _Line:
         v = self.get(key)
         if v is None:
             return None
-        try:
-            x = float(v)
-        except ValueError:
-            try:
-                x = float(registry().Quantity(v).to("dimensionless").magnitude)
-            except Exception:  # noqa: BLE001
-                raise self.err(key, v, "a strain, e.g. \"5 %\" or 0.05") from None
+        x = self._magnitude(key, v, "dimensionless", 'a strain, e.g. "5 %" or 0.05')
         if not (0 < x < 1):
             raise self.err(key, v, "a strain between 0 and 1 (e.g. \"5 %\")")
         return x
