@@ -31,7 +31,7 @@ from virtual_lab.specimen.factory import DEFAULT_RADIUS
 
 ROOT = Path(__file__).resolve().parents[3]
 SHIPPED = sorted((ROOT / "protocols").glob("*.protocol"))
-PSI = 6894.757293168  # [Pa] the display factor of the steps' labels
+PSI = constants.PSI  # [Pa] the one psi factor (virtual_lab.constants) of labels, defaults and bare numbers
 PSI_UNIT = constants.PSI  # [Pa] the factor a bare number in a protocol goes through
 SPECIMEN = "specimen array=fcc friction=0.5\n"
 
