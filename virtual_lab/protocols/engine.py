@@ -2,7 +2,8 @@
 
 :func:`run_protocol` compiles the protocol to its command stream (:mod:`.program`), builds the
 specimen (:func:`virtual_lab.specimen.factory.make_specimen`) and the rig, writes the start
-block — with the scene's fidelity (:class:`~.scene.SceneFidelity`) — and hands the stream to
+block — with the rig's operator data sheet (``Rig.operator_sheet``) and the scene's fidelity
+(:class:`~.scene.SceneFidelity`) — and hands the stream to
 the dispatcher (:mod:`.dispatcher`), which makes the scene decisions (specimen-only cycles,
 shakedown jumps, the whole chain for recorded cycles).
 
@@ -175,10 +176,8 @@ def start_block(program: Program, spec: RigSpec, rig: Rig | None, seed: int, sce
                   "initial confining pressure [Pa]": program.initial_sigma3},
         specimen=rig.specimen_block() if rig else None,
     )
-    if rig is not None:
-        # the operator's data sheet, written by the rig that knows its cell (one producer for
-        # run, record and the studies; the reduction reads it through records.operator_sheet)
-        sheet = rig.operator_sheet(confining=dict(program.confining_by_label))
+    if rig is not None:  # the operator's data sheet: cell, compliance, σ3 by cycle label, soil
+        sheet = rig.operator_sheet(confining=program.confining_by_label)
         start = replace(start, metadata={**start.metadata, **sheet.to_metadata()})
     return scene.to_start(start)
 
