@@ -4,7 +4,7 @@ stream (``protocol show``) against what the dispatcher does.
 The dispatcher is driven here on a stub rig (counters only, a specimen that is shaken down from
 the first cycle), so every shipped protocol's whole command stream can be executed in
 milliseconds; tests/integration/test_run.py compares the summary with real runs.  Numbers:
-1 psi = 6894.757293168 Pa (NIST SP 811); times and counts are exact in binary floating point
+1 psi = lbf/in² = 6894.757293168361 Pa (NIST SP 811, virtual_lab.constants); times and counts are exact in binary floating point
 (integers times 2.0 s or 1.0 s), so the comparisons are exact unless said otherwise.
 """
 
@@ -31,8 +31,7 @@ from virtual_lab.specimen.factory import DEFAULT_RADIUS
 
 ROOT = Path(__file__).resolve().parents[3]
 SHIPPED = sorted((ROOT / "protocols").glob("*.protocol"))
-PSI = 6894.757293168  # [Pa] the display factor of the steps' labels
-PSI_UNIT = constants.PSI  # [Pa] the factor a bare number in a protocol goes through
+PSI = constants.PSI  # [Pa] the factor a bare number in a protocol goes through
 SPECIMEN = "specimen array=fcc friction=0.5\n"
 
 
@@ -44,10 +43,9 @@ def commands(text):
 def test_settings_yield_one_command_each():
     got = commands('seat sigma3=3 air_release=no\nconfine sigma3=10\nwarmup cycles=300 on=0.2 off=1.8\n'
                    'permanent a=0.0006 b=0.15\npore u_a=2 u_w=1 chi=0.5\nload deviator=30\n')
-    psi = PSI_UNIT
     assert got[:6] == [
-        SetConfining(3 * psi), Emit(Event("seated", values={"sigma3": 3 * psi, "air_release": False})),
-        SetConfining(10 * psi), Wait(300 * 2.0), SetPermanentLaw(0.0006, 0.15), SetPorePressures(2 * psi, 1 * psi, 0.5)]
+        SetConfining(3 * PSI), Emit(Event("seated", values={"sigma3": 3 * PSI, "air_release": False})),
+        SetConfining(10 * PSI), Wait(300 * 2.0), SetPermanentLaw(0.0006, 0.15), SetPorePressures(2 * PSI, 1 * PSI, 0.5)]
 
 
 def test_load_stream_follows_its_schedules():
@@ -89,14 +87,14 @@ def test_labels_unique_by_confining_pressure():
     assert [c.label for c in got if isinstance(c, Record)] == ["rep (sigma3 10 psi)", "rep (sigma3 20 psi)"]
     assert [c.label for c in got if isinstance(c, StartLoading)][-1] == "load line 6"
     assert confining_by_label(parse_protocol(SPECIMEN + text, "t.protocol")) == {
-        "rep (sigma3 10 psi)": 10 * PSI_UNIT, "rep (sigma3 20 psi)": 20 * PSI_UNIT, "load line 6": 20 * PSI_UNIT}
+        "rep (sigma3 10 psi)": 10 * PSI, "rep (sigma3 20 psi)": 20 * PSI, "load line 6": 20 * PSI}
 
 
 def test_a_load_before_any_confine_runs_at_the_initial_pressure():
     proto = parse_protocol(SPECIMEN + "load deviator=1 label=early\nconfine sigma3=10\n", "t.protocol")
     program = compile_protocol(proto)
-    assert program.initial_sigma3 == 10 * PSI_UNIT  # the rig starts at the first pressure the stream sets
-    assert program.confining_by_label == {"early": 10 * PSI_UNIT}
+    assert program.initial_sigma3 == 10 * PSI  # the rig starts at the first pressure the stream sets
+    assert program.confining_by_label == {"early": 10 * PSI}
 
 
 def test_factorial_is_its_sweep_with_the_radius_of_the_line():
@@ -108,7 +106,7 @@ def test_factorial_is_its_sweep_with_the_radius_of_the_line():
     assert b.radius == pytest.approx(0.2 * 0.0254, rel=1e-12)
     friction, poisson, modulus, sigma3 = a.grid()
     assert friction.size == 12 and set(modulus) == {5e6 * PSI, 10e6 * PSI}
-    assert set(sigma3) == {5 * PSI_UNIT, 10 * PSI_UNIT, 20 * PSI_UNIT}
+    assert set(sigma3) == {5 * PSI, 10 * PSI, 20 * PSI}
     assert not compile_protocol(proto).needs_rig
 
 
