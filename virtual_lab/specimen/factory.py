@@ -10,6 +10,9 @@ Models (:data:`MODELS`):
                  (each a number or an array of parameter sets, broadcast together)
 ``hypothesis``   the deformation hypothesis, Eq 1.1 (:mod:`~virtual_lab.specimen.deformation_hypothesis`):
                  ``K1`` [-], ``K2`` [Pa], ``K3`` [-]
+``dem``          a DEM packing on LAMMPS (:class:`~virtual_lab.specimen.dem.model.DemSpecimen`):
+                 ``packing`` (a packing file or a ``Packing``), ``modulus``, ``poisson``,
+                 ``friction`` (default: the packing's material), ``servo`` (``ServoSettings``)
 """
 
 from __future__ import annotations
@@ -17,15 +20,21 @@ from __future__ import annotations
 from ..errors import InputError
 from .base import SpecimenModel
 
-MODELS = ("particulate", "hypothesis")
+MODELS = ("particulate", "hypothesis", "dem")
 #: sphere radius used where none is given [m] (0.1 in; the arrays' strains do not depend on it)
 DEFAULT_RADIUS = 0.00254
 
 
 def make_specimen(model: str = "particulate", *, array: str = "loose-3d", formulation: str = "consistent",
                   tangential: str = "mindlin-deresiewicz", modulus=None, poisson=None, friction=None,
-                  radius=DEFAULT_RADIUS, K1=None, K2=None, K3=None) -> SpecimenModel:
+                  radius=DEFAULT_RADIUS, K1=None, K2=None, K3=None, packing=None, servo=None) -> SpecimenModel:
     """The specimen model named by ``model`` with its parameters (module docstring)."""
+    if model == "dem":
+        if packing is None:
+            raise InputError("packing", None, "a packing file (virtual-lab packing make) or a Packing")
+        from .dem.model import DemSpecimen
+
+        return DemSpecimen(packing, modulus, poisson, friction, settings=servo)
     if model == "hypothesis":
         from .deformation_hypothesis import DeformationHypothesis
 

@@ -1,0 +1,8 @@
+"""The DEM specimen on LAMMPS (issue 14): packings, the cell servo and the specimen model.
+
+Modules: :mod:`.engine` (the only one importing lammps), :mod:`.packing` (lattices, PSDs,
+description, file), :mod:`.generate` (random packings by isotropic compression),
+:mod:`.servo` (quasi-static stress control), :mod:`.model` (:class:`~.model.DemSpecimen`, the
+``SpecimenModel``), :mod:`.parallel` (curves under ``mpiexec``).  Importing this package does not
+import LAMMPS.  See docs/dem.md.
+"""
