@@ -196,7 +196,9 @@ class LammpsEngine:
         # rotations at zero so that round-off cannot start the lattice's zero-stiffness rolling
         # ("gear") modes; random packings rotate
         cmd("fix integrate all nve/sphere" if self.rotations else "fix integrate all nve")
+        self.dt = self._time_step()
         self._damping(True)
+        self._viscous(True)
         cmd("compute pvir all pressure NULL virial")
         cmd("compute contacts all pair/local force p4 cutoff radius")
         cmd("compute fnsum all reduce sum c_contacts[1] inputs local")
@@ -219,6 +221,17 @@ class LammpsEngine:
             self.lmp.command(f"fix damp all damping/cundall {self.damping!r} {self.damping!r}")
         else:
             self.lmp.command("unfix damp")
+
+    def _viscous(self, on: bool) -> None:
+        """Viscous drag −γ v while the cell is held (relaxations only: during a move it would
+        drag the affine field).  Cundall's damping is proportional to the force, so it leaves
+        force-free motion — a drift of the whole cell, a floppy mode — undamped; the drag damps
+        it at the rate γ/m = 0.01/dt."""
+        if on:
+            gamma = 0.01 / self.dt * self.density * 4.0 / 3.0 * math.pi * self.mean_radius**3
+            self.lmp.command(f"fix drag all viscous {gamma!r}")
+        else:
+            self.lmp.command("unfix drag")
 
     def _time_step(self) -> float:
         """dt = dt_fraction · √(m_min / k_max), k the Hertz normal stiffness 2 E* a at an overlap
@@ -312,6 +325,7 @@ class LammpsEngine:
         steps = max(int(steps), 1)
         T = steps * self.dt
         vel = -dstrain * self.reference_box / T  # dL/dt per axis [m/s]
+        self._viscous(False)
         self._affine_velocity(vel, +1.0)
         axes = " ".join(f"{a} vel {float(v)!r}" for a, v in zip("xyz", vel))
         self.lmp.command(f"fix cell all deform 1 {axes} remap v units box")
@@ -323,6 +337,8 @@ class LammpsEngine:
         self.steps += steps
         self.lmp.command("unfix cell")
         self._affine_velocity(vel, -1.0)
+        self.lmp.command("velocity all zero linear")  # no drift of the whole cell
+        self._viscous(True)
 
     def _affine_velocity(self, vel, sign: float) -> None:
         """Add (sign = +1) or take off (−1) the affine field v_i = (dL_i/dt)(x_i − c_i)/L_i of a

@@ -74,8 +74,6 @@ class DemSpecimen(SequentialPath):
 
     def __init__(self, packing, modulus=None, poisson=None, friction=None, *, settings: ServoSettings | None = None,
                  engine_options: dict | None = None):
-        from .engine import LammpsEngine
-
         if not isinstance(packing, Packing):
             packing = load_packing(packing)
         mat = packing.metadata.get("material", {})
@@ -97,9 +95,12 @@ class DemSpecimen(SequentialPath):
         self.packing = packing
         self.modulus, self.poisson, self.friction = values["modulus"], values["poisson"], values["friction"]
         self.settings = settings or ServoSettings()
-        self.engine = LammpsEngine(packing.positions, packing.radii, packing.box, reference_box=packing.reference_box,
-                                   modulus=self.modulus, poisson=self.poisson, friction=self.friction,
-                                   **(engine_options or {}))
+        self._engine_options = dict(engine_options or {})
+        if packing.metadata.get("kind") == "lattice":
+            # the regular arrays do not rotate by symmetry (see LammpsEngine)
+            self._engine_options.setdefault("rotations", False)
+        self.engine = None
+        self._new_engine(1.0)
         self._initial = os.path.join(self.engine._tmp.name, "initial.restart")
         if packing.restart is not None:
             if self.engine.rank == 0:
@@ -122,6 +123,19 @@ class DemSpecimen(SequentialPath):
         self.events: list[Event] = []
 
     # ------------------------------------------------------------------ helpers
+    def _new_engine(self, scale: float) -> None:
+        """A LAMMPS instance holding the packing as made, compressed affinely by ``scale``."""
+        from .engine import LammpsEngine
+
+        if self.engine is not None:
+            self.engine.close()
+        pk = self.packing
+        self.engine = LammpsEngine(pk.positions * scale, pk.radii, pk.box * scale, reference_box=pk.reference_box,
+                                   modulus=self.modulus, poisson=self.poisson, friction=self.friction,
+                                   **self._engine_options)
+        if getattr(self, "servo", None) is not None:
+            self.servo.engine = self.engine
+
     def _contact_strain(self, p: float) -> float:
         """Contact strain overlap/diameter expected at mean stress p [Pa]: N = π d² p / (Z φ)
         per contact (Love–Weber for an isotropic packing; N = 4 p r² for loose-3d) and Hertz."""
@@ -185,12 +199,19 @@ class DemSpecimen(SequentialPath):
         p = float(np.broadcast_to(np.asarray(p, float), (1,))[0])
         if not np.isfinite(p) or p < 0:
             raise InputError("sigma3", p, "a confining pressure >= 0")
-        self.engine.load_state(self._initial)
+        if self.packing.metadata.get("kind") != "lattice":
+            self.engine.load_state(self._initial)
         self.eps[:] = 0.0
         self._stress[:] = 0.0
         self._status[:] = ELASTIC
         self.servo.jacobian = None
         self.engine.zero_velocities()
+        if self.packing.metadata.get("kind") == "lattice" and p > 0:
+            # a regular array is compressed affinely to the Hertzian estimate of its hydrostatic
+            # strain first (isotropic affine compression loads no tangential spring, as in the
+            # consistent model); the servo then corrects the rest
+            scale = 1.0 - self._contact_strain(p)
+            self._new_engine(scale)
         if p == 0:
             strain = self.engine.strain()
             self.eps[0] = (strain[2], 0.5 * (strain[0] + strain[1]))
