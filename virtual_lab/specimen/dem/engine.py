@@ -41,7 +41,7 @@ import tempfile
 
 import numpy as np
 
-from ...errors import VirtualLabError
+from ...errors import InputError, VirtualLabError
 
 #: what to install when LAMMPS is missing (the command line prints it)
 INSTALL_HINT = "pip install 'virtual_lab[dem]'"
@@ -122,13 +122,21 @@ class LammpsEngine:
 
     def __init__(self, positions, radii, box, *, modulus, poisson, friction, reference_box=None,
                  density=2650.0, damping=0.7, dt_fraction=0.15, skin_fraction=0.1, rotations=True):
+        self.box0 = np.asarray(box, float).copy()
+        self.radii = np.ascontiguousarray(radii, float)
+        small = float(np.min(self.box0)) if self.box0.size == 3 else 0.0
+        if not small > 4.0 * float(np.max(self.radii)):
+            # LAMMPS keys a contact's history by the partner's atom id: in a cell shorter than
+            # two diameters a sphere can touch two images of one sphere, whose tangential
+            # springs would then be one (a single 6-sphere loose-3d cell shows it: sigma_xx !=
+            # sigma_yy under an axisymmetric strain)
+            raise InputError("box", self.box0.tolist(), "every cell length > 2 largest diameters "
+                             f"({4.0 * float(np.max(self.radii))!r} m)")
         lammps = import_lammps()
         self._lammps = lammps
         self.positions0 = np.ascontiguousarray(positions, float)
-        self.radii = np.ascontiguousarray(radii, float)
         self.n = int(self.radii.size)
         self.mean_radius = float(self.radii.mean())
-        self.box0 = np.asarray(box, float).copy()
         self.reference_box = self.box0.copy() if reference_box is None else np.asarray(reference_box, float)
         self.modulus, self.poisson, self.friction = float(modulus), float(poisson), float(friction)
         self.density, self.damping = float(density), float(damping)
@@ -181,8 +189,13 @@ class LammpsEngine:
         """Contact law with friction coefficient ``friction`` (the packing generation sets a
         different one while it compresses)."""
         self.friction = float(friction)
+        # the cutoff is given explicitly (the largest contact distance, 2 r_max): a pair style
+        # read back by read_restart otherwise sizes its cutoff before it knows the radii and
+        # misses about a third of the contacts (144 -> 88 on the 48-sphere loose-3d lattice)
+        cutoff = 2.0 * float(self.radii.max())
         self.lmp.command(f"pair_coeff * * hertz/material {self.modulus!r} 0.0 {self.poisson!r} "
-                         f"tangential mindlin/force NULL 0.0 {self.friction!r} damping viscoelastic")
+                         f"tangential mindlin/force NULL 0.0 {self.friction!r} damping viscoelastic "
+                         f"cutoff {cutoff!r}")
 
     def _settings(self):
         """Everything a restart file does not hold: integrator, damping, computes, time step."""
@@ -326,19 +339,33 @@ class LammpsEngine:
         T = steps * self.dt
         vel = -dstrain * self.reference_box / T  # dL/dt per axis [m/s]
         self._viscous(False)
+        # fix deform changes the box at the end of a step, after the forces of the step were
+        # computed with the atoms already moved: images across the boundary would lag the atoms
+        # by one step's deformation (a dimer across the boundary carried a normal force 0.35 %
+        # off its twin inside after 10 steps of 1e-7 strain).  So the box is set one step ahead
+        # before the run and put back after it.  change_box wraps the atoms into the new box
+        # while the velocities carry no affine field (a wrap then needs no velocity remap);
+        # the field is added after it.
+        self._shift_box(vel, +1.0)
         self._affine_velocity(vel, +1.0)
         axes = " ".join(f"{a} vel {float(v)!r}" for a, v in zip("xyz", vel))
         self.lmp.command(f"fix cell all deform 1 {axes} remap v units box")
-        # fix deform changes the box at the end of a step, so the images across the boundary
-        # lag the atoms by one step's deformation; the servo's strain rate keeps that lag below
-        # 1e-3 of the contacts' strain (ServoSettings.inertial_number) and it vanishes when the
-        # move ends
         self.lmp.command(f"run {steps} pre yes post no")
         self.steps += steps
         self.lmp.command("unfix cell")
         self._affine_velocity(vel, -1.0)
+        self._shift_box(vel, -1.0)
         self.lmp.command("velocity all zero linear")  # no drift of the whole cell
         self._viscous(True)
+        self.lmp.command("run 0 post no")  # neighbour lists of the wrapped atoms for 'pre no' runs
+
+    def _shift_box(self, vel, sign: float) -> None:
+        """Change the cell lengths by ``sign`` · one time step's deformation, about the centre
+        (as fix deform's ``vel`` does)."""
+        half = 0.5 * sign * np.asarray(vel, float) * self.dt
+        parts = [f"{a} delta {float(-h)!r} {float(h)!r}" for a, h in zip("xyz", half) if h != 0.0]
+        if parts:
+            self.lmp.command("change_box all " + " ".join(parts) + " units box")
 
     def _affine_velocity(self, vel, sign: float) -> None:
         """Add (sign = +1) or take off (−1) the affine field v_i = (dL_i/dt)(x_i − c_i)/L_i of a
@@ -365,18 +392,17 @@ class LammpsEngine:
         return path
 
     def load_state(self, path: str) -> None:
-        """Put the state of a restart file back: atoms, velocities, angular velocities and cell.
-
-        The contact history is *not* restored: with the 22 Jul 2025 wheel, a granular pair style
-        read back with its history from a restart file loses about a third of its contacts at
-        the next force computation (tests/unit/specimen/dem/test_engine.py shows it), so the pair
-        style is defined anew and every contact restarts with zero tangential force."""
+        """Put the state of a restart file back: atoms, velocities, angular velocities, cell and
+        the contact history (normal and tangential) of the granular pair style; a state saved,
+        loaded and measured gives the same stress bit for bit."""
         self.lmp.command("clear")
         self.lmp.command("atom_modify map array")
         self.lmp.command(f"read_restart {path}")
-        self.lmp.command("pair_style granular")
-        self.set_friction(self.friction)
+        self.set_friction(self.friction)  # the explicit cutoff (see set_friction)
         self._settings()
+        # a set-up run hands the restart's per-atom contact history to the pair style's fix
+        # (change_box refuses to run before that); set-up runs update no history
+        self.lmp.command("run 0 post no")
 
     def close(self) -> None:
         if getattr(self, "lmp", None) is not None:

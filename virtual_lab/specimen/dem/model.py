@@ -153,7 +153,7 @@ class DemSpecimen(SequentialPath):
         path = os.path.join(self.engine._tmp.name, f"snap{self._count}.restart")
         self.engine.lmp.command(f"write_restart {path}")
         book = (self.eps.copy(), self._stress.copy(), self._status.copy(), self._contacts, self._contacts_hydro,
-                None if self.servo.jacobian is None else self.servo.jacobian.copy())
+                None if self.servo.jacobian is None else (self.servo.jacobian.copy(), self.servo.probed))
         return _Snapshot(path, book)
 
     def _back_to(self, snap: _Snapshot) -> None:
@@ -163,7 +163,8 @@ class DemSpecimen(SequentialPath):
         self._stress[:] = stress
         self._status[:] = status
         self._contacts, self._contacts_hydro = contacts, hydro
-        self.servo.jacobian = None if jac is None else jac.copy()
+        self.servo.jacobian = None if jac is None else jac[0].copy()
+        self.servo.probed = False if jac is None else jac[1]
 
     def _to_target(self, s1: float, s3: float) -> bool:
         """Servo to σ_zz = s1, σ_xx = σ_yy = s3 from a state read back from a restart file;
@@ -172,6 +173,9 @@ class DemSpecimen(SequentialPath):
             raise InputError("stress", (s1, s3), "finite stresses [Pa]")
         before = self._checkpoint()
         scale = max(abs(s1), abs(s3), float(np.max(np.abs(self._stress))), 1.0)
+        if s1 != s3 and not self.servo.probed:
+            # the first deviatoric point starts from a measured tangent (Servo.probe)
+            self.servo.probe(self._contact_strain(scale))
         report = self.servo.solve(np.array([s3, s3, s1]), self._contact_strain(scale))
         info = report.to_dict()
         info["target_sigma1"], info["target_sigma3"] = float(s1), float(s3)
@@ -205,6 +209,7 @@ class DemSpecimen(SequentialPath):
         self._stress[:] = 0.0
         self._status[:] = ELASTIC
         self.servo.jacobian = None
+        self.servo.probed = False
         self.engine.zero_velocities()
         if self.packing.metadata.get("kind") == "lattice" and p > 0:
             # a regular array is compressed affinely to the Hertzian estimate of its hydrostatic

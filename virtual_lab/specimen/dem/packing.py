@@ -82,11 +82,13 @@ def _cell_points(basis_rows: np.ndarray, cell: np.ndarray, span: int = 8) -> np.
 def lattice_packing(lattice: str, radius: float, cells: int = 2) -> Packing:
     """A regular array as a DEM packing at the touching (stress-free) state: ``loose-3d`` (6
     spheres per cell, see above) or ``fcc`` (the cubic cell of 4, loaded along [001]); ``cells``
-    copies of the cell along each axis."""
+    copies of the cell along each axis (at least 2)."""
     if lattice not in LATTICES:
         raise InputError("lattice", lattice, "one of " + ", ".join(LATTICES))
-    if not isinstance(cells, (int, np.integer)) or not 1 <= int(cells) <= 40:
-        raise InputError("cells", cells, "an integer 1 <= N <= 40")
+    # one cell is too short: a sphere would touch two images of one sphere, and LAMMPS keys a
+    # contact's history by the partner's id (see LammpsEngine)
+    if not isinstance(cells, (int, np.integer)) or not 2 <= int(cells) <= 40:
+        raise InputError("cells", cells, "an integer 2 <= N <= 40")
     radius = float(radius)
     if not np.isfinite(radius) or radius <= 0:
         raise InputError("radius", radius, "r > 0")

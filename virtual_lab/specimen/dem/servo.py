@@ -12,6 +12,15 @@ cell's tangent stiffness dσ/dε estimated by Broyden's update from the moves al
 ``PeriTriaxController`` servos the strain *rate* on the stress error; the quasi-Newton form
 takes the same information and converges in a few moves on a near-linear response).
 
+**Path** (``ServoSettings.path``).  The tangential law is incremental, so the state reached
+depends on the strain path, not on the end strain alone.  With ``straight`` (the default) every
+trial strain is reached from the point's start state, read back exactly from a LAMMPS restart
+file, by one straight move: the point's result is that of the straight strain path from the
+committed state to the converged strain — the path the array models assume — whatever the
+iterations were.  With ``incremental`` each correction moves on from the last trial; the
+detours stay in the history (0.15 % of the lateral strain of the loose-3d lattice at
+σ3 = 30 psi, Δσ1 = 2 psi: docs/dem.md).
+
 **Convergence criterion** (stated per point in :class:`ServoReport`): the point is converged when
 the unbalanced-force ratio is at most ``force_tol`` **and** the largest stress error
 max_i |σ_i − σ_target,i| is at most ``stress_tol`` · max_i |σ_target,i|.  A point that does not
@@ -19,7 +28,9 @@ meet both within ``max_moves`` moves is not converged: the model reports it as f
 Event, and does not commit it.
 
 The servo knows the engine only through ``measure()``, ``move(dstrain, steps)``, ``run(steps)``,
-``strain()``, ``dt`` and ``mean_radius`` / ``density``, so it is tested on a stand-in.
+``strain()``, ``save_state(name)`` / ``load_state(path)`` (the straight path and
+:meth:`Servo.probe`), ``steps``,
+``dt`` and ``mean_radius`` / ``density``, so it is tested on a stand-in.
 """
 
 from __future__ import annotations
@@ -29,6 +40,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ...errors import InputError
+
+PATHS = ("straight", "incremental")
 
 @dataclass
 class ServoSettings:
@@ -43,6 +57,27 @@ class ServoSettings:
     min_move_steps: int = 20
     #: largest strain of one move, relative to the current contact strain (Hertzian guard)
     max_relative_step: float = 0.5
+    #: strain of each probe move of :meth:`Servo.probe`, relative to the contact strain
+    probe_strain: float = 0.02
+    #: ``straight``: every trial strain is reached by one straight move from the point's start
+    #: state (read back from a restart file); ``incremental``: each correction moves on from
+    #: the last trial (cheaper, but its detours stay in the tangential history)
+    path: str = "straight"
+    #: relative error allowed on a move's tangential increments (sets its steps, _move_steps)
+    path_accuracy: float = 1e-5
+
+    def __post_init__(self):
+        if self.path not in PATHS:
+            raise InputError("path", self.path, "one of " + ", ".join(PATHS))
+        for name in ("stress_tol", "force_tol", "inertial_number", "max_relative_step", "probe_strain",
+                     "path_accuracy"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise InputError(name, value, "a number > 0")
+        for name in ("max_moves", "max_relax_steps", "relax_chunk", "min_move_steps"):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and value >= 1):
+                raise InputError(name, value, "an integer >= 1")
 
     def to_dict(self) -> dict:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
@@ -76,21 +111,35 @@ class Servo:
     settings: ServoSettings = field(default_factory=ServoSettings)
     #: tangent stiffness estimate dσ/dε (3, 3) [Pa], carried from point to point
     jacobian: np.ndarray | None = None
+    #: whether :attr:`jacobian` comes from :meth:`probe` (and Broyden's updates since)
+    probed: bool = False
 
     # ------------------------------------------------------------------ pieces
     def _error(self, stress, target):
         scale = max(float(np.max(np.abs(target))), 1e-300)
         return float(np.max(np.abs(stress - target))) / scale
 
-    def _move_steps(self, dstrain, pressure) -> int:
-        """Time steps for a move of ``dstrain`` at a strain rate bounded by the inertial number
-        I = ε̇ d √(ρ / p) (GDR MiDi 2004: I < 1e-3 is quasi-static)."""
+    def _move_steps(self, dstrain, pressure, contact_strain) -> int:
+        """Time steps for a move of ``dstrain``: the most of
+
+        * the strain rate bounded by the inertial number I = ε̇ d √(ρ / p) (GDR MiDi 2004:
+          I < 1e-3 is quasi-static);
+        * the accuracy of LAMMPS' explicit integration of the incremental tangential law: each
+          step adds k_t(a) Δδ with the contact radius a at the step's end, so a move whose
+          contact radii grow by Δa/a = Δα/2α ≈ |Δε| / 2ε_c over N steps overstates the
+          tangential increment by (Δa/a) / 2N; N is chosen to keep that below
+          ``path_accuracy`` (20 steps for 2 psi on the loose-3d lattice at 30 psi made its
+          lateral strain 1.5 % too small; a dimer test shows the 1/N law);
+        * ``min_move_steps``.
+        """
         s = self.settings
         p = max(float(pressure), 1.0)
         d = 2.0 * self.engine.mean_radius
         rate = s.inertial_number / (d * math.sqrt(self.engine.density / p))
-        steps = float(np.max(np.abs(dstrain))) / (rate * self.engine.dt)
-        return max(s.min_move_steps, int(math.ceil(steps)))
+        big = float(np.max(np.abs(dstrain)))
+        inertial = big / (rate * self.engine.dt)
+        accuracy = big / (4.0 * max(contact_strain, 1e-12) * s.path_accuracy)
+        return max(s.min_move_steps, int(math.ceil(max(inertial, accuracy))))
 
     def relax(self) -> tuple[dict, int]:
         """Run with the cell held until the unbalanced-force ratio is below ``force_tol``;
@@ -114,6 +163,32 @@ class Servo:
         mu = 1.5 * K * (1.0 - 2.0 * nu) / (1.0 + nu)
         return lam * np.ones((3, 3)) + 2.0 * mu * np.eye(3)
 
+    def probe(self, contact_strain: float) -> np.ndarray:
+        """Measure the tangent stiffness dσ/dε (3, 3) [Pa] by finite differences: from the
+        relaxed state, one small move along each cell axis (``probe_strain`` · contact strain),
+        relaxed and measured, each undone exactly by reading back a restart file of the state
+        (the engine's ``save_state``/``load_state``).  The servo then starts a deviatoric path
+        with the right tangent, so its first move lands near the target and the strain path is
+        near the straight one: with Broyden's update alone, seeded by the isotropic estimate,
+        the corrections of the first moves are detours whose history the incremental tangential
+        law keeps (the lateral strain of the loose-3d lattice moved by 2 % on its first point)."""
+        s = self.settings
+        state, _ = self.relax()
+        base = np.asarray(state["stress"], float)
+        h = s.probe_strain * max(contact_strain, 1e-12)
+        path = self.engine.save_state("probe")
+        jac = np.empty((3, 3))
+        for k in range(3):
+            step = np.zeros(3)
+            step[k] = h
+            self.engine.move(step, self._move_steps(step, float(np.mean(base)), contact_strain))
+            moved, _ = self.relax()
+            jac[:, k] = (np.asarray(moved["stress"], float) - base) / h
+            self.engine.load_state(path)
+        self.jacobian = jac
+        self.probed = True
+        return jac
+
     # ------------------------------------------------------------------ public
     def solve(self, target, contact_strain: float) -> ServoReport:
         """Drive the cell to ``target`` (3,) [Pa]; ``contact_strain`` is the scale of the strain
@@ -122,10 +197,14 @@ class Servo:
         target = np.asarray(target, float)
         steps0 = self.engine.steps
         state, _ = self.relax()
-        stress = state["stress"]
+        stress = np.asarray(state["stress"], float)
         if self.jacobian is None:
             self.jacobian = self._initial_jacobian(float(np.mean(stress)) if np.mean(stress) > 0 else float(np.mean(target)),
                                                    contact_strain)
+        straight = s.path == "straight"
+        start = self.engine.strain()
+        start_file = self.engine.save_state("servo-start") if straight else None
+        x = start.copy()  # cell strain of the state measured last
         moves = 0
         reason = ""
         while True:
@@ -147,15 +226,23 @@ class Servo:
                 break
             if big > limit:
                 dstrain *= limit / big
-            self.engine.move(dstrain, self._move_steps(dstrain, max(np.mean(stress), np.mean(target))))
+            x_new = x + dstrain
+            pressure = max(float(np.mean(stress)), float(np.mean(target)))
+            if straight and moves > 0:
+                # every trial is the straight strain path from the point's start (module docstring)
+                self.engine.load_state(start_file)
+                self.engine.move(x_new - start, self._move_steps(x_new - start, pressure, contact_strain))
+            else:
+                self.engine.move(dstrain, self._move_steps(dstrain, pressure, contact_strain))
             new_state, _ = self.relax()
-            dsig = new_state["stress"] - stress
-            # Broyden's rank-one update of dσ/dε from the move just made (not while the cell is
-            # still a gas: a move that changed no stress says nothing about the stiffness)
+            new_stress = np.asarray(new_state["stress"], float)
+            dsig = new_stress - stress
+            # Broyden's rank-one update of dσ/dε from the trial just made (not while the cell
+            # is still a gas: a move that changed no stress says nothing about the stiffness)
             denom = float(dstrain @ dstrain)
             if denom > 0 and float(np.max(np.abs(dsig))) > 1e-9 * float(np.max(np.abs(target))):
                 self.jacobian = self.jacobian + np.outer(dsig - self.jacobian @ dstrain, dstrain) / denom
-            state, stress = new_state, new_state["stress"]
+            state, stress, x = new_state, new_stress, x_new
             moves += 1
         err = self._error(stress, target)
         converged = err <= s.stress_tol and state["unbalanced"] <= s.force_tol

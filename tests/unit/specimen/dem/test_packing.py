@@ -56,7 +56,7 @@ def test_zero_particles():
 
 
 def test_packing_file_round_trip(tmp_path):
-    pk = lattice_packing("loose-3d", 0.00254, cells=1)
+    pk = lattice_packing("loose-3d", 0.00254, cells=2)
     path = save_packing(pk, tmp_path / "p.npz")
     back = load_packing(path)
     assert np.array_equal(back.positions, pk.positions) and back.metadata["lattice"] == "loose-3d"
