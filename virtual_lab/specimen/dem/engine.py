@@ -43,6 +43,11 @@ import numpy as np
 
 from ...errors import InputError, VirtualLabError
 
+#: a contact with |T| >= (1 − this) f N counts as sliding: after a move that slid contacts the
+#: relaxation unloads them slightly (to 0.99992–0.999999 of the limit on the loose-3d lattice),
+#: while the lattice 0.02 psi below its sliding limit carries at most 0.99968
+SLIDING_TOLERANCE = 1e-4
+
 #: what to install when LAMMPS is missing (the command line prints it)
 INSTALL_HINT = "pip install 'virtual_lab[dem]'"
 
@@ -276,7 +281,7 @@ class LammpsEngine:
         unbalanced-force ratio, mean |resultant force| over the particles / mean normal contact
         force over the contacts (YADE's ``unbalancedForce``; the damping force is left out);
         ``contacts`` the number of contacts; ``sliding`` the fraction of them at the Coulomb limit
-        |T| >= (1 − 1e-9) f N.
+        |T| >= (1 − :data:`SLIDING_TOLERANCE`) f N.
         """
         self._damping(False)
         self.lmp.command("run 0 post no")
@@ -290,7 +295,7 @@ class LammpsEngine:
         if arr is not None and np.size(arr):
             arr = np.asarray(arr).reshape(-1, 2)
             live = arr[:, 0] > 0
-            slid = int(np.count_nonzero(arr[live, 1] >= (1.0 - 1e-9) * self.friction * arr[live, 0]))
+            slid = int(np.count_nonzero(arr[live, 1] >= (1.0 - SLIDING_TOLERANCE) * self.friction * arr[live, 0]))
         slid = int(round(self._sum_over_ranks(slid)))
         self._damping(True)
         if nc == 0 or fn <= 0:
@@ -299,6 +304,15 @@ class LammpsEngine:
             unbalanced = (fres / self.n) / (fn / nc)
         return {"stress": stress, "unbalanced": float(unbalanced), "contacts": nc,
                 "sliding": (slid / nc) if nc else 0.0}
+
+    def contact_forces(self) -> tuple[np.ndarray, np.ndarray]:
+        """(normal forces N, tangential force magnitudes |T|) [N] of the contacts held by this
+        rank (all of them on one rank), in LAMMPS' pair order."""
+        self.lmp.command("run 0 post no")
+        arr = self.lmp.numpy.extract_compute("contacts", self._lammps.LMP_STYLE_LOCAL, self._lammps.LMP_TYPE_ARRAY)
+        arr = np.zeros((0, 2)) if arr is None or not np.size(arr) else np.asarray(arr, float).reshape(-1, 2)
+        live = arr[:, 0] > 0
+        return arr[live, 0].copy(), arr[live, 1].copy()
 
     def _sum_over_ranks(self, value: float) -> float:
         """Sum of a per-rank number over the ranks through LAMMPS itself (no mpi4py): each rank

@@ -257,6 +257,11 @@ class DemSpecimen(SequentialPath):
     def close(self) -> None:
         self.engine.close()
 
+    def contact_forces(self) -> tuple[np.ndarray, np.ndarray]:
+        """(N, |T|) (1, contacts) [N] of the current state (one rank's contacts under MPI)."""
+        N, T = self.engine.contact_forces()
+        return N[None, :], T[None, :]
+
     # ------------------------------------------------------------------ extras
     def packing_now(self) -> Packing:
         """The committed state as a :class:`~.packing.Packing` (with its restart file)."""

@@ -24,8 +24,9 @@ detours stay in the history (0.15 % of the lateral strain of the loose-3d lattic
 **Convergence criterion** (stated per point in :class:`ServoReport`): the point is converged when
 the unbalanced-force ratio is at most ``force_tol`` **and** the largest stress error
 max_i |σ_i − σ_target,i| is at most ``stress_tol`` · max_i |σ_target,i|.  A point that does not
-meet both within ``max_moves`` moves is not converged: the model reports it as failed, with an
-Event, and does not commit it.
+meet both within ``max_moves`` moves, or whose last ``stall_moves`` trials did not halve the
+best error (past the packing's strength every trial ends on the same stress plateau), is not
+converged: the model reports it as failed, with an Event, and does not commit it.
 
 The servo knows the engine only through ``measure()``, ``move(dstrain, steps)``, ``run(steps)``,
 ``strain()``, ``save_state(name)`` / ``load_state(path)`` (the straight path and
@@ -51,6 +52,8 @@ class ServoSettings:
     stress_tol: float = 1e-4
     force_tol: float = 1e-4
     max_moves: int = 40
+    #: give up when this many trials in a row did not halve the best stress error
+    stall_moves: int = 6
     max_relax_steps: int = 20_000
     relax_chunk: int = 100
     inertial_number: float = 1e-3
@@ -74,7 +77,7 @@ class ServoSettings:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise InputError(name, value, "a number > 0")
-        for name in ("max_moves", "max_relax_steps", "relax_chunk", "min_move_steps"):
+        for name in ("max_moves", "stall_moves", "max_relax_steps", "relax_chunk", "min_move_steps"):
             value = getattr(self, name)
             if not (isinstance(value, int) and value >= 1):
                 raise InputError(name, value, "an integer >= 1")
@@ -100,6 +103,8 @@ class ServoReport:
     sliding: float = 0.0
     contacts: int = 0
     reason: str = ""
+    #: relative stress error after each trial (the first entry: before any move)
+    errors: list = field(default_factory=list)
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -207,12 +212,20 @@ class Servo:
         x = start.copy()  # cell strain of the state measured last
         moves = 0
         reason = ""
+        errors = []
         while True:
             err = self._error(stress, target)
+            errors.append(err)
             if err <= s.stress_tol and state["unbalanced"] <= s.force_tol:
                 break
             if moves >= s.max_moves:
                 reason = f"not converged after {moves} moves"
+                break
+            if len(errors) > s.stall_moves and min(errors[-s.stall_moves:]) > 0.5 * min(errors[:-s.stall_moves]):
+                # the last trials did not halve the best error: beyond the strength of the
+                # packing (every trial ends on the same stress plateau) there is no equilibrium
+                reason = (f"no equilibrium: the stress error stalled at {min(errors):.3g} over the last "
+                          f"{s.stall_moves} moves")
                 break
             try:
                 dstrain = np.linalg.solve(self.jacobian, target - stress)
@@ -249,4 +262,4 @@ class Servo:
         return ServoReport(converged, moves, self.engine.steps - steps0, err, float(state["unbalanced"]),
                            target.tolist(), np.asarray(stress).tolist(), self.engine.strain().tolist(),
                            float(state.get("sliding", 0.0)), int(state.get("contacts", 0)),
-                           "" if converged else (reason or "criterion not met"))
+                           "" if converged else (reason or "criterion not met"), errors)
