@@ -12,9 +12,12 @@ law: pair style ``granular`` with
   :mod:`virtual_lab.specimen.contact` (dT = 2 G_p a dδ with G_p = 2G/(2 − ν)); LAMMPS' plain
   ``mindlin`` would be the total form T = k_t a ξ, which differs once a grows under a held δ.
 
-The contact damping is switched off (``0`` prefactors): the dynamics are damped by Cundall's
-local non-viscous damping (``fix damping/cundall``), which vanishes at equilibrium and does not
-enter any contact's history, so a converged state is that of the elastic–frictional law alone.
+The contact damping is switched off (``0`` prefactors).  The dynamics are damped by a drag on
+the velocity relative to the affine field of the deforming cell (``fix langevin`` at zero
+temperature with ``compute temp/deform`` as its temperature, time constant 100 dt, on the spin
+too) and, while the cell is held, by Cundall's local non-viscous damping (``fix
+damping/cundall``); both vanish at equilibrium and enter no contact history, so a converged state
+is that of the elastic–frictional law alone.
 
 The cell deforms affinely through velocities, never by remapping coordinates: LAMMPS integrates
 the tangential spring from the relative velocity at the contact, so a coordinate remap would
@@ -201,6 +204,7 @@ class LammpsEngine:
         self.lmp.command(f"pair_coeff * * hertz/material {self.modulus!r} 0.0 {self.poisson!r} "
                          f"tangential mindlin/force NULL 0.0 {self.friction!r} damping viscoelastic "
                          f"cutoff {cutoff!r}")
+        self._setup = True
 
     def _settings(self):
         """Everything a restart file does not hold: integrator, damping, computes, time step."""
@@ -215,14 +219,24 @@ class LammpsEngine:
         # ("gear") modes; random packings rotate
         cmd("fix integrate all nve/sphere" if self.rotations else "fix integrate all nve")
         self.dt = self._time_step()
+        # the contact forces of each particle, stored before the damping fixes add theirs (fixes
+        # act in the order they are defined): the unbalanced force leaves the damping out
+        cmd("fix fpair all store/force")
+        # drag on the velocity relative to the affine field of a deforming cell (a Langevin
+        # thermostat at zero temperature whose temperature removes fix deform's streaming
+        # velocity; held cell: no streaming velocity), on the spin too
+        tau = 100.0 * self.dt
+        cmd("compute tflow all temp/deform")
+        cmd(f"fix drag all langevin 0.0 0.0 {tau!r} 1 zero no" + (" omega yes" if self.rotations else ""))
+        cmd("fix_modify drag temp tflow")
+        self._cundall = False
         self._damping(True)
-        self._viscous(True)
         cmd("compute pvir all pressure NULL virial")
         cmd("compute contacts all pair/local force p4 cutoff radius")
         cmd("compute fnsum all reduce sum c_contacts[1] inputs local")
         cmd("compute catom all contact/atom")
         cmd("compute csum all reduce sum c_catom")
-        cmd("variable fres atom sqrt(fx*fx+fy*fy+fz*fz)")
+        cmd("variable fres atom sqrt(f_fpair[1]^2+f_fpair[2]^2+f_fpair[3]^2)")
         cmd("compute fres all reduce sum v_fres")
         cmd("variable rankval atom 0.0")
         cmd("compute ranksum all reduce sum v_rankval")
@@ -233,23 +247,18 @@ class LammpsEngine:
         cmd(f"timestep {self.dt!r}")
 
     def _damping(self, on: bool) -> None:
-        if self.damping <= 0:
+        """Cundall's local non-viscous damping (−damping · |F| sign(v) per component) while the
+        cell is held: it vanishes at equilibrium and enters no contact history.  Off during a
+        move, where v carries the affine field and the damping would resist the deformation
+        itself.  A fix added or removed takes effect at the next run with set-up (``_setup``)."""
+        if self.damping <= 0 or on == self._cundall:
             return
         if on:
             self.lmp.command(f"fix damp all damping/cundall {self.damping!r} {self.damping!r}")
         else:
             self.lmp.command("unfix damp")
-
-    def _viscous(self, on: bool) -> None:
-        """Viscous drag −γ v while the cell is held (relaxations only: during a move it would
-        drag the affine field).  Cundall's damping is proportional to the force, so it leaves
-        force-free motion — a drift of the whole cell, a floppy mode — undamped; the drag damps
-        it at the rate γ/m = 0.01/dt."""
-        if on:
-            gamma = 0.01 / self.dt * self.density * 4.0 / 3.0 * math.pi * self.mean_radius**3
-            self.lmp.command(f"fix drag all viscous {gamma!r}")
-        else:
-            self.lmp.command("unfix drag")
+        self._cundall = on
+        self._setup = True
 
     def _time_step(self) -> float:
         """dt = dt_fraction · √(m_min / k_max), k the Hertz normal stiffness 2 E* a at an overlap
@@ -283,8 +292,8 @@ class LammpsEngine:
         ``contacts`` the number of contacts; ``sliding`` the fraction of them at the Coulomb limit
         |T| >= (1 − :data:`SLIDING_TOLERANCE`) f N.
         """
-        self._damping(False)
         self.lmp.command("run 0 post no")
+        self._setup = False
         vec = self.lmp.extract_compute("pvir", self._lammps.LMP_STYLE_GLOBAL, self._lammps.LMP_TYPE_VECTOR)
         stress = np.array([vec[0], vec[1], vec[2]], float)
         fres = self._global("fres")
@@ -297,7 +306,6 @@ class LammpsEngine:
             live = arr[:, 0] > 0
             slid = int(np.count_nonzero(arr[live, 1] >= (1.0 - SLIDING_TOLERANCE) * self.friction * arr[live, 0]))
         slid = int(round(self._sum_over_ranks(slid)))
-        self._damping(True)
         if nc == 0 or fn <= 0:
             unbalanced = 0.0  # no contact network: nothing to balance (a gas)
         else:
@@ -324,9 +332,8 @@ class LammpsEngine:
         nlocal = int(self.lmp.extract_global("nlocal"))
         first = int(ids[0]) if nlocal > 0 else 0
         self.lmp.command(f"variable rankval atom (id=={first})*{float(value)!r}")
-        # a new compute: LAMMPS caches a compute's value within a time step
-        self.lmp.command("uncompute ranksum")
-        self.lmp.command("compute ranksum all reduce sum v_rankval")
+        # LAMMPS caches a compute's value within a time step until the next set-up: called once
+        # after each set-up run (measure)
         total = self._global("ranksum")
         self.lmp.command("variable rankval atom 0.0")
         return total
@@ -341,8 +348,12 @@ class LammpsEngine:
 
     # ------------------------------------------------------------------ motion
     def run(self, steps: int) -> None:
+        """``steps`` time steps with the cell held (set-up only when a fix, the box or the
+        contact law changed since the last run)."""
         if steps > 0:
-            self.lmp.command(f"run {int(steps)} pre no post no")
+            self._damping(True)
+            self.lmp.command(f"run {int(steps)} pre {'yes' if self._setup else 'no'} post no")
+            self._setup = False
             self.steps += int(steps)
 
     def move(self, dstrain, steps: int) -> None:
@@ -352,7 +363,7 @@ class LammpsEngine:
         steps = max(int(steps), 1)
         T = steps * self.dt
         vel = -dstrain * self.reference_box / T  # dL/dt per axis [m/s]
-        self._viscous(False)
+        self._damping(False)
         # fix deform changes the box at the end of a step, after the forces of the step were
         # computed with the atoms already moved: images across the boundary would lag the atoms
         # by one step's deformation (a dimer across the boundary carried a normal force 0.35 %
@@ -370,8 +381,7 @@ class LammpsEngine:
         self._affine_velocity(vel, -1.0)
         self._shift_box(vel, -1.0)
         self.lmp.command("velocity all zero linear")  # no drift of the whole cell
-        self._viscous(True)
-        self.lmp.command("run 0 post no")  # neighbour lists of the wrapped atoms for 'pre no' runs
+        self._setup = True  # the box changed: neighbour lists of the wrapped atoms at the next run
 
     def _shift_box(self, vel, sign: float) -> None:
         """Change the cell lengths by ``sign`` · one time step's deformation, about the centre
@@ -417,6 +427,7 @@ class LammpsEngine:
         # a set-up run hands the restart's per-atom contact history to the pair style's fix
         # (change_box refuses to run before that); set-up runs update no history
         self.lmp.command("run 0 post no")
+        self._setup = False
 
     def close(self) -> None:
         if getattr(self, "lmp", None) is not None:

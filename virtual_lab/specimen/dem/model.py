@@ -27,7 +27,6 @@ become a mechanism); ``failed`` (3) the last point did not converge.
 
 from __future__ import annotations
 
-import math
 import os
 
 import numpy as np
@@ -37,7 +36,7 @@ from ...events import Event
 from ..base import SequentialPath
 from ..models import ELASTIC, FAILED, SLIDING, SLIPPING
 from .packing import Packing, describe, load_packing
-from .servo import Servo, ServoSettings
+from .servo import Servo, ServoSettings, contact_strain
 
 #: packings this small run in the default test suite in seconds
 SMALL = 2000
@@ -137,16 +136,10 @@ class DemSpecimen(SequentialPath):
             self.servo.engine = self.engine
 
     def _contact_strain(self, p: float) -> float:
-        """Contact strain overlap/diameter expected at mean stress p [Pa]: N = π d² p / (Z φ)
-        per contact (Love–Weber for an isotropic packing; N = 4 p r² for loose-3d) and Hertz."""
+        """Contact strain overlap/diameter expected at mean stress p [Pa] (servo.contact_strain)."""
         d = self.description
-        Z = d["coordination"] if d["coordination"] >= 3 else 6.0
-        phi = d["solid_fraction"]
-        r = self.engine.mean_radius
-        N = math.pi * (2 * r) ** 2 * max(p, 1.0) / (Z * phi)
-        estar = self.modulus / (2.0 * (1.0 - self.poisson**2))
-        alpha = (3.0 * N / (4.0 * estar * math.sqrt(0.5 * r))) ** (2.0 / 3.0)
-        return alpha / (2.0 * r)
+        return contact_strain(p, self.engine.mean_radius, self.modulus, self.poisson, d["coordination"],
+                              d["solid_fraction"])
 
     def _checkpoint(self) -> _Snapshot:
         self._count += 1

@@ -45,6 +45,20 @@ from ...errors import InputError
 
 PATHS = ("straight", "incremental")
 
+def contact_strain(pressure: float, radius: float, modulus: float, poisson: float, coordination: float,
+                   solid_fraction: float) -> float:
+    """Contact strain overlap/diameter expected at mean stress ``pressure`` [Pa]: the mean contact
+    force N = π d² p / (Z φ) of an isotropic packing (Love–Weber; N = 4 p r² for loose-3d, Z = 6,
+    φ = π/6) and Hertz α = (3N / 4E*√R*)^{2/3}, R* = r/2.  ``coordination`` Z below 3 (a gas)
+    counts as 6."""
+    Z = coordination if coordination >= 3 else 6.0
+    d = 2.0 * radius
+    N = math.pi * d**2 * max(pressure, 1.0) / (Z * solid_fraction)
+    estar = modulus / (2.0 * (1.0 - poisson**2))
+    alpha = (3.0 * N / (4.0 * estar * math.sqrt(0.5 * radius))) ** (2.0 / 3.0)
+    return alpha / d
+
+
 @dataclass
 class ServoSettings:
     """Knobs of the servo (see the module docstring).  Stresses relative, strains absolute."""

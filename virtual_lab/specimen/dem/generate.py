@@ -1,0 +1,187 @@
+"""Random polydisperse packings by isotropic compression from a gas (issue 14, item 2).
+
+The recipe of the DEM literature (Thornton 2000; Agnolin & Roux 2007, Phys. Rev. E 76, 061302):
+
+1. **Gas**: the radii of the PSD (:func:`~.packing.sample_radii`) placed at random without
+   overlap in a cubic periodic cell at solid fraction ``gas_fraction`` (random sequential
+   addition, largest spheres first), all at rest.
+2. **Compression**: the cell is compressed isotropically with the contact friction set to
+   ``prep_friction`` (the knob of the density: f = 0 gives the densest random packing, a high f a
+   loose one) in moves of linear strain ``first_step`` at the strain rate of the inertial number
+   I = ε̇ d √(ρ/σ3) = ``inertial_number``, each followed by a relaxation (at most
+   ``relax_steps``), until the relaxed mean stress p reaches ``handover`` · σ3.  A move after
+   which p exceeds ``overshoot`` · σ3 is undone exactly (restart file) and quartered: the moves
+   refine by themselves as the gas jams.
+3. **Servo**: the cell servo (:mod:`.servo`) brings the three normal stresses to σ3 to its
+   criterion; then the friction is set to the material's ``friction`` and the servo runs again
+   (a contact beyond the new Coulomb limit slides).
+
+The result is a :class:`~.packing.Packing` at σ3 with the LAMMPS restart of its state (contact
+history included), its reference cell the cell at σ3 (strains of a test count from there), and in
+its metadata the PSD, the seed, the preparation friction, the material, σ3, the servo's reports
+and the description (void ratio, coordination, fabric).  Same inputs, same ranks: bit-identical
+packing (the gas is drawn from ``numpy.random.default_rng(seed)``; LAMMPS is deterministic).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ...errors import InputError
+from .packing import PSD, Packing, describe, parse_psd, sample_radii
+from .servo import Servo, ServoSettings, contact_strain
+
+#: particles of a random packing (the lower bound keeps the cell longer than two diameters)
+MIN_PARTICLES, MAX_PARTICLES = 20, 2_000_000
+
+
+def gas(radii: np.ndarray, solid_fraction: float, rng: np.random.Generator, max_tries: int = 10_000):
+    """(positions (n, 3) [m], box (3,) [m]): the spheres at random without overlap in a cubic
+    periodic cell of the given solid fraction (random sequential addition on a cell grid)."""
+    radii = np.asarray(radii, float)
+    if not 0.0 < solid_fraction <= 0.35:
+        raise InputError("gas_fraction", solid_fraction, "0 < fraction <= 0.35 (random sequential addition)")
+    volume = float(np.sum(4.0 / 3.0 * np.pi * radii**3)) / solid_fraction
+    L = volume ** (1.0 / 3.0)
+    rmax = float(radii.max())
+    if L <= 4.0 * rmax:
+        raise InputError("particles", radii.size, "more particles: the cell must be longer than two largest diameters")
+    ncell = max(1, int(L // (2.0 * rmax)))
+    size = L / ncell
+    grid: dict[tuple, list[int]] = {}
+    pos = np.empty((radii.size, 3))
+    order = np.argsort(-radii, kind="stable")
+    for count, i in enumerate(order):
+        for _ in range(max_tries):
+            x = rng.random(3) * L
+            c = tuple((x // size).astype(int) % ncell)
+            near = [j for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)
+                    for j in grid.get(((c[0] + dx) % ncell, (c[1] + dy) % ncell, (c[2] + dz) % ncell), ())]
+            if near:
+                d = pos[near] - x
+                d -= L * np.round(d / L)
+                if np.any(np.einsum("ij,ij->i", d, d) < (radii[near] + radii[i]) ** 2):
+                    continue
+            pos[i] = x
+            grid.setdefault(c, []).append(int(i))
+            break
+        else:  # pragma: no cover - at solid fractions <= 0.35 a free place is found at once
+            raise RuntimeError(f"no free place for sphere {count} of {radii.size}")
+    return pos, np.full(3, L)
+
+
+def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: float, friction: float,
+                   sigma3: float, prep_friction: float | None = None, gas_fraction: float = 0.25,
+                   inertial_number: float = 1e-2, first_step: float = 0.02, chunk_steps: int = 200,
+                   relax_steps: int = 4000, handover: float = 0.5, overshoot: float = 2.0, max_steps: int = 5_000_000, settings: ServoSettings | None = None,
+                   engine_options: dict | None = None, progress=None) -> Packing:
+    """A random packing of ``particles`` spheres of the PSD ``psd`` (a :class:`~.packing.PSD` or
+    its text, :func:`~.packing.parse_psd`) compressed to the confining pressure ``sigma3`` [Pa]
+    with the contact friction ``prep_friction`` (default: ``friction``), then given the material
+    (``modulus`` E [Pa], ``poisson`` ν, ``friction`` f); see the module docstring.  ``progress``:
+    optional callable(text) told of each stage."""
+    from .engine import LammpsEngine
+
+    psd = parse_psd(psd) if not isinstance(psd, PSD) else psd
+    if isinstance(particles, bool) or not isinstance(particles, (int, np.integer)) or not MIN_PARTICLES <= int(particles) <= MAX_PARTICLES:
+        raise InputError("particles", particles, f"an integer {MIN_PARTICLES} <= N <= {MAX_PARTICLES}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or int(seed) < 0:
+        raise InputError("seed", seed, "an integer >= 0")
+    for name, value, ok, allowed in (
+            ("modulus", modulus, lambda v: v > 0, "E > 0"),
+            ("poisson", poisson, lambda v: 0 <= v < 0.5, "0 <= nu < 0.5"),
+            ("friction", friction, lambda v: v >= 0, "f >= 0"),
+            ("sigma3", sigma3, lambda v: v > 0, "a confining pressure > 0 (a random packing needs one)"),
+            ("prep_friction", friction if prep_friction is None else prep_friction, lambda v: v >= 0, "f >= 0"),
+            ("inertial_number", inertial_number, lambda v: 0 < v <= 0.1, "0 < I <= 0.1"),
+            ("handover", handover, lambda v: 0 < v < 1, "0 < fraction < 1")):
+        if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and ok(value)):
+            raise InputError(name, value, allowed)
+    prep = float(friction if prep_friction is None else prep_friction)
+    tell = progress or (lambda text: None)
+    rng = np.random.default_rng(int(seed))
+    radii = sample_radii(psd, int(particles), rng)
+    positions, box = gas(radii, gas_fraction, rng)
+    # the preparation's own strain path is no test: its moves need not follow the tangential
+    # law to 1e-5 (ServoSettings.path_accuracy), which would make them 100 times longer
+    servo_settings = settings or ServoSettings(path="incremental", path_accuracy=1e-3)
+    options = dict(engine_options or {})
+    engine = LammpsEngine(positions, radii, box, modulus=modulus, poisson=poisson, friction=prep, **options)
+    try:
+        # 2. compression in isotropic moves, each followed by a relaxation; a move that overshoots
+        #    (relaxed mean stress above overshoot · sigma3) is undone from its restart and
+        #    quartered, so the steps refine by themselves near jamming
+        d = 2.0 * float(np.mean(radii))
+        rate = inertial_number / (d * math.sqrt(engine.density / sigma3))
+        step = float(first_step)
+        tell(f"compressing {radii.size} spheres from a gas at solid fraction {gas_fraction}")
+        compression = {"moves": 0, "undone": 0}
+        while True:
+            if engine.steps > max_steps:
+                raise InputError("max_steps", max_steps, "more steps: the gas did not jam")
+            before = engine.save_state("compress")
+            engine.move(np.full(3, step), max(chunk_steps, int(math.ceil(step / (rate * engine.dt)))))
+            state = _settle(engine, relax_steps)
+            p = float(np.mean(state["stress"]))
+            compression["moves"] += 1
+            if p > overshoot * sigma3:
+                engine.load_state(before)
+                step *= 0.25
+                compression["undone"] += 1
+                continue
+            if p >= handover * sigma3:
+                # a packing held by the transient chains of a compression unjams as it settles:
+                # judge it settled to the servo's criterion
+                settled = _settle(engine, 2 * relax_steps, calm=10 * servo_settings.force_tol)
+                if float(np.mean(settled["stress"])) >= handover * sigma3:
+                    break
+        # 3. the servo to sigma3 with the preparation friction, then with the material's
+        servo = Servo(engine, servo_settings)
+        reports = []
+        pk = _packing_of(engine, {})
+        desc = describe(pk)
+        eps_c = contact_strain(sigma3, float(np.mean(radii)), modulus, poisson, desc["coordination"], desc["solid_fraction"])
+        target = np.full(3, float(sigma3))
+        tell(f"servo to sigma3 with the preparation friction {prep}")
+        reports.append(servo.solve(target, eps_c).to_dict())
+        if prep != float(friction):
+            engine.set_friction(float(friction))
+            tell(f"servo to sigma3 with the material friction {friction}")
+            reports.append(servo.solve(target, eps_c).to_dict())
+        if not reports[-1]["converged"]:
+            raise InputError("packing", "servo not converged at sigma3", f"a converged packing ({reports[-1]['reason']})")
+        path = engine.save_state("packing")
+        with open(path, "rb") as fh:
+            restart = fh.read()
+        meta = {"kind": "random", "psd": psd.to_dict(), "particles": int(particles), "seed": int(seed),
+                "prep_friction": prep, "gas_fraction": float(gas_fraction), "inertial_number": float(inertial_number),
+                "compression": compression,
+                "material": {"modulus": float(modulus), "poisson": float(poisson), "friction": float(friction)},
+                "sigma3": float(sigma3), "steps": int(engine.steps), "ranks": int(engine.ranks),
+                "servo": reports}
+        packing = _packing_of(engine, meta, restart)
+        packing.metadata["description"] = describe(packing)
+        return packing
+    finally:
+        engine.close()
+
+
+def _settle(engine, steps: int, chunk: int = 200, calm: float = 1e-2) -> dict:
+    """Run with the cell held (Cundall damping and drag) up to ``steps`` steps or until the
+    unbalanced-force ratio is below ``calm``; the last measurement."""
+    state = engine.measure()
+    run = 0
+    while run < steps and state["unbalanced"] > calm:
+        engine.run(chunk)
+        run += chunk
+        state = engine.measure()
+    return state
+
+
+def _packing_of(engine, meta: dict, restart: bytes | None = None) -> Packing:
+    """The engine's current state as a packing whose reference cell is the current cell."""
+    pos, rad = engine.gather()
+    box = engine.box()
+    return Packing(pos, rad, box, box.copy(), meta, restart)
