@@ -19,7 +19,7 @@ from ..errors import VirtualLabError
 from .common import PROG, _Parser
 
 #: Modules that add subcommands (each exposes ``add_parser(subparsers)``), in help order.
-COMMAND_MODULES: tuple[str, ...] = ("specimen", "demo", "rig", "protocols", "reduction", "studies")
+COMMAND_MODULES: tuple[str, ...] = ("specimen", "demo", "rig", "protocols", "reduction", "studies", "packing")
 
 
 # --------------------------------------------------------------------------- parser, main

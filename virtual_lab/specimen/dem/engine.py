@@ -356,14 +356,16 @@ class LammpsEngine:
             self._setup = False
             self.steps += int(steps)
 
-    def move(self, dstrain, steps: int) -> None:
+    def move(self, dstrain, steps: int, damped: bool = False) -> None:
         """Deform the cell affinely by ``dstrain`` (3,) (compression positive, relative to the
-        reference box) at a constant box velocity over ``steps`` time steps."""
+        reference box) at a constant box velocity over ``steps`` time steps.  ``damped`` keeps
+        Cundall's damping on (its force, at most damping · |unbalanced force|, then also resists
+        the affine motion: for the small moves of a servo near equilibrium)."""
         dstrain = np.asarray(dstrain, float)
         steps = max(int(steps), 1)
         T = steps * self.dt
         vel = -dstrain * self.reference_box / T  # dL/dt per axis [m/s]
-        self._damping(False)
+        self._damping(bool(damped))
         # fix deform changes the box at the end of a step, after the forces of the step were
         # computed with the atoms already moved: images across the boundary would lag the atoms
         # by one step's deformation (a dimer across the boundary carried a normal force 0.35 %

@@ -29,12 +29,17 @@ import math
 
 import numpy as np
 
-from ...errors import InputError
+from ...errors import InputError, VirtualLabError
 from .packing import PSD, Packing, describe, parse_psd, sample_radii
 from .servo import Servo, ServoSettings, contact_strain
 
-#: particles of a random packing (the lower bound keeps the cell longer than two diameters)
-MIN_PARTICLES, MAX_PARTICLES = 20, 2_000_000
+#: particles of a random packing: below 50 the cell is barely longer than two diameters (30
+#: spheres of one seed never settled at sigma3 within 2e6 steps)
+MIN_PARTICLES, MAX_PARTICLES = 50, 2_000_000
+
+
+class PackingFailed(VirtualLabError):
+    """The compressed gas did not settle at sigma3 within the servo's budget."""
 
 
 def gas(radii: np.ndarray, solid_fraction: float, rng: np.random.Generator, max_tries: int = 10_000):
@@ -106,7 +111,8 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
     positions, box = gas(radii, gas_fraction, rng)
     # the preparation's own strain path is no test: its moves need not follow the tangential
     # law to 1e-5 (ServoSettings.path_accuracy), which would make them 100 times longer
-    servo_settings = settings or ServoSettings(path="incremental", path_accuracy=1e-3)
+    servo_settings = settings or ServoSettings(path="continuous", stress_tol=1e-3, path_accuracy=1e-3, gain=1.0,
+                                                   max_steps=2_000_000, flow_strain=0.2)
     options = dict(engine_options or {})
     engine = LammpsEngine(positions, radii, box, modulus=modulus, poisson=poisson, friction=prep, **options)
     try:
@@ -120,7 +126,7 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
         compression = {"moves": 0, "undone": 0}
         while True:
             if engine.steps > max_steps:
-                raise InputError("max_steps", max_steps, "more steps: the gas did not jam")
+                raise PackingFailed(f"the gas did not jam within {max_steps} steps")
             before = engine.save_state("compress")
             engine.move(np.full(3, step), max(chunk_steps, int(math.ceil(step / (rate * engine.dt)))))
             state = _settle(engine, relax_steps)
@@ -151,7 +157,8 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
             tell(f"servo to sigma3 with the material friction {friction}")
             reports.append(servo.solve(target, eps_c).to_dict())
         if not reports[-1]["converged"]:
-            raise InputError("packing", "servo not converged at sigma3", f"a converged packing ({reports[-1]['reason']})")
+            raise PackingFailed(f"the packing did not settle at sigma3 ({reports[-1]['reason']}); "
+                                "try another seed or more particles")
         path = engine.save_state("packing")
         with open(path, "rb") as fh:
             restart = fh.read()

@@ -42,6 +42,16 @@ from .servo import Servo, ServoSettings, contact_strain
 SMALL = 2000
 
 
+def default_settings(kind) -> ServoSettings:
+    """The servo's default criterion by packing kind: 1e-4 (stress error and unbalanced-force
+    ratio) for the regular lattices, which come to rest exactly; 1e-3 for random packings, whose
+    slow creep under a deviator (a fifth of the contacts sliding) keeps a 100-sphere packing
+    hovering near 1e-3 of stress error and 1e-4 of unbalanced force for 2e5 steps (docs/dem.md)."""
+    if kind == "lattice":
+        return ServoSettings()
+    return ServoSettings(stress_tol=1e-3, force_tol=1e-3)
+
+
 class _Snapshot:
     """A committed state: a restart file (removed when the snapshot is dropped) and the model's
     own bookkeeping."""
@@ -93,7 +103,7 @@ class DemSpecimen(SequentialPath):
             raise InputError("friction", values["friction"], "f >= 0")
         self.packing = packing
         self.modulus, self.poisson, self.friction = values["modulus"], values["poisson"], values["friction"]
-        self.settings = settings or ServoSettings()
+        self.settings = settings or default_settings(packing.metadata.get("kind"))
         self._engine_options = dict(engine_options or {})
         if packing.metadata.get("kind") == "lattice":
             # the regular arrays do not rotate by symmetry (see LammpsEngine)
@@ -111,6 +121,9 @@ class DemSpecimen(SequentialPath):
         else:
             self.engine.lmp.command(f"write_restart {self._initial}")
         self.servo = Servo(self.engine, self.settings)
+        # the lattices deform affinely and hold still at a held strain: straight paths from exact
+        # restarts; a random packing may creep at a held strain: continuous stress control
+        self.servo.auto_path = "straight" if packing.metadata.get("kind") == "lattice" else "continuous"
         self.description = describe(packing)
         self.eps = np.zeros((1, 2))
         self._stress = np.zeros((1, 2))
@@ -166,7 +179,7 @@ class DemSpecimen(SequentialPath):
             raise InputError("stress", (s1, s3), "finite stresses [Pa]")
         before = self._checkpoint()
         scale = max(abs(s1), abs(s3), float(np.max(np.abs(self._stress))), 1.0)
-        if s1 != s3 and not self.servo.probed:
+        if s1 != s3 and not self.servo.probed and self.servo.path != "continuous":
             # the first deviatoric point starts from a measured tangent (Servo.probe)
             self.servo.probe(self._contact_strain(scale))
         report = self.servo.solve(np.array([s3, s3, s1]), self._contact_strain(scale))

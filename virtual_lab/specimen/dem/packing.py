@@ -167,12 +167,13 @@ def _fuller(dmax: float, ratio: float, sizes: int, exponent: float = 0.5):
 
 PSD_PRESETS["base-course"] = _fuller(25.4 * _MM, 8.0, 6)
 PSD_NAMES = tuple(PSD_PRESETS)
-_PSD_ALLOWED = ("one of " + ", ".join(PSD_NAMES) + ", 'uniform:D' (one diameter D [m]) or "
-                "'D1:M1,D2:M2,...' (diameters [m] with mass fractions)")
+_PSD_ALLOWED = ("one of " + ", ".join(PSD_NAMES) + ", 'uniform:D' (one diameter D) or "
+                "'D1:M1,D2:M2,...' (diameters with mass fractions)")
 
 
-def parse_psd(spec) -> PSD:
-    """A PSD from a name (:data:`PSD_NAMES`), ``uniform:D`` or ``D1:M1,D2:M2,…`` (SI)."""
+def parse_psd(spec, length_unit: float = 1.0) -> PSD:
+    """A PSD from a name (:data:`PSD_NAMES`), ``uniform:D`` or ``D1:M1,D2:M2,…``, the diameters in
+    units of ``length_unit`` metres (1: SI; 0.0254: inches)."""
     if isinstance(spec, PSD):
         return spec
     if not isinstance(spec, str) or not spec.strip():
@@ -192,6 +193,7 @@ def parse_psd(spec) -> PSD:
             m = tuple(float(p[1]) for p in pairs)
     except ValueError:
         raise InputError("psd", spec, _PSD_ALLOWED) from None
+    d = tuple(float(x) * float(length_unit) for x in d)
     da, ma = np.asarray(d), np.asarray(m)
     if not (np.all(np.isfinite(da)) and np.all(da > 0) and np.all(np.isfinite(ma)) and np.all(ma >= 0) and ma.sum() > 0):
         raise InputError("psd", spec, "positive finite diameters and mass fractions >= 0 (not all zero)")

@@ -43,7 +43,7 @@ import numpy as np
 
 from ...errors import InputError
 
-PATHS = ("straight", "incremental")
+PATHS = ("auto", "straight", "incremental", "continuous")
 
 def contact_strain(pressure: float, radius: float, modulus: float, poisson: float, coordination: float,
                    solid_fraction: float) -> float:
@@ -79,7 +79,13 @@ class ServoSettings:
     #: ``straight``: every trial strain is reached by one straight move from the point's start
     #: state (read back from a restart file); ``incremental``: each correction moves on from
     #: the last trial (cheaper, but its detours stay in the tangential history)
-    path: str = "straight"
+    path: str = "auto"
+    #: continuous path: strain step per chunk = gain · J⁻¹ (σ_target − σ)
+    gain: float = 0.5
+    #: continuous path: a point given up after this many steps, or when the cell strains by more
+    #: than flow_strain on the way to it (the packing flows: past its strength)
+    max_steps: int = 200_000
+    flow_strain: float = 0.02
     #: relative error allowed on a move's tangential increments (sets its steps, _move_steps)
     path_accuracy: float = 1e-5
 
@@ -87,11 +93,11 @@ class ServoSettings:
         if self.path not in PATHS:
             raise InputError("path", self.path, "one of " + ", ".join(PATHS))
         for name in ("stress_tol", "force_tol", "inertial_number", "max_relative_step", "probe_strain",
-                     "path_accuracy"):
+                     "path_accuracy", "gain", "flow_strain"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise InputError(name, value, "a number > 0")
-        for name in ("max_moves", "stall_moves", "max_relax_steps", "relax_chunk", "min_move_steps"):
+        for name in ("max_moves", "stall_moves", "max_relax_steps", "relax_chunk", "min_move_steps", "max_steps"):
             value = getattr(self, name)
             if not (isinstance(value, int) and value >= 1):
                 raise InputError(name, value, "an integer >= 1")
@@ -132,6 +138,13 @@ class Servo:
     jacobian: np.ndarray | None = None
     #: whether :attr:`jacobian` comes from :meth:`probe` (and Broyden's updates since)
     probed: bool = False
+    #: the path of ``ServoSettings.path = "auto"`` (the model sets it: straight for the regular
+    #: lattices, continuous for random packings)
+    auto_path: str = "straight"
+
+    @property
+    def path(self) -> str:
+        return self.auto_path if self.settings.path == "auto" else self.settings.path
 
     # ------------------------------------------------------------------ pieces
     def _error(self, stress, target):
@@ -215,12 +228,15 @@ class Servo:
         s = self.settings
         target = np.asarray(target, float)
         steps0 = self.engine.steps
-        state, _ = self.relax()
+        # the continuous path never holds the strain (a packing may creep at a held strain)
+        state = self.engine.measure() if self.path == "continuous" else self.relax()[0]
         stress = np.asarray(state["stress"], float)
         if self.jacobian is None:
             self.jacobian = self._initial_jacobian(float(np.mean(stress)) if np.mean(stress) > 0 else float(np.mean(target)),
                                                    contact_strain)
-        straight = s.path == "straight"
+        if self.path == "continuous":
+            return self._solve_continuous(target, contact_strain, state, steps0)
+        straight = self.path == "straight"
         start = self.engine.strain()
         start_file = self.engine.save_state("servo-start") if straight else None
         x = start.copy()  # cell strain of the state measured last
@@ -277,3 +293,58 @@ class Servo:
                            target.tolist(), np.asarray(stress).tolist(), self.engine.strain().tolist(),
                            float(state.get("sliding", 0.0)), int(state.get("contacts", 0)),
                            "" if converged else (reason or "criterion not met"), errors)
+
+    def _solve_continuous(self, target, contact_strain, state, steps0) -> ServoReport:
+        """The continuous path: chunks of ``relax_chunk`` steps, each a move of
+        gain · J⁻¹ (σ_target − σ) (bounded by the inertial number) while the stress error is
+        above ``stress_tol``, a held run once it is below; J is not updated (the stress of a
+        chunk is not at equilibrium).  Stress control throughout, as in YADE's
+        ``PeriTriaxController``: a packing that creeps or collapses at a held strain is followed."""
+        s = self.settings
+        stress = np.asarray(state["stress"], float)
+        d = 2.0 * self.engine.mean_radius
+        pressure = max(float(np.mean(np.abs(target))), 1.0)
+        cap = s.inertial_number / (d * math.sqrt(self.engine.density / pressure)) * s.relax_chunk * self.engine.dt
+        limit = s.max_relative_step * max(contact_strain, 1e-12)
+        compliance = np.linalg.inv(self.jacobian)
+        budget = s.max_steps
+        start = self.engine.strain()
+        errors, best = [], []
+        chunks = 0
+        reason = ""
+        while True:
+            err = self._error(stress, target)
+            errors.append(err)
+            best.append(min(best[-1], err) if best else err)
+            if err <= s.stress_tol and state["unbalanced"] <= s.force_tol:
+                break
+            if self.engine.steps - steps0 >= budget:
+                reason = f"not converged after {self.engine.steps - steps0} steps"
+                break
+            flow = float(np.max(np.abs(self.engine.strain() - start)))
+            if flow > s.flow_strain:
+                # under stress control a packing past its strength flows without end
+                reason = (f"no equilibrium: the cell strained by {flow:.3g} (> flow_strain) with the "
+                          f"stress error still {err:.3g}")
+                break
+            if err <= s.stress_tol:
+                self.engine.run(s.relax_chunk)
+            else:
+                step = s.gain * (compliance @ (target - stress))
+                big = float(np.max(np.abs(step)))
+                if not np.isfinite(big):
+                    reason = "non-finite strain step"
+                    break
+                if big > min(cap, limit):
+                    step *= min(cap, limit) / big
+                self.engine.move(step, s.relax_chunk, damped=True)
+            chunks += 1
+            state = self.engine.measure()
+            stress = np.asarray(state["stress"], float)
+        converged = not reason
+        # the error history is kept every tenth chunk (it is long)
+        return ServoReport(converged, chunks, self.engine.steps - steps0, err, float(state["unbalanced"]),
+                           target.tolist(), stress.tolist(), self.engine.strain().tolist(),
+                           float(state.get("sliding", 0.0)), int(state.get("contacts", 0)),
+                           reason, errors[::10] + ([errors[-1]] if len(errors) % 10 != 1 else []))
+

@@ -31,7 +31,7 @@ class LinearCell:
     def measure(self):
         return {"stress": self._stress(), "unbalanced": 0.0, "contacts": 10, "sliding": 0.0}
 
-    def move(self, dstrain, steps):
+    def move(self, dstrain, steps, damped=False):
         self.moves.append(np.array(dstrain))
         self.eps = self.eps + dstrain
         self.steps += steps

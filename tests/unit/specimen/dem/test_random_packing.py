@@ -1,0 +1,71 @@
+"""Random packings by isotropic compression from a gas, and the DEM specimen on one.
+
+60 uniform spheres (d = 0.2 in, E = 10e6 psi, ν = 0.2, f = 0.5, σ3 = 30 psi): the smallest
+packing the generator settles reliably; a test-sized stand-in for the 500–8,000-sphere
+packings of docs/dem.md.
+"""
+
+import numpy as np
+import pytest
+
+from virtual_lab.errors import InputError
+from virtual_lab.specimen.dem.generate import gas, random_packing
+from virtual_lab.specimen.dem.packing import load_packing, parse_psd, sample_radii, save_packing
+
+PSI = 6894.757293168
+
+
+def test_gas_has_no_overlap_and_is_seeded():
+    radii = sample_radii(parse_psd("sand-20-40"), 300, np.random.default_rng(5))
+    pos, box = gas(radii, 0.3, np.random.default_rng(5))
+    d = pos[:, None, :] - pos[None, :, :]
+    d -= box * np.round(d / box)
+    dist = np.linalg.norm(d, axis=-1) + np.eye(radii.size) * 1e9
+    assert np.all(dist >= radii[:, None] + radii[None, :])
+    assert np.sum(4 / 3 * np.pi * radii**3) / np.prod(box) == pytest.approx(0.3)
+    again, _ = gas(radii, 0.3, np.random.default_rng(5))
+    assert np.array_equal(pos, again)
+
+
+@pytest.mark.parametrize("kwargs", [{"particles": 10}, {"seed": -1}, {"sigma3": 0.0}, {"psd": "gravel"}])
+def test_bad_generation_input(kwargs):
+    args = {"psd": "uniform", "particles": 60, "seed": 1, "sigma3": 30 * PSI, **kwargs}
+    with pytest.raises(InputError):
+        random_packing(args["psd"], args["particles"], args["seed"], modulus=10e6 * PSI, poisson=0.2,
+                       friction=0.5, sigma3=args["sigma3"])
+
+
+pytest.importorskip("lammps")
+
+
+@pytest.fixture(scope="module")
+def packing(tmp_path_factory):
+    pk = random_packing("uniform", 60, 3, modulus=10e6 * PSI, poisson=0.2, friction=0.5, sigma3=30 * PSI)
+    path = save_packing(pk, tmp_path_factory.mktemp("dem") / "u60.npz")
+    return load_packing(path)
+
+
+def test_random_packing_is_settled_at_sigma3(packing):
+    meta = packing.metadata
+    report = meta["servo"][-1]
+    assert report["converged"]
+    np.testing.assert_allclose(report["stress"], 30 * PSI, rtol=1e-3)
+    d = meta["description"]
+    # a random loose packing: solid fraction between random loose (0.55) and random close
+    # (0.64) packing, mechanical coordination between isostatic frictional (4) and frictionless (6)
+    assert 0.5 < d["solid_fraction"] < 0.64
+    assert 4.0 <= d["mechanical_coordination"] <= 6.0
+    assert abs(d["fabric_anisotropy"]) < 0.1  # isotropic compression
+    assert packing.restart is not None and meta["seed"] == 3
+
+
+def test_dem_specimen_on_a_random_packing(packing):
+    from virtual_lab.specimen import drivers
+    from virtual_lab.specimen.factory import make_specimen
+
+    model = make_specimen("dem", packing=packing)
+    curve = drivers.run_test(model, "triaxial", 30 * PSI, np.array([1.0]) * PSI)
+    assert curve.state_names()[0] in ("elastic", "slipping")
+    assert 0 < curve.eps1[0, 0] < 1e-3  # stiffer than 1000 psi, softer than the spheres
+    report = model.reports[-1]
+    assert report["converged"] and report["stress_error"] <= 1e-3 and report["unbalanced"] <= 1e-3

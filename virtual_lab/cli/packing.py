@@ -1,0 +1,187 @@
+"""``virtual-lab packing make`` and ``virtual-lab packing show``: DEM packings (issue 14).
+
+``make`` writes a packing file (:mod:`virtual_lab.specimen.dem.packing`): a regular lattice
+(stress-free, no LAMMPS needed) or a random polydisperse packing compressed from a gas to σ3 on
+LAMMPS (:mod:`virtual_lab.specimen.dem.generate`).  ``show`` prints a packing file's
+description: particles, void ratio, coordination number, fabric.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from .. import units as U
+from ..errors import InputError
+from .common import _Options, write_json
+
+KINDS = ("lattice", "random")
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser("packing", help="make or show a DEM packing file",
+                              description="DEM packings for the specimen model 'dem' (LAMMPS).")
+    sub = p.add_subparsers(dest="packing_command", required=True, metavar="ACTION")
+    from ..specimen.dem.packing import LATTICES, PSD_NAMES
+
+    make = sub.add_parser(
+        "make", help="write a packing file",
+        description="Write a packing file: a regular lattice at its stress-free state (--lattice), "
+                    "or a random packing compressed isotropically from a gas to --sigma3 on LAMMPS "
+                    "(--particles, --psd, --seed; needs the 'dem' extra).")
+    what = make.add_mutually_exclusive_group(required=True)
+    what.add_argument("--lattice", choices=LATTICES, help="a regular array (the array models' lattices)")
+    what.add_argument("--particles", type=int, metavar="N", help="a random packing of N spheres")
+    make.add_argument("--cells", type=int, default=2, metavar="N",
+                      help="lattice cells along each axis, 2 <= N <= 40 (default 2: 48 spheres for loose-3d)")
+    make.add_argument("--radius", default="0.1 in", metavar="R", help="lattice sphere radius (in, or m; default 0.1 in)")
+    make.add_argument("--psd", metavar="SPEC",
+                      help="particle sizes of a random packing: " + ", ".join(PSD_NAMES) +
+                           ", 'uniform:D' or 'D1:M1,D2:M2,...' (diameters in in, or m with --units si, "
+                           "with mass fractions)")
+    make.add_argument("--seed", type=int, metavar="K", help="seed of the random packing (integer >= 0)")
+    make.add_argument("--prep-friction", metavar="F", default=None,
+                      help="contact friction while the gas is compressed (sets the density: 0 dense, "
+                           "high loose); default --friction")
+    make.add_argument("--modulus", required=True, metavar="E", help="Young's modulus of the spheres, E > 0 (psi, or Pa)")
+    make.add_argument("--poisson", required=True, metavar="NU", help="Poisson's ratio, 0 <= nu < 0.5")
+    make.add_argument("--friction", required=True, metavar="F", help="friction coefficient, f >= 0")
+    make.add_argument("--sigma3", required=True, metavar="S",
+                      help="confining pressure the packing is made for, > 0 (psi, or Pa)")
+    make.add_argument("--out", required=True, metavar="FILE", help="packing file to write (.npz)")
+    _output_options(make)
+    make.set_defaults(handler=run_make)
+
+    show = sub.add_parser("show", help="describe a packing file",
+                          description="Particles, void ratio, coordination number and fabric of a packing file.")
+    show.add_argument("file", metavar="FILE", help="a packing file written by 'virtual-lab packing make'")
+    _output_options(show)
+    show.set_defaults(handler=run_show)
+
+
+def _output_options(parser) -> None:
+    parser.add_argument("--units", choices=U.UNIT_SYSTEMS, default="us",
+                        help="unit system of bare numbers and of the output: us = psi, in (default); si = Pa, m")
+    parser.add_argument("--format", choices=("table", "json"), default="table", help="output: table (default) or json")
+
+
+# --------------------------------------------------------------------------- make
+def run_make(args) -> int:
+    from ..specimen.dem import packing as pk
+
+    opts = _Options(args.units)
+    E = opts.quantity("modulus", args.modulus, "modulus")
+    nu = opts.quantity("poisson", args.poisson, "dimensionless")
+    f = opts.quantity("friction", args.friction, "dimensionless")
+    s3 = opts.quantity("sigma3", args.sigma3, "stress")
+    if not s3 > 0:
+        raise InputError("--sigma3", args.sigma3, "a confining pressure > 0")
+    with opts.blame():
+        if args.lattice is not None:
+            for option in ("psd", "seed", "prep_friction"):
+                if getattr(args, option) is not None:
+                    raise InputError("--" + option.replace("_", "-"), getattr(args, option), "only with --particles")
+            r = opts.quantity("radius", args.radius, "length")
+            opts.note("cells", "--cells", args.cells)
+            packing = pk.lattice_packing(args.lattice, r, args.cells)
+            _check_material(E, nu, f)
+            packing.metadata.update({"material": {"modulus": E, "poisson": nu, "friction": f}, "sigma3": s3})
+            packing.metadata["description"] = pk.describe(packing)
+        else:
+            packing = _random(args, opts, E, nu, f, s3)
+        pk.save_packing(packing, args.out)
+    _print(packing, args, sys.stdout, written=args.out)
+    return 0
+
+
+def _check_material(E, nu, f) -> None:
+    if not E > 0:
+        raise InputError("modulus", E, "E > 0")
+    if not 0 <= nu < 0.5:
+        raise InputError("poisson", nu, "0 <= nu < 0.5")
+    if not f >= 0:
+        raise InputError("friction", f, "f >= 0")
+
+
+def _random(args, opts: _Options, E, nu, f, s3):
+    from ..specimen.dem import packing as pk
+    from ..specimen.dem.generate import random_packing
+
+    if args.psd is None:
+        raise InputError("--psd", None, "a particle-size distribution with --particles")
+    if args.seed is None:
+        raise InputError("--seed", None, "an integer >= 0 with --particles")
+    opts.note("particles", "--particles", args.particles)
+    opts.note("seed", "--seed", args.seed)
+    opts.note("psd", "--psd", args.psd)
+    prep = None if args.prep_friction is None else opts.quantity("prep_friction", args.prep_friction, "dimensionless",
+                                                                 "--prep-friction")
+    psd = pk.parse_psd(args.psd, length_unit=U.factor("length", args.units))
+    _check_material(E, nu, f)
+    return random_packing(psd, args.particles, args.seed, modulus=E, poisson=nu, friction=f, sigma3=s3,
+                          prep_friction=prep, progress=lambda text: sys.stderr.write(f"packing: {text}\n"))
+
+
+# --------------------------------------------------------------------------- show
+def run_show(args) -> int:
+    from ..specimen.dem import packing as pk
+
+    opts = _Options(args.units)
+    opts.note("packing", "FILE", args.file)
+    with opts.blame():
+        packing = pk.load_packing(args.file)
+    _print(packing, args, sys.stdout)
+    return 0
+
+
+def summary(packing, system: str) -> dict:
+    """The JSON contract of ``packing show``: what the packing is, its material and σ3 in display
+    units, and its description (:func:`~virtual_lab.specimen.dem.packing.describe`)."""
+    from ..specimen.dem.packing import describe
+
+    meta = packing.metadata
+    d = describe(packing)
+    length = U.unit_label("length", system)
+    out = {"kind": meta.get("kind"), "particles": d["particles"], "contacts": d["contacts"],
+           "void_ratio": d["void_ratio"], "solid_fraction": d["solid_fraction"],
+           "coordination": d["coordination"], "mechanical_coordination": d["mechanical_coordination"],
+           "rattlers": d["rattlers"], "fabric": d["fabric"], "fabric_anisotropy": d["fabric_anisotropy"],
+           "normal_elevation": d["normal_elevation"],
+           f"radius_min [{length}]": U.to_display(d["radius_min"], "length", system),
+           f"radius_max [{length}]": U.to_display(d["radius_max"], "length", system),
+           f"box [{length}]": [U.to_display(x, "length", system) for x in d["box"]]}
+    for key in ("lattice", "cells", "seed", "prep_friction"):
+        if key in meta:
+            out[key] = meta[key]
+    if "psd" in meta:
+        out["psd"] = meta["psd"]
+    mat = meta.get("material")
+    if mat:
+        out["material"] = {f"modulus [{U.unit_label('modulus', system)}]": U.to_display(mat["modulus"], "modulus", system),
+                           "poisson": mat["poisson"], "friction": mat["friction"]}
+    if "sigma3" in meta:
+        out[f"sigma3 [{U.unit_label('stress', system)}]"] = U.to_display(meta["sigma3"], "stress", system)
+    return out
+
+
+def _print(packing, args, out, written: str | None = None) -> None:
+    info = summary(packing, args.units)
+    if written is not None:
+        info = {"file": written, **info}
+    if args.format == "json":
+        write_json(out, info)
+        return
+    for key, value in info.items():
+        if key in ("fabric", "normal_elevation", "psd"):
+            continue
+        if isinstance(value, float):
+            value = format(value, ".6g")
+        elif isinstance(value, list):
+            value = " ".join(format(v, ".6g") for v in value)
+        elif isinstance(value, dict):
+            value = ", ".join(f"{k} = {format(v, '.6g') if isinstance(v, float) else v}" for k, v in value.items())
+        out.write(f"{key:26s} {value}\n")
+    diag = [info["fabric"][k][k] for k in range(3)]
+    out.write(f"{'fabric diagonal':26s} {' '.join(format(v, '.4f') for v in diag)}\n")
+    el = info["normal_elevation"]
+    shares = " ".join(f"{a:.0f}-{b:.0f}:{s:.3f}" for a, b, s in zip(el["edges_deg"][:-1], el["edges_deg"][1:], el["fraction"]))
+    out.write(f"{'normals by elevation [deg]':26s} {shares}\n")
