@@ -3,7 +3,9 @@
 ``make`` writes a packing file (:mod:`virtual_lab.specimen.dem.packing`): a regular lattice
 (stress-free, no LAMMPS needed) or a random polydisperse packing compressed from a gas to σ3 on
 LAMMPS (:mod:`virtual_lab.specimen.dem.generate`).  ``show`` prints a packing file's
-description: particles, void ratio, coordination number, fabric.
+description: particles, void ratio, coordination number, fabric.  ``curve`` runs the DEM
+specimen's stress-strain curve on a packing file, on ``--ranks`` MPI ranks
+(:mod:`virtual_lab.specimen.dem.parallel`).
 """
 
 from __future__ import annotations
@@ -50,6 +52,26 @@ def add_parser(subparsers) -> None:
     make.add_argument("--out", required=True, metavar="FILE", help="packing file to write (.npz)")
     _output_options(make)
     make.set_defaults(handler=run_make)
+
+    curve = sub.add_parser(
+        "curve", help="stress-strain curve of the DEM specimen on a packing file",
+        description="Stress-strain curve of the DEM specimen (LAMMPS) on a packing file from the "
+                    "hydrostatic state, with the servo's report of every point; --ranks N runs "
+                    "LAMMPS on N MPI ranks (mpiexec).")
+    curve.add_argument("file", metavar="FILE", help="a packing file written by 'virtual-lab packing make'")
+    from ..specimen.drivers import TESTS
+
+    curve.add_argument("--test", required=True, choices=TESTS, help="triaxial, one-dimensional or proportional")
+    curve.add_argument("--sigma3", required=True, metavar="S", help="confining pressure, >= 0 (psi, or Pa)")
+    curve.add_argument("--dsigma1", required=True, metavar="V1,V2,...", help="increments of sigma1, comma-separated")
+    curve.add_argument("--ratio", metavar="M", default=None, help="dsigma3/dsigma1 for --test proportional")
+    curve.add_argument("--ranks", type=int, default=1, metavar="N", help="MPI ranks (default 1)")
+    curve.add_argument("--stress-tol", metavar="X", default=None,
+                       help="servo: stress error allowed, relative (default 1e-4 lattices, 1e-3 random)")
+    curve.add_argument("--force-tol", metavar="X", default=None,
+                       help="servo: unbalanced-force ratio allowed (default 1e-4 lattices, 1e-3 random)")
+    _output_options(curve)
+    curve.set_defaults(handler=run_curve)
 
     show = sub.add_parser("show", help="describe a packing file",
                           description="Particles, void ratio, coordination number and fabric of a packing file.")
@@ -119,6 +141,53 @@ def _random(args, opts: _Options, E, nu, f, s3):
     _check_material(E, nu, f)
     return random_packing(psd, args.particles, args.seed, modulus=E, poisson=nu, friction=f, sigma3=s3,
                           prep_friction=prep, progress=lambda text: sys.stderr.write(f"packing: {text}\n"))
+
+
+# --------------------------------------------------------------------------- curve
+def run_curve(args) -> int:
+    from ..specimen.dem import packing as pk
+    from ..specimen.dem.model import default_settings
+    from ..specimen.dem.parallel import run_curve as dem_curve
+
+    opts = _Options(args.units)
+    s3 = opts.quantity("sigma3", args.sigma3, "stress")
+    dsigma1 = opts.quantities("dsigma1", args.dsigma1, "stress")
+    ratio = None if args.ratio is None else opts.quantity("ratio", args.ratio, "dimensionless")
+    opts.note("packing", "FILE", args.file)
+    opts.note("ranks", "--ranks", args.ranks)
+    with opts.blame():
+        packing = pk.load_packing(args.file)
+        settings = default_settings(packing.metadata.get("kind"))
+        for name, text in (("stress_tol", args.stress_tol), ("force_tol", args.force_tol)):
+            if text is not None:
+                value = opts.quantity(name, text, "dimensionless", "--" + name.replace("_", "-"))
+                settings = type(settings)(**{**settings.to_dict(), name: value})
+        res = dem_curve(args.file, args.test, s3, dsigma1, ranks=args.ranks, ratio=ratio, servo=settings)
+    system = args.units
+    stress = lambda d: {k: (U.to_display(v, "stress", system) if k in ("sigma1", "sigma3", "dsigma1") else v)  # noqa: E731
+                        for k, v in d.items()}
+    out = {"array": "dem", "test": args.test, "packing": args.file, "ranks": res["ranks"],
+           "units": {k: U.unit_label(k, system) for k in ("stress", "length", "strain")},
+           "parameters": {"sigma3": U.to_display(s3, "stress", system), **({"ratio": ratio} if ratio is not None else {}),
+                          "stress_tol": settings.stress_tol, "force_tol": settings.force_tol},
+           "rows": [stress(r) for r in res["rows"]], "events": [stress(e) for e in res["events"]],
+           "servo": [{k: r[k] for k in ("converged", "moves", "steps", "stress_error", "unbalanced", "sliding", "reason")}
+                     for r in res["servo"]]}
+    if args.format == "json":
+        write_json(sys.stdout, out)
+        return 0
+    from .common import write_table
+
+    columns = [("dsigma1", "stress", ".6g"), ("sigma1", "stress", ".6g"), ("sigma3", "stress", ".6g"),
+               ("eps1", "strain", ".6e"), ("eps3", "strain", ".6e"), ("state", "", "")]
+    sys.stdout.write(f"DEM specimen on {args.file}, {args.test} test, {res['ranks']} rank(s)\n")
+    write_table(sys.stdout, columns, out["rows"], system)
+    sys.stdout.write("\nevents:" + ("" if out["events"] else " none") + "\n")
+    for e in out["events"]:
+        sys.stdout.write(f"  {e['kind']}: dsigma1 = {e.get('dsigma1', float('nan')):.6g}\n")
+    done = sum(r["converged"] for r in out["servo"])
+    sys.stdout.write(f"servo: {done} of {len(out['servo'])} stress points converged\n")
+    return 0
 
 
 # --------------------------------------------------------------------------- show

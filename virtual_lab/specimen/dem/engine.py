@@ -51,6 +51,10 @@ from ...errors import InputError, VirtualLabError
 #: while the lattice 0.02 psi below its sliding limit carries at most 0.99968
 SLIDING_TOLERANCE = 1e-4
 
+#: environment variable naming the directory shared by the MPI ranks (parallel.py sets it)
+WORKDIR_VARIABLE = "VL_DEM_TMPDIR"
+_ENGINES = 0  # engines started by this process (names their directories under MPI)
+
 #: what to install when LAMMPS is missing (the command line prints it)
 INSTALL_HINT = "pip install 'virtual_lab[dem]'"
 
@@ -150,12 +154,32 @@ class LammpsEngine:
         self.density, self.damping = float(density), float(damping)
         self.rotations = bool(rotations)
         self.dt_fraction, self.skin = float(dt_fraction), float(skin_fraction) * 2.0 * float(self.radii.min())
-        self._tmp = tempfile.TemporaryDirectory(prefix="vl-dem-")
         self.steps = 0  # timesteps run since this engine started (restores included)
         self.lmp = lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
         if not self.lmp.has_style("pair", "granular"):
             raise EngineMissing("this LAMMPS has no GRANULAR package")
+        self.workdir = self._make_workdir()
         self._build()
+
+    def _make_workdir(self) -> str:
+        """The directory of this engine's data and restart files.  LAMMPS reads and writes them
+        on rank 0 but wants the same file name on every rank, so under MPI the directory is
+        ``$VL_DEM_TMPDIR/engine-K`` (K counts the engines of this process, the same on every
+        rank: every rank runs the same script); on one rank a private temporary directory."""
+        global _ENGINES
+        _ENGINES += 1
+        if self.ranks == 1:
+            self._tmp = tempfile.TemporaryDirectory(prefix="vl-dem-")
+            return self._tmp.name
+        base = os.environ.get(WORKDIR_VARIABLE)
+        if not base:
+            raise InputError(WORKDIR_VARIABLE, None, "a directory for the engine's files, the same on every MPI "
+                             "rank (virtual_lab.specimen.dem.parallel sets it)")
+        path = os.path.join(base, f"engine-{_ENGINES}")
+        if self.rank == 0:
+            os.makedirs(path, exist_ok=True)
+        self._tmp = None
+        return path
 
     # ------------------------------------------------------------------ setup
     @property
@@ -167,7 +191,7 @@ class LammpsEngine:
         return int(self.lmp.extract_setting("world_rank"))
 
     def _data_file(self) -> str:
-        path = os.path.join(self._tmp.name, "packing.data")
+        path = os.path.join(self.workdir, "packing.data")
         if self.rank == 0:
             lines = ["virtual_lab DEM packing", "", f"{self.n} atoms", "1 atom types", "",
                      f"0 {float(self.box0[0])!r} xlo xhi", f"0 {float(self.box0[1])!r} ylo yhi",
@@ -413,7 +437,7 @@ class LammpsEngine:
     def save_state(self, name: str) -> str:
         """Write the whole state (atoms, velocities, angular velocities, box, contact history of
         the granular pair style) to a LAMMPS binary restart file; returns its path."""
-        path = os.path.join(self._tmp.name, f"{name}.restart")
+        path = os.path.join(self.workdir, f"{name}.restart")
         self.lmp.command(f"write_restart {path}")
         return path
 
@@ -432,12 +456,18 @@ class LammpsEngine:
         self._setup = False
 
     def close(self) -> None:
+        self._rank0 = getattr(self, "lmp", None) is None or self.rank == 0
         if getattr(self, "lmp", None) is not None:
             self.lmp.close()
             self.lmp = None
         if getattr(self, "_tmp", None) is not None:
             self._tmp.cleanup()
             self._tmp = None
+        elif getattr(self, "workdir", None) is not None and self._rank0:
+            import shutil
+
+            shutil.rmtree(self.workdir, ignore_errors=True)
+        self.workdir = None
 
     def __del__(self):  # pragma: no cover - interpreter shutdown
         try:

@@ -110,7 +110,7 @@ class DemSpecimen(SequentialPath):
             self._engine_options.setdefault("rotations", False)
         self.engine = None
         self._new_engine(1.0)
-        self._initial = os.path.join(self.engine._tmp.name, "initial.restart")
+        self._initial = os.path.join(self.engine.workdir, "initial.restart")
         if packing.restart is not None:
             if self.engine.rank == 0:
                 with open(self._initial + ".part", "wb") as fh:
@@ -156,7 +156,7 @@ class DemSpecimen(SequentialPath):
 
     def _checkpoint(self) -> _Snapshot:
         self._count += 1
-        path = os.path.join(self.engine._tmp.name, f"snap{self._count}.restart")
+        path = os.path.join(self.engine.workdir, f"snap{self._count}.restart")
         self.engine.lmp.command(f"write_restart {path}")
         book = (self.eps.copy(), self._stress.copy(), self._status.copy(), self._contacts, self._contacts_hydro,
                 None if self.servo.jacobian is None else (self.servo.jacobian.copy(), self.servo.probed))
