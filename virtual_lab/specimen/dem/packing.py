@@ -114,6 +114,21 @@ def lattice_packing(lattice: str, radius: float, cells: int = 2) -> Packing:
     return Packing(pos, np.full(pos.shape[0], radius), box, box.copy(), meta)
 
 
+def tile(packing: Packing, reps) -> Packing:
+    """The periodic packing repeated ``reps`` (3 integers >= 1) times along x, y, z: positions
+    and radii only (the copy starts without contact history).  A quick large packing for cost
+    measurements (tests/benchmarks/bench_dem.py); its response is that of the original until the
+    copies drift apart."""
+    reps = [int(k) for k in reps]
+    if len(reps) != 3 or min(reps) < 1:
+        raise InputError("reps", reps, "three integers >= 1")
+    shifts = np.stack(np.meshgrid(*(np.arange(k) for k in reps), indexing="ij"), axis=-1).reshape(-1, 3) * packing.box
+    pos = (shifts[:, None, :] + packing.positions[None, :, :]).reshape(-1, 3)
+    meta = {k: v for k, v in packing.metadata.items() if k not in ("description", "servo")}
+    meta.update({"kind": "random", "tiled": reps, "particles": int(pos.shape[0])})
+    return Packing(pos, np.tile(packing.radii, len(shifts)), packing.box * reps, packing.reference_box * reps, meta)
+
+
 # --------------------------------------------------------------------------- PSD
 @dataclass(frozen=True)
 class PSD:
