@@ -3,6 +3,7 @@
 Modules: :mod:`.engine` (the only one importing lammps), :mod:`.packing` (lattices, PSDs,
 description, file), :mod:`.generate` (random packings by isotropic compression),
 :mod:`.servo` (quasi-static stress control), :mod:`.model` (:class:`~.model.DemSpecimen`, the
-``SpecimenModel``), :mod:`.parallel` (curves under ``mpiexec``).  Importing this package does not
+``SpecimenModel``), :mod:`.parallel` (curves under ``mpiexec``), :mod:`.surrogate` (the
+deformation hypothesis calibrated on DEM responses).  Importing this package does not
 import LAMMPS.  See docs/dem.md.
 """

@@ -4,8 +4,9 @@ interface, so the drivers, the rig and the protocols use it as they use the arra
 One parameter set (P = 1).  The loading axis is the cell's z axis: σ1 = σ_zz, σ3 the mean of
 σ_xx and σ_yy (both servo-controlled to σ3); ε1 = ε_zz, ε3 the mean of ε_xx and ε_yy, cell
 strains 1 − L/L_ref from the packing's reference cell (the stress-free lattice for the regular
-arrays, so ε is counted from the stress-free state as for the array models; the cell as
-generated for a random packing), compression positive.
+arrays, so ε is counted from the stress-free state as for the array models; the cell at σ3 for
+a random packing), compression positive.  The servo's path and criterion default by packing kind
+(:func:`default_settings`, :class:`~.servo.ServoSettings`).
 
 Each stress point is reached by the servo (:mod:`.servo`) and judged by its convergence criterion;
 its :class:`~.servo.ServoReport` is kept in :attr:`DemSpecimen.reports`.  A point that does not
@@ -13,12 +14,9 @@ converge is not committed: the model goes back to the state before it, ``solve_s
 False (the drivers then mark the point ``failed``), and an Event ``servo_not_converged`` with the
 report is appended to :attr:`DemSpecimen.events`.
 
-Snapshots are LAMMPS binary restart files (positions, velocities, angular velocities, cell) and
-the model's bookkeeping.  The tangential contact history is not restored (see
-:meth:`~.engine.LammpsEngine.load_state`: LAMMPS' restart of the granular history loses contacts
-in the 22 Jul 2025 wheel): a restored state restarts its contacts with zero tangential force.
-At a hydrostatic state of a regular array, whose tangential forces are zero, restore and re-solve
-therefore repeat the same strains; elsewhere the difference is that of the lost history.
+Snapshots are LAMMPS binary restart files (positions, velocities, angular velocities, cell and
+the contact history, normal and tangential) and the model's bookkeeping: a restored state
+continues bit for bit as the state that was saved (tests/unit/specimen/dem/test_engine.py).
 
 Status: ``elastic`` (0) no contact at the Coulomb limit; ``slipping`` (1) some contacts at it;
 ``sliding`` (2) every contact at it (the regular arrays, whose contacts are all alike, then

@@ -12,26 +12,29 @@ cell's tangent stiffness dσ/dε estimated by Broyden's update from the moves al
 ``PeriTriaxController`` servos the strain *rate* on the stress error; the quasi-Newton form
 takes the same information and converges in a few moves on a near-linear response).
 
-**Path** (``ServoSettings.path``).  The tangential law is incremental, so the state reached
-depends on the strain path, not on the end strain alone.  With ``straight`` (the default) every
-trial strain is reached from the point's start state, read back exactly from a LAMMPS restart
-file, by one straight move: the point's result is that of the straight strain path from the
-committed state to the converged strain — the path the array models assume — whatever the
-iterations were.  With ``incremental`` each correction moves on from the last trial; the
-detours stay in the history (0.15 % of the lateral strain of the loose-3d lattice at
-σ3 = 30 psi, Δσ1 = 2 psi: docs/dem.md).
+**Path** (``ServoSettings.path``; ``auto``: the model's choice, :attr:`Servo.auto_path`).  The
+tangential law is incremental, so the state reached depends on the strain path, not on the end
+strain alone.  With ``straight`` (auto for the lattices) every trial strain is reached from the
+point's start state, read back exactly from a LAMMPS restart file, by one straight move: the
+point's result is that of the straight strain path from the committed state to the converged
+strain — the path the array models assume — whatever the iterations were.  With
+``incremental`` each correction moves on from the last trial; the detours stay in the history.
+With ``continuous`` (auto for random packings) the cell is under stress control throughout
+(:meth:`Servo._solve_continuous`): a packing that creeps at a held strain is followed.
 
 **Convergence criterion** (stated per point in :class:`ServoReport`): the point is converged when
 the unbalanced-force ratio is at most ``force_tol`` **and** the largest stress error
 max_i |σ_i − σ_target,i| is at most ``stress_tol`` · max_i |σ_target,i|.  A point that does not
 meet both within ``max_moves`` moves, or whose last ``stall_moves`` trials did not halve the
-best error (past the packing's strength every trial ends on the same stress plateau), is not
-converged: the model reports it as failed, with an Event, and does not commit it.
+best error (past the packing's strength every trial ends on the same stress plateau) — on the
+continuous path: within ``max_steps``, or whose cell strained by more than ``flow_strain`` on
+the way (the packing flows) — is not converged: the model reports it as failed, with an Event,
+and does not commit it.
 
-The servo knows the engine only through ``measure()``, ``move(dstrain, steps)``, ``run(steps)``,
-``strain()``, ``save_state(name)`` / ``load_state(path)`` (the straight path and
-:meth:`Servo.probe`), ``steps``,
-``dt`` and ``mean_radius`` / ``density``, so it is tested on a stand-in.
+The servo knows the engine only through ``measure()``, ``move(dstrain, steps, damped)``,
+``run(steps)``, ``strain()``, ``save_state(name)`` / ``load_state(path)`` (the straight path and
+:meth:`Servo.probe`), ``steps``, ``dt`` and ``mean_radius`` / ``density``, so it is tested on a
+stand-in.
 """
 
 from __future__ import annotations
