@@ -20,7 +20,9 @@ from ..errors import VirtualLabError
 from .common import PROG, _Parser
 
 #: Modules that add subcommands (each exposes ``add_parser(subparsers)``), in help order.
-COMMAND_MODULES: tuple[str, ...] = ("specimen", "demo", "rig", "protocols", "reduction", "report", "studies")
+COMMAND_MODULES: tuple[str, ...] = (
+    "specimen", "demo", "rig", "protocols", "reduction", "report", "studies", "packing",
+)
 
 
 # --------------------------------------------------------------------------- parser, main
