@@ -369,6 +369,99 @@ def _solve_const_d(ys, ws, nbk, d, lam, tgt):
 
 
 @nb.njit(cache=True)
+def md_step_one(
+    i, ys, ws, nbk, d, delta, slide, diss, T, N, state, stick_y,
+    estar, gp, rstar, fric, d_new, x, force_mode, work_y, work_w, N_force,
+):
+    """One linear step of contact i (see ``md_step``): to the approach ``d_new`` [m] and the
+    tangential force ``x`` [N] (force mode, normal force ``N_force`` [N]) or the tangential
+    displacement ``x`` [m].  Returns True if the contact's breakpoint capacity ran out (its
+    state is then left as it was)."""
+    lam = fric[i] * estar[i] / gp[i]
+    pref = 2.0 * gp[i] * math.sqrt(rstar[i])
+    nb_i = nbk[i]
+    if d_new <= 0.0:
+        # contact opens: every spring leaves contact, the tangential field is reset
+        nbk[i] = 1
+        ys[i, 0] = 0.0
+        ws[i, 0] = 0.0
+        d[i] = 0.0
+        N[i] = 0.0
+        T[i] = 0.0
+        state[i] = OPEN
+        stick_y[i] = 0.0
+        if not force_mode:
+            delta[i] = x
+        return False
+    Nn = N_force if force_mode else _force_from_approach(d_new, estar[i], rstar[i])
+    w0 = ws[i, 0] if nb_i > 1 else 0.0
+    if nb_i <= 1:
+        # a contact closing again starts with no tangential memory
+        nb_i = 1
+    if force_mode:
+        target = x
+        fN = fric[i] * Nn
+        hi = lam * d_new - w0
+        lo = -lam * d_new - w0
+        if fric[i] == 0.0:
+            step = 0.0
+            # frictionless: no tangential stiffness, any T != 0 slides
+        elif target >= fN:
+            step = hi
+        elif target <= -fN:
+            step = lo
+        else:
+            tgt = target / pref
+            Ilo, _, _, _, _ = _clip_step(ys[i], ws[i], nb_i, d[i], d_new, lo, lam, work_y, work_w, False)
+            Ihi, _, _, _, _ = _clip_step(ys[i], ws[i], nb_i, d[i], d_new, hi, lam, work_y, work_w, False)
+            if Ilo - tgt >= 0.0:
+                step = lo
+            elif Ihi - tgt <= 0.0:
+                step = hi
+            elif d_new == d[i] and nb_i > 1:
+                step = _solve_const_d(ys[i], ws[i], nb_i, d_new, lam, tgt)
+            else:
+                step = _brent(ys[i], ws[i], nb_i, d[i], d_new, lam, tgt, lo, hi, Ilo - tgt, Ihi - tgt)
+    else:
+        step = x - delta[i]
+    Iw, Id, nout, ysc, full = _clip_step(ys[i], ws[i], nb_i, d[i], d_new, step, lam, work_y, work_w, True)
+    if nout < 0:
+        return True
+    nout = _simplify(work_y, work_w, nout, lam, d_new)
+    if nout > ys.shape[1]:
+        return True
+    for k in range(nout):
+        ys[i, k] = work_y[k]
+        ws[i, k] = work_w[k]
+    nbk[i] = nout
+    Tn = pref * Iw
+    if force_mode and fric[i] > 0.0 and (x >= fric[i] * Nn or x <= -fric[i] * Nn):
+        full = 1
+    if full == 1 and fric[i] > 0.0:
+        # gross sliding: the whole contact moves; the part of the step beyond what the
+        # elastic field absorbed is slide displacement (Eq 3.5: δ = δ_elastic + S)
+        fN = fric[i] * Nn
+        Tn = fN if step > 0 else -fN
+        state[i] = SLIDING
+    elif ysc < d_new:
+        state[i] = SLIP
+    else:
+        state[i] = STICK
+    if fric[i] == 0.0:
+        Tn = 0.0
+    if full == 1:
+        # slide displacement: trial excess at y = 0 (uniform over the contact when sliding)
+        slide[i] += step - (work_w[0] - w0) if fric[i] > 0.0 else step
+    diss[i] += 2.0 * fric[i] * estar[i] * math.sqrt(rstar[i]) * Id
+    delta[i] += step
+    d[i] = d_new
+    N[i] = Nn
+    T[i] = Tn
+    stick_y[i] = 0.0 if full == 1 else ysc
+    return False
+
+
+@nb.njit(cache=True)
 def md_step(
     ys, ws, nbk, d, delta, slide, diss, T, N, state, stick_y,
     estar, gp, rstar, fric, d_new_arr, x_arr, force_mode, work_y, work_w, N_new_arr,
@@ -388,88 +481,9 @@ def md_step(
     """
     n = d.shape[0]
     for i in range(n):
-        d_new = d_new_arr[i]
-        lam = fric[i] * estar[i] / gp[i]
-        pref = 2.0 * gp[i] * math.sqrt(rstar[i])
-        nb_i = nbk[i]
-        if d_new <= 0.0:
-            # contact opens: every spring leaves contact, the tangential field is reset
-            nbk[i] = 1
-            ys[i, 0] = 0.0
-            ws[i, 0] = 0.0
-            d[i] = 0.0
-            N[i] = 0.0
-            T[i] = 0.0
-            state[i] = OPEN
-            stick_y[i] = 0.0
-            if not force_mode:
-                delta[i] = x_arr[i]
-            continue
-        Nn = N_new_arr[i] if force_mode else _force_from_approach(d_new, estar[i], rstar[i])
-        w0 = ws[i, 0] if nb_i > 1 else 0.0
-        if nb_i <= 1:
-            # a contact closing again starts with no tangential memory
-            nb_i = 1
-        if force_mode:
-            target = x_arr[i]
-            fN = fric[i] * Nn
-            hi = lam * d_new - w0
-            lo = -lam * d_new - w0
-            if fric[i] == 0.0:
-                step = 0.0
-                # frictionless: no tangential stiffness, any T != 0 slides
-            elif target >= fN:
-                step = hi
-            elif target <= -fN:
-                step = lo
-            else:
-                tgt = target / pref
-                Ilo, _, _, _, _ = _clip_step(ys[i], ws[i], nb_i, d[i], d_new, lo, lam, work_y, work_w, False)
-                Ihi, _, _, _, _ = _clip_step(ys[i], ws[i], nb_i, d[i], d_new, hi, lam, work_y, work_w, False)
-                if Ilo - tgt >= 0.0:
-                    step = lo
-                elif Ihi - tgt <= 0.0:
-                    step = hi
-                elif d_new == d[i] and nb_i > 1:
-                    step = _solve_const_d(ys[i], ws[i], nb_i, d_new, lam, tgt)
-                else:
-                    step = _brent(ys[i], ws[i], nb_i, d[i], d_new, lam, tgt, lo, hi, Ilo - tgt, Ihi - tgt)
-        else:
-            step = x_arr[i] - delta[i]
-        Iw, Id, nout, ysc, full = _clip_step(ys[i], ws[i], nb_i, d[i], d_new, step, lam, work_y, work_w, True)
-        if nout < 0:
+        if md_step_one(i, ys, ws, nbk, d, delta, slide, diss, T, N, state, stick_y, estar, gp, rstar, fric,
+                       d_new_arr[i], x_arr[i], force_mode, work_y, work_w, N_new_arr[i]):
             return i
-        nout = _simplify(work_y, work_w, nout, lam, d_new)
-        if nout > ys.shape[1]:
-            return i
-        for k in range(nout):
-            ys[i, k] = work_y[k]
-            ws[i, k] = work_w[k]
-        nbk[i] = nout
-        Tn = pref * Iw
-        if force_mode and fric[i] > 0.0 and (x_arr[i] >= fric[i] * Nn or x_arr[i] <= -fric[i] * Nn):
-            full = 1
-        if full == 1 and fric[i] > 0.0:
-            # gross sliding: the whole contact moves; the part of the step beyond what the
-            # elastic field absorbed is slide displacement (Eq 3.5: δ = δ_elastic + S)
-            fN = fric[i] * Nn
-            Tn = fN if step > 0 else -fN
-            state[i] = SLIDING
-        elif ysc < d_new:
-            state[i] = SLIP
-        else:
-            state[i] = STICK
-        if fric[i] == 0.0:
-            Tn = 0.0
-        if full == 1:
-            # slide displacement: trial excess at y = 0 (uniform over the contact when sliding)
-            slide[i] += step - (work_w[0] - w0) if fric[i] > 0.0 else step
-        diss[i] += 2.0 * fric[i] * estar[i] * math.sqrt(rstar[i]) * Id
-        delta[i] += step
-        d[i] = d_new
-        N[i] = Nn
-        T[i] = Tn
-        stick_y[i] = 0.0 if full == 1 else ysc
     return -1
 
 
@@ -554,6 +568,57 @@ def md_path(N_path, T_path, estar, gp, rstar, fric, cap):
 
 
 @nb.njit(cache=True)
+def noslip_step_one(i, d, delta, slide, diss, T, N, state, estar, gp, rstar, fric, d_new, x, force_mode):
+    """One step of contact i of the no-slip law (see ``noslip_step``)."""
+    if d_new <= 0.0:
+        d[i] = 0.0
+        N[i] = 0.0
+        T[i] = 0.0
+        state[i] = OPEN
+        if not force_mode:
+            delta[i] = x
+        return
+    Nn = _force_from_approach(d_new, estar[i], rstar[i])
+    a_mid = 0.5 * (math.sqrt(rstar[i] * d[i]) + math.sqrt(rstar[i] * d_new))
+    kt = 2.0 * gp[i] * a_mid
+    fN = fric[i] * Nn
+    T_old = T[i] if d[i] > 0.0 else 0.0
+    if force_mode:
+        tgt = x
+        state[i] = STICK
+        if tgt >= fN:
+            tgt = fN
+            state[i] = SLIDING
+        elif tgt <= -fN:
+            tgt = -fN
+            state[i] = SLIDING
+        step = (tgt - T_old) / kt
+        Tn = tgt
+    else:
+        step = x - delta[i]
+        Tt = T_old + kt * step
+        if Tt > fN:
+            Tn = fN
+            ds = (Tt - fN) / kt
+            slide[i] += ds
+            diss[i] += fN * ds
+            state[i] = SLIDING
+        elif Tt < -fN:
+            Tn = -fN
+            ds = (Tt + fN) / kt
+            slide[i] += ds
+            diss[i] += -fN * ds
+            state[i] = SLIDING
+        else:
+            Tn = Tt
+            state[i] = STICK
+    delta[i] += step
+    d[i] = d_new
+    N[i] = Nn
+    T[i] = Tn
+
+
+@nb.njit(cache=True)
 def noslip_step(d, delta, slide, diss, T, N, state, estar, gp, rstar, fric, d_new_arr, x_arr, force_mode):
     """Incremental no-slip Mindlin law capped by Coulomb (the DEM-code law).
 
@@ -561,55 +626,8 @@ def noslip_step(d, delta, slide, diss, T, N, state, estar, gp, rstar, fric, d_ne
     contact radii (second-order accurate along smooth paths); |T| ≤ f N, the excess
     displacement is slide.
     """
-    n = d.shape[0]
-    for i in range(n):
-        d_new = d_new_arr[i]
-        if d_new <= 0.0:
-            d[i] = 0.0
-            N[i] = 0.0
-            T[i] = 0.0
-            state[i] = OPEN
-            if not force_mode:
-                delta[i] = x_arr[i]
-            continue
-        Nn = _force_from_approach(d_new, estar[i], rstar[i])
-        a_mid = 0.5 * (math.sqrt(rstar[i] * d[i]) + math.sqrt(rstar[i] * d_new))
-        kt = 2.0 * gp[i] * a_mid
-        fN = fric[i] * Nn
-        T_old = T[i] if d[i] > 0.0 else 0.0
-        if force_mode:
-            tgt = x_arr[i]
-            state[i] = STICK
-            if tgt >= fN:
-                tgt = fN
-                state[i] = SLIDING
-            elif tgt <= -fN:
-                tgt = -fN
-                state[i] = SLIDING
-            step = (tgt - T_old) / kt
-            Tn = tgt
-        else:
-            step = x_arr[i] - delta[i]
-            Tt = T_old + kt * step
-            if Tt > fN:
-                Tn = fN
-                ds = (Tt - fN) / kt
-                slide[i] += ds
-                diss[i] += fN * ds
-                state[i] = SLIDING
-            elif Tt < -fN:
-                Tn = -fN
-                ds = (Tt + fN) / kt
-                slide[i] += ds
-                diss[i] += -fN * ds
-                state[i] = SLIDING
-            else:
-                Tn = Tt
-                state[i] = STICK
-        delta[i] += step
-        d[i] = d_new
-        N[i] = Nn
-        T[i] = Tn
+    for i in range(d.shape[0]):
+        noslip_step_one(i, d, delta, slide, diss, T, N, state, estar, gp, rstar, fric, d_new_arr[i], x_arr[i], force_mode)
 
 
 @nb.njit(cache=True)

@@ -128,3 +128,37 @@ def get_lattice(name: str) -> Lattice:
         return LATTICES[name]
     except KeyError:
         raise InputError("array", name, "one of " + ", ".join(ARRAY_NAMES)) from None
+
+
+def contact_families(a1, a3, b1, b3):
+    """Families of equivalent contacts from the kinematic coefficients (P, C) of a lattice.
+
+    Contact c belongs to the family of the first contact r whose coefficients equal its own
+    for every parameter set, (a1, a3)_c = (a1, a3)_r and (b1, b3)_c = s (b1, b3)_r with s = ±1
+    (s = −1: the contact seen from its other side).  Under any history of the axisymmetric
+    strain such contacts get the same α and s times the same δ, so they carry the same N and s
+    times the same T: the symmetry of the lattice and of the load (module docstring of
+    ``_path_kernels``).  Returns (rep, sgn, crep): the family representative and s per contact,
+    and the first contact with the same coefficients and the same s (the one the law steps).
+    """
+    a1, a3, b1, b3 = (np.asarray(c, float) for c in (a1, a3, b1, b3))
+    C = a1.shape[-1]
+    rep = np.arange(C, dtype=np.int64)
+    crep = np.arange(C, dtype=np.int64)
+    sgn = np.ones(C)
+    for c in range(C):
+        for r in range(c):
+            if rep[r] != r or not (np.array_equal(a1[..., c], a1[..., r]) and np.array_equal(a3[..., c], a3[..., r])):
+                continue
+            if np.array_equal(b1[..., c], b1[..., r]) and np.array_equal(b3[..., c], b3[..., r]):
+                rep[c] = r
+                break
+            if np.array_equal(b1[..., c], -b1[..., r]) and np.array_equal(b3[..., c], -b3[..., r]):
+                rep[c] = r
+                sgn[c] = -1.0
+                break
+        for r in range(c):
+            if rep[r] == rep[c] and sgn[r] == sgn[c]:
+                crep[c] = r
+                break
+    return rep, sgn, crep

@@ -22,7 +22,8 @@ import numpy as np
 
 from ..errors import InputError
 from . import _kernels as K
-from .arrays import Lattice, get_lattice
+from . import _path_kernels as PK
+from .arrays import Lattice, contact_families, get_lattice
 from .base import SequentialPath, path_targets
 from .contact import Material, MindlinDeresiewicz, _one_minus_pow, hertz_approach, hertz_force, make_law, md_first_loading
 
@@ -31,10 +32,16 @@ STATUS_NAMES = {ELASTIC: "elastic", SLIPPING: "slipping", SLIDING: "sliding", FA
 
 
 class ConsistentModel:
-    """Affine / Love–Weber model of a lattice with history-carrying contacts."""
+    """Affine / Love–Weber model of a lattice with history-carrying contacts.
+
+    Solves run compiled over the lattice's contact families (``_path_kernels``); with
+    ``reference = True`` the model solves as before the families existed (every contact, the
+    Python Newton iteration for the no-slip law) — the reference the tests compare against.
+    """
 
     formulation = "consistent"
     can_unload = True  # full Mindlin–Deresiewicz (or no-slip) contact history
+    reference = False
 
     def __init__(self, lattice: Lattice | str, mat: Material, tangential: str = "mindlin-deresiewicz"):
         self.lattice = get_lattice(lattice) if isinstance(lattice, str) else lattice
@@ -54,6 +61,41 @@ class ConsistentModel:
         self.state = self.law.new_state(self.P * C)
         self.eps = np.zeros((self.P, 2))
         self._J = None  # last converged Jacobian dσ/dε (predictor for the next solve)
+        self.families = contact_families(a1, a3, b1, b3)  # (rep, sgn, crep) per contact
+        self._law_code = PK.MD if isinstance(self.law, MindlinDeresiewicz) else PK.NOSLIP
+
+    # ------------------------------------------------------------------ compiled-kernel arguments
+    def _kernel_args(self, families=None):
+        """(S, M, L): the state, material and lattice tuples of the ``_path_kernels`` solves."""
+        st = self.state
+        S = (st.ys, st.ws, st.nbk, st.alpha, st.delta, st.slide, st.dissipated, st.T, st.N, st.state, st.stick_depth)
+        M = tuple(self.law._arrays(st.n))
+        lat = self.__dict__.get("_lattice_args")
+        if lat is None:
+            lat = tuple(np.ascontiguousarray(c, dtype=float) for c in self.coef) + (np.ascontiguousarray(self.V, dtype=float),)
+            self._lattice_args = lat
+        rep, sgn, crep = self.families if families is None else families
+        return S, M, lat + (rep, sgn, crep)
+
+    def _run_sets(self, kernel, data, x0, active):
+        """Solve and commit through a ``_path_kernels`` set solve, growing the breakpoint
+        memory when a contact runs out of it (the sets committed so far stay committed)."""
+        ok = np.zeros(self.P, dtype=np.int64)
+        sol = np.ascontiguousarray(x0, dtype=float).copy()
+        act = np.ascontiguousarray(active, dtype=np.bool_)
+        start = 0
+        while True:
+            S, M, L = self._kernel_args()
+            bad = kernel(self._law_code, S, M, L, self.dim, self.C, *data, self.eps, sol, act, 1e-12,
+                         self._max_iter(kernel), ok, start)
+            if bad < 0:
+                return ok.astype(bool) & active
+            self.state.grow()
+            start = int(bad)  # 0: the first set ran out, solve again (same result)
+
+    @staticmethod
+    def _max_iter(kernel):
+        return 200 if kernel is PK.solve_oned_sets else 60
 
     # ------------------------------------------------------------------ kinematics/statics
     def _displacements(self, x):
@@ -222,6 +264,18 @@ class ConsistentModel:
 
     def solve_stress(self, s1, s3, guess=None, active=None):
         """Strains that carry stresses (s1, s3) [Pa]; commits converged sets, returns them."""
+        if self.reference:
+            return self._solve_stress_reference(s1, s3, guess, active)
+        target = np.stack([np.broadcast_to(np.asarray(s1, float), (self.P,)),
+                           np.broadcast_to(np.asarray(s3, float), (self.P,))], axis=1)
+        active = np.ones(self.P, bool) if active is None else active
+        x0 = self._extrapolated_guess(target, self.eps.copy()) if guess is None else guess
+        # equilibrium to 1e-12 of the stress itself, compiled, one trial per contact family
+        return self._run_sets(PK.solve_stress_sets, (target,), x0, active)
+
+    def _solve_stress_reference(self, s1, s3, guess=None, active=None):
+        """``solve_stress`` as before the contact families: every contact, the Python Newton
+        iteration (with the tangent predictor) for the no-slip law."""
         target = np.stack([np.broadcast_to(np.asarray(s1, float), (self.P,)),
                            np.broadcast_to(np.asarray(s3, float), (self.P,))], axis=1)
         scale = np.maximum(np.abs(target).max(axis=1), 1e-300)
@@ -261,8 +315,28 @@ class ConsistentModel:
         committed, n <= L the number committed — the path stops before the first level at which
         some set finds no equilibrium (that level is committed for no set; ``solve_stress`` then
         tells which sets fail).  The committed state is that of n sequential ``solve_stress``
-        calls, to the solver's tolerance (1e-12 of the stress); with the Mindlin–Deresiewicz law
-        the whole path runs compiled, without Python between the levels."""
+        calls, to the solver's tolerance (1e-12 of the stress); the whole path runs compiled,
+        without Python between the levels."""
+        if self.reference:
+            return self._solve_stress_path_reference(s1, s3)
+        targets = path_targets(self.P, s1, s3)
+        L = targets.shape[0]
+        eps = np.empty((L, self.P, 2))
+        done = 0
+        while done < L:
+            S, M, lat = self._kernel_args()
+            n, reason = PK.stress_path(self._law_code, S, M, lat, self.dim, self.C, np.ascontiguousarray(targets[done:]),
+                                       self.eps, 1e-12, 60, eps[done:])
+            done += int(n)
+            if reason == 2:
+                self.state.grow()  # the breakpoint memory ran out: the level is retried with room
+                continue
+            if reason == 1:
+                break
+        return eps[:done], done
+
+    def _solve_stress_path_reference(self, s1, s3):
+        """``solve_stress_path`` as before the contact families (every contact)."""
         if not isinstance(self.law, MindlinDeresiewicz):
             return SequentialPath.solve_stress_path(self, s1, s3)
         targets = path_targets(self.P, s1, s3)
@@ -305,6 +379,20 @@ class ConsistentModel:
 
     def solve_oned(self, s1, eps3, active=None):
         """Strain ε1 with ε3 = eps3 held (one-dimensional compression) carrying σ1 = s1."""
+        if self.reference:
+            return self._solve_oned_reference(s1, eps3, active)
+        s1 = np.ascontiguousarray(np.broadcast_to(np.asarray(s1, float), (self.P,)))
+        eps3 = np.ascontiguousarray(np.broadcast_to(np.asarray(eps3, float), (self.P,)))
+        active = np.ones(self.P, bool) if active is None else active
+        x0 = self.eps.copy()
+        x0[:, 1] = eps3
+        s_now = self.stress()[:, 0]
+        x0[:, 0] = np.where(s_now > 0, self.eps[:, 0] * (np.maximum(s1, 1e-300) / np.where(s_now > 0, s_now, 1.0)) ** (2 / 3), self.eps[:, 0])
+        return self._run_sets(PK.solve_oned_sets, (s1, eps3), x0, active)
+
+    def _solve_oned_reference(self, s1, eps3, active=None):
+        """``solve_oned`` as before the contact families (every contact; the Python Newton
+        iteration for the no-slip law)."""
         s1 = np.broadcast_to(np.asarray(s1, float), (self.P,))
         eps3 = np.broadcast_to(np.asarray(eps3, float), (self.P,))
         scale = np.maximum(np.abs(s1), 1e-300)
