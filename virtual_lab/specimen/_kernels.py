@@ -93,7 +93,7 @@ def _clip_step(ys, ws, nbk, d_old, d_new, delta_step, lam, out_y, out_w, want_ou
 
     Returns (I_w, I_diss, nout, ys_c, n_slipped_total):
       I_w     = ∫ w_new ds                       (T = 2 G_p √R* I_w)
-      I_diss  = ∫ (d_new − s²) |trial − w_new| ds (W = 2 f E* √R* I_diss)
+      I_diss  = ∫ (d_new − s²) |trial − w_new| ds (W = 2 f E* √R* I_diss; 0 unless want_out)
       nout    = number of new breakpoints written to out_y/out_w (if want_out)
       ys_c    = smallest y that slipped in this step (d_new if none)
       full    = 1 if every spring slipped
@@ -110,6 +110,8 @@ def _clip_step(ys, ws, nbk, d_old, d_new, delta_step, lam, out_y, out_w, want_ou
     total = nseg_old + (1 if grow else 0)
     if d_new <= 0.0:
         return 0.0, 0.0, 0, 0.0, 1
+    last_y = -1.0  # the previous sub-segment's end and its square root (shared boundary)
+    last_s = 0.0
     for j in range(total):
         if j < nseg_old:
             y0 = ys[j]
@@ -165,8 +167,10 @@ def _clip_step(ys, ws, nbk, d_old, d_new, delta_step, lam, out_y, out_w, want_ou
             ym = 0.5 * (a_y + b_y)
             tm = 0.5 * (ta + tb)
             bm = lam * (d_new - ym)
-            sa = math.sqrt(a_y)
+            sa = last_s if a_y == last_y else math.sqrt(a_y)
             sb = math.sqrt(b_y)
+            last_y = b_y
+            last_s = sb
             if tm > bm:
                 wa = lam * (d_new - a_y)
                 wb = lam * (d_new - b_y)
@@ -181,7 +185,8 @@ def _clip_step(ys, ws, nbk, d_old, d_new, delta_step, lam, out_y, out_w, want_ou
                 slipped = False
             I_w += _int_linear(sa, sb, wa, wb)
             if slipped:
-                I_diss += _int_bound_times_excess(sa, sb, abs(ta - wa), abs(tb - wb), d_new)
+                if want_out:  # (a trial step needs only I_w)
+                    I_diss += _int_bound_times_excess(sa, sb, abs(ta - wa), abs(tb - wb), d_new)
                 if a_y < ys_c:
                     ys_c = a_y
             else:

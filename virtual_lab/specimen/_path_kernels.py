@@ -48,16 +48,15 @@ SET_FAILED = 3
 EV_ONSET = 0
 EV_COLLAPSE = 1
 EV_OPENING = 2
-# ``drive`` return codes
-DONE = -1
+# Arrays travel flat between these functions (a tuple of arrays unpacked in a hot function
+# costs a reference count per array per call, several times the contact law itself): the
+# entry points take the tuples (state, material, lattice) and unpack them once.
 
 
-@nb.njit(cache=True)
-def _trial(law, i, alpha, dl, S, M, has_t, dummy):
+@nb.njit(cache=True, inline="always")
+def _trial(law, i, alpha, dl, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, has_t, dummy):
     """(N, T) [N] of contact i after a straight step to (α, δ) = (alpha, dl), α > 0; the
-    committed state is not changed (md_evaluate / NoSlip.trial_force)."""
-    ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y = S
-    estar, gp, rstar, fric = M
+    committed state is not changed (``md_evaluate`` / ``NoSlip.trial_force``)."""
     Nn = _force_from_approach(alpha, estar[i], rstar[i])
     if law == MD:
         if fric[i] > 0.0 and has_t:
@@ -77,11 +76,10 @@ def _trial(law, i, alpha, dl, S, M, has_t, dummy):
     return Nn, Tt
 
 
-@nb.njit(cache=True)
-def _set_stress(law, p, e1, e3, S, M, L, dim, C, Nf, Tf, dummy):
+@nb.njit(cache=True, inline="always")
+def _set_stress(law, p, e1, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy):
     """Love–Weber stresses (σ1, σ3) [Pa] of set p after a trial straight step to the strains
     (e1, e3): one trial per family, the sum over every contact in the lattice's order."""
-    A1, A3, B1, B3, V, rep, sgn, crep = L
     base = p * C
     for c in range(C):
         if rep[c] != c:
@@ -90,7 +88,7 @@ def _set_stress(law, p, e1, e3, S, M, L, dim, C, Nf, Tf, dummy):
         if alpha <= 0.0:
             continue
         dl = B1[p, c] * e1 + B3[p, c] * e3
-        Nf[c], Tf[c] = _trial(law, base + c, alpha, dl, S, M, B1[p, c] != 0.0 or B3[p, c] != 0.0, dummy)
+        Nf[c], Tf[c] = _trial(law, base + c, alpha, dl, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, B1[p, c] != 0.0 or B3[p, c] != 0.0, dummy)
     s1 = 0.0
     s3 = 0.0
     for c in range(C):
@@ -105,12 +103,9 @@ def _set_stress(law, p, e1, e3, S, M, L, dim, C, Nf, Tf, dummy):
     return s1 / V[p], s3 / (V[p] * (dim - 1))
 
 
-@nb.njit(cache=True)
-def _committed_stress(p, S, L, dim, C):
-    """(σ1, σ3) [Pa] of the committed state of set p (ConsistentModel.stress)."""
-    T = S[7]
-    N = S[8]
-    A1, A3, B1, B3, V, rep, sgn, crep = L
+@nb.njit(cache=True, inline="always")
+def _committed_stress(p, T, N, A1, A3, B1, B3, V, dim, C):
+    """(σ1, σ3) [Pa] of the committed state of set p (``ConsistentModel.stress``)."""
     s1 = 0.0
     s3 = 0.0
     for c in range(C):
@@ -120,10 +115,9 @@ def _committed_stress(p, S, L, dim, C):
     return s1 / V[p], s3 / (V[p] * (dim - 1))
 
 
-@nb.njit(cache=True)
-def _set_status(p, S, C):
-    """(status code, open contacts) of set p (ConsistentModel.status / open_contacts)."""
-    cstate = S[9]
+@nb.njit(cache=True, inline="always")
+def _set_status(p, cstate, C):
+    """(status code, open contacts) of set p (``ConsistentModel.status`` / ``open_contacts``)."""
     slip = False
     sliding = False
     n_open = 0
@@ -143,12 +137,12 @@ def _set_status(p, S, C):
 
 
 @nb.njit(cache=True)
-def _newton_set(law, p, t0, t1, x0, x1, S, M, L, dim, C, tol, max_iter, Nf, Tf, dummy):
+def _newton_set(law, p, t0, t1, x0, x1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy):
     """Strains of set p carrying (t0, t1) from the guess (x0, x1): damped Newton with a
     forward-difference Jacobian and backtracking (``_kernels.lattice_solve_stress``, per set).
     Returns (x0, x1, converged)."""
     scale = max(abs(t0), abs(t1), 1e-300)
-    g0, g1 = _set_stress(law, p, x0, x1, S, M, L, dim, C, Nf, Tf, dummy)
+    g0, g1 = _set_stress(law, p, x0, x1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
     r0 = g0 - t0
     r1 = g1 - t1
     rn = max(abs(r0), abs(r1))
@@ -157,10 +151,10 @@ def _newton_set(law, p, t0, t1, x0, x1, S, M, L, dim, C, tol, max_iter, Nf, Tf, 
             break
         xs = max(abs(x0), abs(x1), 1e-12)
         h = 1e-9 * xs
-        g0, g1 = _set_stress(law, p, x0 + h, x1, S, M, L, dim, C, Nf, Tf, dummy)
+        g0, g1 = _set_stress(law, p, x0 + h, x1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
         j00 = (g0 - t0 - r0) / h
         j10 = (g1 - t1 - r1) / h
-        g0, g1 = _set_stress(law, p, x0, x1 + h, S, M, L, dim, C, Nf, Tf, dummy)
+        g0, g1 = _set_stress(law, p, x0, x1 + h, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
         j01 = (g0 - t0 - r0) / h
         j11 = (g1 - t1 - r1) / h
         det = j00 * j11 - j01 * j10
@@ -183,7 +177,7 @@ def _newton_set(law, p, t0, t1, x0, x1, S, M, L, dim, C, tol, max_iter, Nf, Tf, 
         for _ls in range(20):
             y0 = x0 + step * dx0
             y1 = x1 + step * dx1
-            g0, g1 = _set_stress(law, p, y0, y1, S, M, L, dim, C, Nf, Tf, dummy)
+            g0, g1 = _set_stress(law, p, y0, y1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
             q0 = g0 - t0
             q1 = g1 - t1
             qn = max(abs(q0), abs(q1))
@@ -198,12 +192,12 @@ def _newton_set(law, p, t0, t1, x0, x1, S, M, L, dim, C, tol, max_iter, Nf, Tf, 
 
 
 @nb.njit(cache=True)
-def _oned_set(law, p, t, e3, x, S, M, L, dim, C, tol, max_iter, Nf, Tf, dummy):
+def _oned_set(law, p, t, e3, x, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy):
     """ε1 of set p carrying σ1 = t with ε3 = e3 held, from the guess x: Newton on the monotone
     σ1(ε1) with bisection safeguards (``_kernels.lattice_solve_oned``, per set).
     Returns (x, converged)."""
     scale = max(abs(t), 1e-300)
-    g0, g1 = _set_stress(law, p, x, e3, S, M, L, dim, C, Nf, Tf, dummy)
+    g0, g1 = _set_stress(law, p, x, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
     r = g0 - t
     lo = -np.inf
     hi = np.inf
@@ -215,7 +209,7 @@ def _oned_set(law, p, t, e3, x, S, M, L, dim, C, tol, max_iter, Nf, Tf, dummy):
         else:
             hi = x
         h = 1e-9 * max(abs(x), abs(e3), 1e-12)
-        g0, g1 = _set_stress(law, p, x + h, e3, S, M, L, dim, C, Nf, Tf, dummy)
+        g0, g1 = _set_stress(law, p, x + h, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
         k = (g0 - t - r) / h
         if k > 0.0 and math.isfinite(k):
             xn = x - r / k
@@ -231,35 +225,16 @@ def _oned_set(law, p, t, e3, x, S, M, L, dim, C, tol, max_iter, Nf, Tf, dummy):
         if xn == x:
             break
         x = xn
-        g0, g1 = _set_stress(law, p, x, e3, S, M, L, dim, C, Nf, Tf, dummy)
+        g0, g1 = _set_stress(law, p, x, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
         r = g0 - t
     return x, abs(r) <= tol * scale
 
 
 @nb.njit(cache=True)
-def _copy_contact(src, dst, S):
-    ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y = S
-    ys[dst, :] = ys[src, :]
-    ws[dst, :] = ws[src, :]
-    nbk[dst] = nbk[src]
-    d[dst] = d[src]
-    delta[dst] = delta[src]
-    slide[dst] = slide[src]
-    diss[dst] = diss[src]
-    T[dst] = T[src]
-    N[dst] = N[src]
-    cstate[dst] = cstate[src]
-    stick_y[dst] = stick_y[src]
-
-
-@nb.njit(cache=True)
-def _commit_set(law, p, x0, x1, S, M, L, C, work_y, work_w):
+def _commit_set(law, p, x0, x1, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, C, work_y, work_w):
     """Step set p's contacts straight to the strains (x0, x1) with the law (one contact per
     sign class, copied to its identical members).  Returns False if a contact's breakpoint
     capacity ran out (the set is then partly stepped: the caller restores it)."""
-    ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y = S
-    estar, gp, rstar, fric = M
-    A1, A3, B1, B3, V, rep, sgn, crep = L
     base = p * C
     for c in range(C):
         if crep[c] != c:
@@ -268,74 +243,115 @@ def _commit_set(law, p, x0, x1, S, M, L, C, work_y, work_w):
         dn = A1[p, c] * x0 + A3[p, c] * x1
         xn = B1[p, c] * x0 + B3[p, c] * x1
         if law == MD:
-            if md_step_one(i, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric,
-                           dn, xn, False, work_y, work_w, 0.0):
+            if md_step_one(i, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, dn, xn, False, work_y, work_w, 0.0):
                 return False
         else:
             noslip_step_one(i, d, delta, slide, diss, T, N, cstate, estar, gp, rstar, fric, dn, xn, False)
     for c in range(C):
-        if crep[c] != c:
-            _copy_contact(base + crep[c], base + c, S)
+        if crep[c] == c:
+            continue
+        src = base + crep[c]
+        dst = base + c
+        ys[dst, :] = ys[src, :]
+        ws[dst, :] = ws[src, :]
+        nbk[dst] = nbk[src]
+        d[dst] = d[src]
+        delta[dst] = delta[src]
+        slide[dst] = slide[src]
+        diss[dst] = diss[src]
+        T[dst] = T[src]
+        N[dst] = N[src]
+        cstate[dst] = cstate[src]
+        stick_y[dst] = stick_y[src]
     return True
 
 
 @nb.njit(cache=True)
-def _new_snap(C, cap):
-    return (np.zeros((C, cap)), np.zeros((C, cap)), np.zeros(C, dtype=np.int64), np.zeros((C, 7)),
-            np.zeros(C, dtype=np.int64), np.zeros(2))
+def _snapshot(C, cap):
+    """Buffers (floats, ints) holding one set's contacts and strains."""
+    return np.zeros(C * (2 * cap + 7) + 2), np.zeros(2 * C, dtype=np.int64)
 
 
 @nb.njit(cache=True)
-def _save(p, C, S, X, snap):
-    ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y = S
-    b_ys, b_ws, b_nbk, b_f, b_st, b_x = snap
+def _save(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf, bi):
+    cap = ys.shape[1]
+    k = 0
     for c in range(C):
         i = p * C + c
-        b_ys[c, :] = ys[i, :]
-        b_ws[c, :] = ws[i, :]
-        b_nbk[c] = nbk[i]
-        b_f[c, 0] = d[i]
-        b_f[c, 1] = delta[i]
-        b_f[c, 2] = slide[i]
-        b_f[c, 3] = diss[i]
-        b_f[c, 4] = T[i]
-        b_f[c, 5] = N[i]
-        b_f[c, 6] = stick_y[i]
-        b_st[c] = cstate[i]
-    b_x[0] = X[p, 0]
-    b_x[1] = X[p, 1]
+        for j in range(cap):
+            bf[k] = ys[i, j]
+            bf[k + 1] = ws[i, j]
+            k += 2
+        bf[k] = d[i]
+        bf[k + 1] = delta[i]
+        bf[k + 2] = slide[i]
+        bf[k + 3] = diss[i]
+        bf[k + 4] = T[i]
+        bf[k + 5] = N[i]
+        bf[k + 6] = stick_y[i]
+        k += 7
+        bi[2 * c] = nbk[i]
+        bi[2 * c + 1] = cstate[i]
+    bf[k] = X[p, 0]
+    bf[k + 1] = X[p, 1]
 
 
 @nb.njit(cache=True)
-def _load(p, C, S, X, snap):
-    ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y = S
-    b_ys, b_ws, b_nbk, b_f, b_st, b_x = snap
+def _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf, bi):
+    cap = ys.shape[1]
+    k = 0
     for c in range(C):
         i = p * C + c
-        ys[i, :] = b_ys[c, :]
-        ws[i, :] = b_ws[c, :]
-        nbk[i] = b_nbk[c]
-        d[i] = b_f[c, 0]
-        delta[i] = b_f[c, 1]
-        slide[i] = b_f[c, 2]
-        diss[i] = b_f[c, 3]
-        T[i] = b_f[c, 4]
-        N[i] = b_f[c, 5]
-        stick_y[i] = b_f[c, 6]
-        cstate[i] = b_st[c]
-    X[p, 0] = b_x[0]
-    X[p, 1] = b_x[1]
+        for j in range(cap):
+            ys[i, j] = bf[k]
+            ws[i, j] = bf[k + 1]
+            k += 2
+        d[i] = bf[k]
+        delta[i] = bf[k + 1]
+        slide[i] = bf[k + 2]
+        diss[i] = bf[k + 3]
+        T[i] = bf[k + 4]
+        N[i] = bf[k + 5]
+        stick_y[i] = bf[k + 6]
+        k += 7
+        nbk[i] = bi[2 * c]
+        cstate[i] = bi[2 * c + 1]
+    X[p, 0] = bf[k]
+    X[p, 1] = bf[k + 1]
 
 
 # ---------------------------------------------------------------------------- model solves
 @nb.njit(cache=True)
-def solve_stress_sets(law, S, M, L, dim, C, targets, X, guess, active, tol, max_iter, ok, start):
-    """``ConsistentModel.solve_stress``: the strains carrying targets (P, 2) [Pa] from the
-    guesses (P, 2) for the active sets, committed where converged (ok[p] = 1) and written to
-    X.  ``start`` = 0 solves and commits; > 0 only commits the sets from ``start`` on (after
-    the state grew).  Returns −1, or the set whose breakpoint capacity ran out (restored)."""
+def _commit_sets(law, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, C, X, sol, ok, start):
+    """Commit the converged sets from ``start`` on; −1, or the set that ran out (restored)."""
     P = X.shape[0]
-    cap = S[0].shape[1]
+    cap = ys.shape[1]
+    work_y = np.empty(2 * cap + 8)
+    work_w = np.empty(2 * cap + 8)
+    bf, bi = _snapshot(C, cap)
+    for p in range(start, P):
+        if ok[p] == 0:
+            continue
+        _save(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf, bi)
+        if not _commit_set(law, p, sol[p, 0], sol[p, 1], ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, C, work_y, work_w):
+            _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf, bi)
+            return p
+        X[p, 0] = sol[p, 0]
+        X[p, 1] = sol[p, 1]
+    return -1
+
+
+@nb.njit(cache=True)
+def solve_stress_sets(law, state, material, lattice, dim, C, targets, X, guess, active, tol, max_iter, ok, start):
+    """``ConsistentModel.solve_stress``: the strains carrying targets (P, 2) [Pa] from the
+    guesses (P, 2, overwritten by the solutions) for the active sets, committed where
+    converged (ok[p] = 1) and written to X.  ``start`` = 0 solves and commits; > 0 only commits
+    the sets from ``start`` on (after the state grew).  Returns −1, or the set whose
+    breakpoint capacity ran out (restored)."""
+    ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y = state
+    estar, gp, rstar, fric = material
+    A1, A3, B1, B3, V, rep, sgn, crep = lattice
+    P = X.shape[0]
     Nf = np.zeros(C)
     Tf = np.zeros(C)
     dummy = np.empty(1)
@@ -344,37 +360,21 @@ def solve_stress_sets(law, S, M, L, dim, C, targets, X, guess, active, tol, max_
             ok[p] = 0
             if active[p]:
                 x0, x1, conv = _newton_set(law, p, targets[p, 0], targets[p, 1], guess[p, 0], guess[p, 1],
-                                           S, M, L, dim, C, tol, max_iter, Nf, Tf, dummy)
+                                           ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy)
                 guess[p, 0] = x0
                 guess[p, 1] = x1
                 ok[p] = 1 if conv else 0
-    return _commit_sets(law, S, M, L, C, X, guess, ok, start, cap)
+    return _commit_sets(law, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, C, X, guess, ok, start)
 
 
 @nb.njit(cache=True)
-def _commit_sets(law, S, M, L, C, X, sol, ok, start, cap):
-    P = X.shape[0]
-    work_y = np.empty(2 * cap + 8)
-    work_w = np.empty(2 * cap + 8)
-    snap = _new_snap(C, cap)
-    for p in range(start, P):
-        if ok[p] == 0:
-            continue
-        _save(p, C, S, X, snap)
-        if not _commit_set(law, p, sol[p, 0], sol[p, 1], S, M, L, C, work_y, work_w):
-            _load(p, C, S, X, snap)
-            return p
-        X[p, 0] = sol[p, 0]
-        X[p, 1] = sol[p, 1]
-    return -1
-
-
-@nb.njit(cache=True)
-def solve_oned_sets(law, S, M, L, dim, C, s1, eps3, X, guess, active, tol, max_iter, ok, start):
+def solve_oned_sets(law, state, material, lattice, dim, C, s1, eps3, X, guess, active, tol, max_iter, ok, start):
     """``ConsistentModel.solve_oned``: ε1 carrying σ1 = s1 (P,) with ε3 = eps3 (P,) held, from
     guess[:, 0]; committed where converged (see ``solve_stress_sets``)."""
+    ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y = state
+    estar, gp, rstar, fric = material
+    A1, A3, B1, B3, V, rep, sgn, crep = lattice
     P = X.shape[0]
-    cap = S[0].shape[1]
     Nf = np.zeros(C)
     Tf = np.zeros(C)
     dummy = np.empty(1)
@@ -382,18 +382,18 @@ def solve_oned_sets(law, S, M, L, dim, C, s1, eps3, X, guess, active, tol, max_i
         for p in range(P):
             ok[p] = 0
             if active[p]:
-                x, conv = _oned_set(law, p, s1[p], eps3[p], guess[p, 0], S, M, L, dim, C, tol, max_iter, Nf, Tf, dummy)
+                x, conv = _oned_set(law, p, s1[p], eps3[p], guess[p, 0], ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy)
                 guess[p, 0] = x
                 guess[p, 1] = eps3[p]
                 ok[p] = 1 if conv else 0
-    return _commit_sets(law, S, M, L, C, X, guess, ok, start, cap)
+    return _commit_sets(law, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, C, X, guess, ok, start)
 
 
-@nb.njit(cache=True)
-def _stress_guess(p, t0, t1, S, L, dim, C, X):
+@nb.njit(cache=True, inline="always")
+def _stress_guess(p, t0, t1, T, N, A1, A3, B1, B3, V, dim, C, X):
     """Hertzian scaling of the committed strains toward the target mean stress
     (``ConsistentModel._extrapolated_guess``)."""
-    s1, s3 = _committed_stress(p, S, L, dim, C)
+    s1, s3 = _committed_stress(p, T, N, A1, A3, B1, B3, V, dim, C)
     m_now = 0.5 * (s1 + s3)
     m_t = 0.5 * (t0 + t1)
     fac = 1.0
@@ -403,14 +403,17 @@ def _stress_guess(p, t0, t1, S, L, dim, C, X):
 
 
 @nb.njit(cache=True)
-def stress_path(law, S, M, L, dim, C, targets, X, tol, max_iter, eps_out):
+def stress_path(law, state, material, lattice, dim, C, targets, X, tol, max_iter, eps_out):
     """``ConsistentModel.solve_stress_path`` (``_kernels.lattice_stress_path`` over families,
     either law): level l carries targets[l] (P, 2); returns (levels committed, reason) with
     reason 0 done, 1 some set found no equilibrium at the next level, 2 the breakpoint capacity
     ran out at the next level (state as before it)."""
+    ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y = state
+    estar, gp, rstar, fric = material
+    A1, A3, B1, B3, V, rep, sgn, crep = lattice
     Lv = targets.shape[0]
     P = X.shape[0]
-    cap = S[0].shape[1]
+    cap = ys.shape[1]
     Nf = np.zeros(C)
     Tf = np.zeros(C)
     dummy = np.empty(1)
@@ -418,11 +421,13 @@ def stress_path(law, S, M, L, dim, C, targets, X, tol, max_iter, eps_out):
     ok = np.zeros(P, dtype=np.int64)
     work_y = np.empty(2 * cap + 8)
     work_w = np.empty(2 * cap + 8)
-    snaps = [_new_snap(C, cap) for _ in range(P)]
+    size = C * (2 * cap + 7) + 2
+    bf = np.zeros((P, size))
+    bi = np.zeros((P, 2 * C), dtype=np.int64)
     for lev in range(Lv):
         for p in range(P):
-            g0, g1 = _stress_guess(p, targets[lev, p, 0], targets[lev, p, 1], S, L, dim, C, X)
-            x0, x1, conv = _newton_set(law, p, targets[lev, p, 0], targets[lev, p, 1], g0, g1, S, M, L, dim, C,
+            g0, g1 = _stress_guess(p, targets[lev, p, 0], targets[lev, p, 1], T, N, A1, A3, B1, B3, V, dim, C, X)
+            x0, x1, conv = _newton_set(law, p, targets[lev, p, 0], targets[lev, p, 1], g0, g1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C,
                                        tol, max_iter, Nf, Tf, dummy)
             G[p, 0] = x0
             G[p, 1] = x1
@@ -431,10 +436,10 @@ def stress_path(law, S, M, L, dim, C, targets, X, tol, max_iter, eps_out):
             if ok[p] == 0:
                 return lev, 1
         for p in range(P):
-            _save(p, C, S, X, snaps[p])
-            if not _commit_set(law, p, G[p, 0], G[p, 1], S, M, L, C, work_y, work_w):
+            _save(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf[p], bi[p])
+            if not _commit_set(law, p, G[p, 0], G[p, 1], ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, C, work_y, work_w):
                 for q in range(p + 1):
-                    _load(q, C, S, X, snaps[q])
+                    _load(q, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf[q], bi[q])
                 return lev, 2
         for p in range(P):
             X[p, 0] = G[p, 0]
@@ -446,11 +451,12 @@ def stress_path(law, S, M, L, dim, C, targets, X, tol, max_iter, eps_out):
 
 # ---------------------------------------------------------------------------- closed form
 @nb.njit(cache=True)
-def _noslip_delta(T0, T1, N0, N1, gp, estar, rstar):
-    """Tangential displacement increment of the no-slip law dT = 2 G_p a(N) dδ along the straight
-    force segment (N0, T0) → (N1, T1) [N], in stick: with a = c N^{1/3}, c = (3R*/4E*)^{1/3},
-    Δδ = ΔT/(2 G_p c) ∫ N^{-1/3} dN / ΔN = ΔT/(2 G_p c) · (3/2)(x + y)/(x² + xy + y²),
-    x = N1^{1/3}, y = N0^{1/3} (no cancellation; = ΔT/2G_p a at constant N)."""
+def noslip_delta(T0, T1, N0, N1, gp, estar, rstar):
+    """Tangential displacement increment [m] of the no-slip law dT = 2 G_p a(N) dδ along the
+    straight force segment (N0, T0) → (N1, T1) [N] in stick: with a = c N^{1/3},
+    c = (3R*/4E*)^{1/3}, Δδ = ΔT/(2 G_p c) · ∫ N^{-1/3} dN / ΔN = ΔT/(2 G_p c) ·
+    (3/2)(x + y)/(x² + xy + y²), x = N1^{1/3}, y = N0^{1/3} (free of cancellation; ΔT/2G_p a
+    at constant N)."""
     x = np.cbrt(N1)
     y = np.cbrt(N0)
     c = np.cbrt(0.75 * rstar / estar)
@@ -461,35 +467,26 @@ def _noslip_delta(T0, T1, N0, N1, gp, estar, rstar):
 
 
 @nb.njit(cache=True)
-def _family_forces(p, t0, t1, L, dim, C):
-    """(N, T) [N] of the one family of a statically determinate lattice carrying (σ1, σ3):
-    σ1 V = C (N a1 + T b1), (D − 1) σ3 V = C (N a3 + T b3) (Love–Weber)."""
-    A1, A3, B1, B3, V, rep, sgn, crep = L
-    u = t0 * V[p] / C
-    v = t1 * V[p] * (dim - 1) / C
+def _noslip_closed(p, t0, t1, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X):
+    """Step set p (one family, no-slip law) along the straight force path from its committed
+    forces to those carrying (t0, t1) [Pa] (Love–Weber: σ1 V = C (N a1 + T b1),
+    (D − 1) σ3 V = C (N a3 + T b3)), in closed form.  Returns the fraction s ∈ [0, 1] of the
+    segment carried: 1 if the whole segment sticks (|T| − fN is convex along it, so its end
+    decides), else the exact crossing of |T| = fN (or of N = 0), where the set is left at gross
+    sliding onset: the whole family slides, there is no equilibrium beyond."""
+    i = p * C
+    f = fric[i]
+    N0 = N[i] if d[i] > 0.0 else 0.0
+    T0 = T[i] if d[i] > 0.0 else 0.0
     a1 = A1[p, 0]
     a3 = A3[p, 0]
     b1 = B1[p, 0]
     b3 = B3[p, 0]
     det = a1 * b3 - a3 * b1
-    return (u * b3 - v * b1) / det, (a1 * v - a3 * u) / det
-
-
-@nb.njit(cache=True)
-def _noslip_closed(p, t0, t1, S, M, L, dim, C, X):
-    """Step set p (one family, no-slip law) along the straight force path from its committed
-    forces to those carrying (t0, t1), in closed form.  Returns the fraction s ∈ [0, 1] of the
-    segment carried: 1 if the whole segment sticks (|T| <= fN at its end: |T| − fN is convex
-    along it), else the exact crossing of |T| = fN (or N = 0), where the set is left at gross
-    sliding onset (the family slides: no equilibrium beyond)."""
-    ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y = S
-    estar, gp, rstar, fric = M
-    A1, A3, B1, B3, V, rep, sgn, crep = L
-    i = p * C
-    f = fric[i]
-    N0 = N[i] if d[i] > 0.0 else 0.0
-    T0 = T[i] if d[i] > 0.0 else 0.0
-    N1, T1 = _family_forces(p, t0, t1, L, dim, C)
+    u = t0 * V[p] / C
+    v = t1 * V[p] * (dim - 1) / C
+    N1 = (u * b3 - v * b1) / det
+    T1 = (a1 * v - a3 * u) / det
     dN = N1 - N0
     dT = T1 - T0
     s = 1.0
@@ -497,22 +494,20 @@ def _noslip_closed(p, t0, t1, S, M, L, dim, C, X):
         s = min(s, max(0.0, (f * N0 - T0) / (dT - f * dN)))
     if -T1 > f * N1 and -dT - f * dN > 0.0:
         s = min(s, max(0.0, (f * N0 + T0) / (-dT - f * dN)))
-    if N1 < 0.0 and N0 > 0.0:
+    if N1 < 0.0:
         s = min(s, N0 / (N0 - N1))
-    Ns = N0 + s * dN if s < 1.0 else N1
-    Ts = T0 + s * dT if s < 1.0 else T1
     if s < 1.0:
+        Ns = N0 + s * dN
+        Ts = T0 + s * dT
         Ts = f * Ns if Ts > 0.0 else -f * Ns
+    else:
+        Ns = N1
+        Ts = T1
     if Ns < 0.0:
         Ns = 0.0
     alpha = _approach_from_force(Ns, estar[i], rstar[i])
-    dl = delta[i] + _noslip_delta(T0, Ts, N0, Ns, gp[i], estar[i], rstar[i])
-    # strains from (α, δ) of the representative: α = a1 ε1 + a3 ε3, δ = b1 ε1 + b3 ε3
-    a1 = A1[p, 0]
-    a3 = A3[p, 0]
-    b1 = B1[p, 0]
-    b3 = B3[p, 0]
-    det = a1 * b3 - a3 * b1
+    dl = delta[i] + noslip_delta(T0, Ts, N0, Ns, gp[i], estar[i], rstar[i])
+    # strains from the representative's (α, δ): α = a1 ε1 + a3 ε3, δ = b1 ε1 + b3 ε3
     X[p, 0] = (alpha * b3 - dl * a3) / det
     X[p, 1] = (a1 * dl - b1 * alpha) / det
     Nn = _force_from_approach(alpha, estar[i], rstar[i])
@@ -521,35 +516,33 @@ def _noslip_closed(p, t0, t1, S, M, L, dim, C, X):
         d[j] = alpha
         delta[j] = sgn[c] * dl
         N[j] = Nn
-        T[j] = sgn[c] * (Ts if alpha > 0.0 else 0.0)
+        T[j] = sgn[c] * Ts if alpha > 0.0 else 0.0
         cstate[j] = OPEN if alpha <= 0.0 else (SLIDING if s < 1.0 else STICK)
     return s
 
 
 # ---------------------------------------------------------------------------- whole drivers
 @nb.njit(cache=True)
-def _solve_commit(law, oned, closed, p, t0, t1, e3ref, S, M, L, dim, C, X, tol, max_iter, Nf, Tf, dummy,
-                  work_y, work_w, snap):
-    """One ``solve`` of the driver for set p: returns (converged, capacity ran out)."""
+def _solve_commit(law, oned, closed, p, t0, t1, e3ref, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol, max_iter, Nf, Tf, dummy,
+                  work_y, work_w, bf, bi):
+    """One ``solve`` of the per-point driver for set p: returns (converged, capacity ran out)."""
     if closed:
-        s = _noslip_closed(p, t0, t1, S, M, L, dim, C, X)
-        return s >= 1.0, False
+        return _noslip_closed(p, t0, t1, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X) >= 1.0, False
     if oned:
-        s_now, _ = _committed_stress(p, S, L, dim, C)
+        s_now, _ = _committed_stress(p, T, N, A1, A3, B1, B3, V, dim, C)
         x = X[p, 0]
         if s_now > 0.0:
             x = X[p, 0] * (max(t0, 1e-300) / s_now) ** (2.0 / 3.0)
-        x, conv = _oned_set(law, p, t0, e3ref, x, S, M, L, dim, C, tol, 200, Nf, Tf, dummy)
+        x0, conv = _oned_set(law, p, t0, e3ref, x, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, 200, Nf, Tf, dummy)
         x1 = e3ref
-        x0 = x
     else:
-        g0, g1 = _stress_guess(p, t0, t1, S, L, dim, C, X)
-        x0, x1, conv = _newton_set(law, p, t0, t1, g0, g1, S, M, L, dim, C, tol, max_iter, Nf, Tf, dummy)
+        g0, g1 = _stress_guess(p, t0, t1, T, N, A1, A3, B1, B3, V, dim, C, X)
+        x0, x1, conv = _newton_set(law, p, t0, t1, g0, g1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy)
     if not conv:
         return False, False
-    _save(p, C, S, X, snap)
-    if not _commit_set(law, p, x0, x1, S, M, L, C, work_y, work_w):
-        _load(p, C, S, X, snap)
+    _save(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf, bi)
+    if not _commit_set(law, p, x0, x1, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, C, work_y, work_w):
+        _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf, bi)
         return False, True
     X[p, 0] = x0
     X[p, 1] = x1
@@ -557,8 +550,7 @@ def _solve_commit(law, oned, closed, p, t0, t1, e3ref, S, M, L, dim, C, X, tol, 
 
 
 @nb.njit(cache=True)
-def _event(ev, n_ev, p, kind, k, s1, s3, count):
-    ev_i, ev_f = ev
+def _event(ev_i, ev_f, n_ev, p, kind, k, s1, s3, count):
     ev_i[n_ev, 0] = p
     ev_i[n_ev, 1] = kind
     ev_i[n_ev, 2] = k
@@ -569,109 +561,128 @@ def _event(ev, n_ev, p, kind, k, s1, s3, count):
 
 
 @nb.njit(cache=True)
-def drive(law, oned, closed, S, M, L, dim, C, targets, X, e3ref, alive, was_sliding, prev_open, last,
-          out_f, out_i, ev, n_ev, start_p, start_k, tol, max_iter, nbisect):
-    """A whole driver curve for every set (``drivers._path_driver_reference`` level by level).
+def drive(law, oned, closed, state, material, lattice, dim, C, targets, X, e3ref, alive, was_sliding, prev_open,
+          last, out_f, out_i, ev_i, ev_f, n_ev, start_p, start_k, tol, max_iter, nbisect):
+    """A whole driver curve for every set: ``drivers._path_driver_reference`` level by level,
+    its sliding-onset and collapse bisections included.
 
     targets (K, P, 2) absolute (σ1, σ3) [Pa] (σ3 ignored when ``oned``: ε3 = e3ref held);
-    X (P, 2) committed strains; per set alive, was_sliding, prev_open (open contacts), last
-    (the last carried stresses) — all updated.  out_f (4, P, K): σ1, σ3 carried (requested where
-    failed; σ3 NaN where failed in oned), ε1, ε3 (absolute); out_i (2, P, K): status, failed.
-    Events: ev = (ints (E, 4): set, kind, level, contacts; floats (E, 2): σ1, σ3), n_ev used.
+    X (P, 2) committed strains; per set ``alive``, ``was_sliding``, ``prev_open`` (open
+    contacts) and ``last`` (the last carried stresses), all updated.  out_f (4, P, K): σ1, σ3
+    carried (requested where failed), ε1, ε3 (absolute); out_i (2, P, K): status, failed.
+    Events: ev_i (E, 4) set, kind, level, contacts; ev_f (E, 2) σ1, σ3; ``n_ev`` used so far.
     Returns (p, k, n_ev): p = −1 when done, else the breakpoint capacity ran out at level k of
     set p (that level undone): grow the state and call again with start_p, start_k = p, k.
     """
+    ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y = state
+    estar, gp, rstar, fric = material
+    A1, A3, B1, B3, V, rep, sgn, crep = lattice
     K = targets.shape[0]
     P = X.shape[0]
-    cap = S[0].shape[1]
+    cap = ys.shape[1]
     Nf = np.zeros(C)
     Tf = np.zeros(C)
     dummy = np.empty(1)
     work_y = np.empty(2 * cap + 8)
     work_w = np.empty(2 * cap + 8)
-    snap_level = _new_snap(C, cap)
-    snap_mid = _new_snap(C, cap)
-    snap_commit = _new_snap(C, cap)
+    bf_level, bi_level = _snapshot(C, cap)
+    bf_mid, bi_mid = _snapshot(C, cap)
+    bf_commit, bi_commit = _snapshot(C, cap)
     for p in range(start_p, P):
         k_first = start_k if p == start_p else 0
         for k in range(k_first, K):
             t0 = targets[k, p, 0]
             t1 = targets[k, p, 1]
+            e3 = e3ref[p]
             n_ev0 = n_ev
             sliding0 = was_sliding[p]
             if alive[p]:
-                _save(p, C, S, X, snap_level)
-                ok, full = _solve_commit(law, oned, closed, p, t0, t1, e3ref[p], S, M, L, dim, C, X, tol, max_iter,
-                                         Nf, Tf, dummy, work_y, work_w, snap_commit)
+                have_level = False  # bf_level holds this level's starting state
+                ok, full = _solve_commit(law, oned, closed, p, t0, t1, e3, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol, max_iter,
+                                         Nf, Tf, dummy, work_y, work_w, bf_commit, bi_commit)
                 if full:
                     return p, k, n_ev0
-                status, n_open = _set_status(p, S, C)
+                status, n_open = _set_status(p, cstate, C)
                 if ok and status == SET_SLIDING and not was_sliding[p] and not closed:
-                    # locate the sliding onset between the last point and this one by halving
-                    _load(p, C, S, X, snap_level)
-                    lo0, lo1, hi0, hi1 = last[p, 0], last[p, 1], t0, t1
+                    # locate the sliding onset between the last point and this one by halving;
+                    # the commit just made saved the level's starting state in bf_commit
+                    bf_level[:] = bf_commit
+                    bi_level[:] = bi_commit
+                    have_level = True
+                    _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_level, bi_level)
+                    lo0 = last[p, 0]
+                    lo1 = last[p, 1]
+                    hi0 = t0
+                    hi1 = t1
                     for _ in range(nbisect):
                         m0 = 0.5 * (lo0 + hi0)
                         m1 = 0.5 * (lo1 + hi1)
-                        _save(p, C, S, X, snap_mid)
-                        okm, full = _solve_commit(law, oned, closed, p, m0, m1, e3ref[p], S, M, L, dim, C, X, tol,
-                                                  max_iter, Nf, Tf, dummy, work_y, work_w, snap_commit)
+                        _save(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_mid, bi_mid)
+                        okm, full = _solve_commit(law, oned, closed, p, m0, m1, e3, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol,
+                                                  max_iter, Nf, Tf, dummy, work_y, work_w, bf_commit, bi_commit)
                         if full:
-                            _load(p, C, S, X, snap_level)
+                            _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_level, bi_level)
                             return p, k, n_ev0
-                        st_m, _ = _set_status(p, S, C)
-                        below = okm and st_m != SET_SLIDING
-                        if not below:
-                            _load(p, C, S, X, snap_mid)
-                            hi0, hi1 = m0, m1
+                        st_m, _ = _set_status(p, cstate, C)
+                        if okm and st_m != SET_SLIDING:
+                            lo0 = m0
+                            lo1 = m1
                         else:
-                            lo0, lo1 = m0, m1
-                    _, full = _solve_commit(law, oned, closed, p, hi0, hi1, e3ref[p], S, M, L, dim, C, X, tol,
-                                            max_iter, Nf, Tf, dummy, work_y, work_w, snap_commit)
+                            _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_mid, bi_mid)
+                            hi0 = m0
+                            hi1 = m1
+                    _, full = _solve_commit(law, oned, closed, p, hi0, hi1, e3, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol,
+                                            max_iter, Nf, Tf, dummy, work_y, work_w, bf_commit, bi_commit)
                     if full:
-                        _load(p, C, S, X, snap_level)
+                        _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_level, bi_level)
                         return p, k, n_ev0
-                    s_on0, s_on1 = _committed_stress(p, S, L, dim, C)
-                    n_ev = _event(ev, n_ev, p, EV_ONSET, k, s_on0, s_on1, 0)
+                    s_on0, s_on1 = _committed_stress(p, T, N, A1, A3, B1, B3, V, dim, C)
+                    n_ev = _event(ev_i, ev_f, n_ev, p, EV_ONSET, k, s_on0, s_on1, 0)
                     was_sliding[p] = True
-                    ok, full = _solve_commit(law, oned, closed, p, t0, t1, e3ref[p], S, M, L, dim, C, X, tol,
-                                             max_iter, Nf, Tf, dummy, work_y, work_w, snap_commit)
+                    ok, full = _solve_commit(law, oned, closed, p, t0, t1, e3, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol,
+                                             max_iter, Nf, Tf, dummy, work_y, work_w, bf_commit, bi_commit)
                     if full:
-                        _load(p, C, S, X, snap_level)
-                        n_ev = n_ev0
+                        _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_level, bi_level)
                         was_sliding[p] = sliding0
                         return p, k, n_ev0
                 if not ok:
                     if not closed:
                         # locate the collapse between the last carried point and this one by halving
-                        lo0, lo1, hi0, hi1 = last[p, 0], last[p, 1], t0, t1
+                        if not have_level:
+                            _save(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_level, bi_level)  # (nothing was committed)
+                        lo0 = last[p, 0]
+                        lo1 = last[p, 1]
+                        hi0 = t0
+                        hi1 = t1
                         for _ in range(nbisect):
                             m0 = 0.5 * (lo0 + hi0)
                             m1 = 0.5 * (lo1 + hi1)
-                            okm, full = _solve_commit(law, oned, closed, p, m0, m1, e3ref[p], S, M, L, dim, C, X, tol,
-                                                      max_iter, Nf, Tf, dummy, work_y, work_w, snap_commit)
+                            okm, full = _solve_commit(law, oned, closed, p, m0, m1, e3, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X,
+                                                      tol, max_iter, Nf, Tf, dummy, work_y, work_w, bf_commit, bi_commit)
                             if full:
-                                _load(p, C, S, X, snap_level)
+                                _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_level, bi_level)
                                 was_sliding[p] = sliding0
                                 return p, k, n_ev0
                             if okm:
-                                lo0, lo1 = m0, m1
+                                lo0 = m0
+                                lo1 = m1
                             else:
-                                hi0, hi1 = m0, m1
-                    sn0, sn1 = _committed_stress(p, S, L, dim, C)
+                                hi0 = m0
+                                hi1 = m1
+                    sn0, sn1 = _committed_stress(p, T, N, A1, A3, B1, B3, V, dim, C)
                     if not was_sliding[p]:
-                        n_ev = _event(ev, n_ev, p, EV_ONSET, k, sn0, sn1, 0)
+                        n_ev = _event(ev_i, ev_f, n_ev, p, EV_ONSET, k, sn0, sn1, 0)
                         was_sliding[p] = True
-                    n_ev = _event(ev, n_ev, p, EV_COLLAPSE, k, sn0, sn1, 0)
+                    n_ev = _event(ev_i, ev_f, n_ev, p, EV_COLLAPSE, k, sn0, sn1, 0)
                     alive[p] = False
-            status, n_open = _set_status(p, S, C)
-            s1, s3 = _committed_stress(p, S, L, dim, C)
+            status, n_open = _set_status(p, cstate, C)
+            s1, s3 = _committed_stress(p, T, N, A1, A3, B1, B3, V, dim, C)
             if alive[p]:
                 if status == SET_SLIDING and not was_sliding[p]:
-                    n_ev = _event(ev, n_ev, p, EV_ONSET, k, s1, s3, 0)
+                    n_ev = _event(ev_i, ev_f, n_ev, p, EV_ONSET, k, s1, s3, 0)
                     was_sliding[p] = True
                 if n_open > prev_open[p]:
-                    n_ev = _event(ev, n_ev, p, EV_OPENING, k, s1, s3, n_open - prev_open[p])
+                    n_ev = _event(ev_i, ev_f, n_ev, p, EV_OPENING, k, s1, s3, n_open - prev_open[p])
             prev_open[p] = n_open
             if alive[p]:
                 out_f[0, p, k] = s1
@@ -690,4 +701,4 @@ def drive(law, oned, closed, S, M, L, dim, C, targets, X, e3ref, alive, was_slid
                 out_i[1, p, k] = 1
             out_f[2, p, k] = X[p, 0]
             out_f[3, p, k] = X[p, 1]
-    return DONE, 0, n_ev
+    return -1, 0, n_ev

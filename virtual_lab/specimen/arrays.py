@@ -55,6 +55,9 @@ class Lattice:
         iso = np.trace(proj) / (self.dim - 1) * lateral
         if not np.allclose(proj, iso, atol=1e-12) or not np.allclose(lateral @ fabric @ m, 0.0, atol=1e-12):
             raise InputError("lattice", self.name, "a lattice whose fabric is axisymmetric about its loading axis")
+        # m·n and m·t of every contact, used by every model built on the lattice
+        object.__setattr__(self, "_mn", n @ m)
+        object.__setattr__(self, "_mt", self._tangents() @ m)
 
     @property
     def n_contacts(self) -> int:
@@ -64,6 +67,9 @@ class Lattice:
     def tangents(self) -> np.ndarray:
         """Unit tangents along m − (m·n) n; zero rows where the contact has no tangential
         displacement under axisymmetric strain (n ∥ m or n ⟂ m)."""
+        return self._tangents()
+
+    def _tangents(self) -> np.ndarray:
         m = self.axis
         out = np.zeros_like(self.normals)
         for c, n in enumerate(self.normals):
@@ -77,8 +83,8 @@ class Lattice:
         """Kinematic coefficients per contact: (a1, a3, b1, b3) with α = a1 ε1 + a3 ε3,
         δ = b1 ε1 + b3 ε3 [m]; r may be an array of radii (P,) → arrays (P, C)."""
         r = np.asarray(r, float)[..., None]
-        mn = self.normals @ self.axis
-        mt = self.tangents @ self.axis
+        mn = self._mn
+        mt = self._mt
         a1 = 2.0 * r * mn**2
         a3 = 2.0 * r * (1.0 - mn**2)
         b1 = 2.0 * r * mn * mt
@@ -141,19 +147,20 @@ def contact_families(a1, a3, b1, b3):
     ``_path_kernels``).  Returns (rep, sgn, crep): the family representative and s per contact,
     and the first contact with the same coefficients and the same s (the one the law steps).
     """
-    a1, a3, b1, b3 = (np.asarray(c, float) for c in (a1, a3, b1, b3))
+    a1, a3, b1, b3 = (np.atleast_2d(np.asarray(c, float)) for c in (a1, a3, b1, b3))
     C = a1.shape[-1]
     rep = np.arange(C, dtype=np.int64)
     crep = np.arange(C, dtype=np.int64)
     sgn = np.ones(C)
+    first = [row[0].tolist() for row in (a1, a3, b1, b3)]  # candidates from the first set
     for c in range(C):
         for r in range(c):
-            if rep[r] != r or not (np.array_equal(a1[..., c], a1[..., r]) and np.array_equal(a3[..., c], a3[..., r])):
+            if rep[r] != r or first[0][c] != first[0][r] or first[1][c] != first[1][r]:
                 continue
-            if np.array_equal(b1[..., c], b1[..., r]) and np.array_equal(b3[..., c], b3[..., r]):
+            if first[2][c] == first[2][r] and first[3][c] == first[3][r]:
                 rep[c] = r
                 break
-            if np.array_equal(b1[..., c], -b1[..., r]) and np.array_equal(b3[..., c], -b3[..., r]):
+            if first[2][c] == -first[2][r] and first[3][c] == -first[3][r]:
                 rep[c] = r
                 sgn[c] = -1.0
                 break
@@ -161,4 +168,9 @@ def contact_families(a1, a3, b1, b3):
             if rep[r] == rep[c] and sgn[r] == sgn[c]:
                 crep[c] = r
                 break
+    # every set must agree (the coefficients scale with each set's radius): else no families
+    same = (np.array_equal(a1, a1[:, rep]) and np.array_equal(a3, a3[:, rep])
+            and np.array_equal(b1, sgn * b1[:, rep]) and np.array_equal(b3, sgn * b3[:, rep]))
+    if not same:
+        return np.arange(C, dtype=np.int64), np.ones(C), np.arange(C, dtype=np.int64)
     return rep, sgn, crep

@@ -16,7 +16,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..events import Event
-from .models import FAILED, SLIDING, STATUS_NAMES
+from . import _path_kernels as PK
+from .models import FAILED, SLIDING, STATUS_NAMES, ConsistentModel
 
 TESTS = ("triaxial", "one-dimensional", "proportional")
 _BISECT = 14  # halvings used to locate a collapse between two requested points
@@ -82,8 +83,8 @@ def _check_stress(name, v):
     return v
 
 
-def _path_driver(model, sigma30, targets, test, oned=False):
-    """Run a list of target points.  targets: (S, 2) absolute (σ1, σ3) [Pa]; for oned, σ3 is
+def _path_driver_reference(model, sigma30, targets, test, oned=False):
+    """Run a list of target points, one solve per point from Python (the per-point driver).  targets: (S, 2) absolute (σ1, σ3) [Pa]; for oned, σ3 is
     solved and the column is ignored."""
     P = model.P
     S = targets.shape[0]
@@ -258,3 +259,83 @@ def run_test(model, test, sigma3, dsigma1, ratio=None) -> Curve:
             raise InputError("ratio", None, "a ratio m = Δσ3/Δσ1 for --test proportional")
         return proportional(model, sigma3, dsigma1, ratio)
     raise InputError("test", test, "one of " + ", ".join(TESTS))
+
+
+# ============================================================================ whole compiled paths
+_COLLAPSE_DETAIL = "no equilibrium beyond this stress: the array becomes a mechanism (friction fully mobilised)"
+
+
+def _path_driver(model, sigma30, targets, test, oned=False):
+    """Every driver's path: one compiled call for the consistent model (:func:`_compiled_path`),
+    the per-point driver (:func:`_path_driver_reference`) for every other model and for a
+    consistent model with ``reference = True``."""
+    if isinstance(model, ConsistentModel) and not model.reference:
+        return _compiled_path(model, sigma30, targets, test, oned)
+    return _path_driver_reference(model, sigma30, targets, test, oned)
+
+
+def closed_form_noslip(model, oned=False) -> bool:
+    """Whether a stress path of ``model`` is integrated in closed form (``_path_kernels``
+    ``_noslip_closed``): the no-slip law on a statically determinate lattice — one contact
+    family carrying N and T, so the two stresses give both forces and a straight stress
+    segment is a straight force segment — under a stress path (not one-dimensional
+    compression, whose σ3 is an unknown)."""
+    if oned or model._law_code != PK.NOSLIP:
+        return False
+    rep = model.families[0]
+    a1, a3, b1, b3 = model.coef
+    det = a1[:, 0] * b3[:, 0] - a3[:, 0] * b1[:, 0]
+    return bool(np.all(rep == 0) and np.all(np.isfinite(det)) and np.all(det != 0))
+
+
+def _compiled_path(model, sigma30, targets, test, oned=False):
+    """:func:`_path_driver_reference` as one compiled call (``_path_kernels.drive``): the same
+    levels, sliding-onset and collapse bisections and events, per parameter set; the no-slip
+    law on a statically determinate lattice follows the stress path in closed form
+    (:func:`closed_form_noslip`)."""
+    P = model.P
+    S = targets.shape[0]
+    s30 = np.broadcast_to(_check_stress("sigma3", sigma30), (P,)).astype(float)
+    if np.any(s30 < 0):
+        raise InputError("sigma3", float(np.min(s30)), "a confining pressure >= 0")
+    alive = np.ascontiguousarray(model.hydrostatic(s30), dtype=np.bool_).copy()
+    events = [[] for _ in range(P)]
+    for p in np.flatnonzero(~alive):
+        events[p].append(Event("collapse", step=0, values={"sigma1": s30[p], "sigma3": s30[p]},
+                               detail="no equilibrium at the hydrostatic state (|T| > fN)"))
+    eps_ref = model.eps.copy()
+    tg = np.ascontiguousarray(np.broadcast_to(targets.reshape(S, -1, 2), (S, P, 2)), dtype=float)
+    was_sliding = np.zeros(P, np.bool_)
+    prev_open = np.ascontiguousarray(model.open_contacts(), dtype=np.int64)
+    last = np.stack([s30, s30], axis=1)
+    out_f = np.zeros((4, P, S))
+    out_i = np.zeros((2, P, S), dtype=np.int64)
+    cap = P * (S + 2)  # at most one onset, one collapse and one opening per level and set
+    ev_i, ev_f = np.zeros((cap, 4), dtype=np.int64), np.zeros((cap, 2))
+    closed = closed_form_noslip(model, oned)
+    e3ref = np.ascontiguousarray(eps_ref[:, 1])
+    start_p, start_k, n_ev = 0, 0, 0
+    while True:
+        state, mat, lat = model._kernel_args()
+        start_p, start_k, n_ev = PK.drive(model._law_code, oned, closed, state, mat, lat, model.dim, model.C, tg,
+                                          model.eps, e3ref, alive, was_sliding, prev_open, last, out_f, out_i, ev_i,
+                                          ev_f, n_ev, start_p, start_k, 1e-12, 60, _BISECT)
+        if start_p < 0:
+            break
+        model.state.grow()  # the breakpoint memory ran out: that level is run again with room
+    for (p, kind, k, count), (e_s1, e_s3) in zip(ev_i[:n_ev].tolist(), ev_f[:n_ev].tolist()):
+        if kind == PK.EV_OPENING:
+            events[p].append(Event("contact_opening", step=k, values={"sigma1": e_s1, "sigma3": e_s3, "contacts": count}))
+            continue
+        vals = {"sigma1": e_s1, "sigma3": e_s3, "dsigma1": float(e_s1 - s30[p])}
+        if kind == PK.EV_ONSET:
+            events[p].append(Event("sliding_onset", step=k, values=vals))
+        else:
+            events[p].append(Event("collapse", step=k, values=vals, detail=_COLLAPSE_DETAIL))
+    mask = out_i[1].astype(bool)
+    e1 = np.where(mask, 0.0, out_f[2] - eps_ref[:, :1])
+    e3 = np.where(mask, 0.0, out_f[3] - eps_ref[:, 1:])
+    s1, s3 = out_f[0], np.where(np.isfinite(out_f[1]), out_f[1], 0.0)
+    if not (np.all(np.isfinite(e1)) and np.all(np.isfinite(e3)) and np.all(np.isfinite(s1))):
+        raise FloatingPointError("non-finite strain in a driver (a bug: please report)")
+    return Curve(test, np.zeros(S), s1, s3, np.ma.array(e1, mask=mask), np.ma.array(e3, mask=mask), out_i[0], events)
