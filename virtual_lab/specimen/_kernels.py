@@ -374,6 +374,114 @@ def _solve_const_d(ys, ws, nbk, d, lam, tgt):
 
 
 @nb.njit(cache=True)
+def _solve_force(ys, ws, nbk, d_old, d_new, lam, tgt, lo, hi, buf_ys, buf_w):
+    """Exact Δ of a linear step (d_old → d_new) whose clipped field carries ∫ w ds = tgt, in
+    closed form (force control; ``lo``/``hi`` are the Δ of full slip down/up).
+
+    The trial field is w_old + Δ on the old contact [0, min(d_old, d_new)] and Δ (d_new − y)/
+    (d_new − d_old) on an annulus entering contact.  Since w_old has slopes in [−λ, λ], the
+    springs slip upward exactly where Δ > h(y) = λ(d_new − y) − w_old(y) (h non-increasing:
+    an outer zone (y_c, d_new]) or downward where Δ < −λ(d_new − y) − w_old(y); the annulus
+    sticks as a whole while |Δ| <= λ(d_new − d_old).  With s = √y and w_old = p + q y on the
+    segment holding the stick edge, I = K ∓ (2/3)(λ ± q) s_c³: s_c³ follows from I at the
+    segment's end without iteration (the generalised Cattaneo–Mindlin c³ ∝ fN − T; at
+    constant d this is ``_solve_const_d``), and between the two slip branches of a growing
+    contact I is linear in Δ.  buf_ys (>= 2 nbk) and buf_w (>= nbk) are scratch."""
+    d_m = d_old if d_old < d_new else d_new
+    # the old field truncated to [0, d_m]: points j = 0..m as (y, s) in buf_ys, w in buf_w
+    m = 0
+    buf_ys[0] = 0.0
+    buf_ys[1] = 0.0
+    buf_w[0] = ws[0] if nbk > 1 else 0.0
+    W = 0.0
+    for j in range(nbk - 1):
+        y0 = ys[j]
+        y1 = ys[j + 1]
+        if y0 >= d_m:
+            break
+        w0 = ws[j]
+        w1 = ws[j + 1]
+        if y1 > d_m:
+            w1 = w0 + (w1 - w0) * ((d_m - y0) / (y1 - y0))
+            y1 = d_m
+        if y1 <= y0:
+            continue
+        s1 = math.sqrt(y1)
+        W += _int_linear(buf_ys[2 * m + 1], s1, buf_w[m], w1)
+        m += 1
+        buf_ys[2 * m] = y1
+        buf_ys[2 * m + 1] = s1
+        buf_w[m] = w1
+    a = buf_ys[2 * m + 1]
+    w_top = buf_w[m] if m > 0 else 0.0
+    b = math.sqrt(d_new)
+    gap = d_new - buf_ys[2 * m]
+    bma = gap / (b + a) if b + a > 0.0 else 0.0  # b − a without cancellation
+    bound = bma * bma * (2.0 * b + a) / 3.0  # ∫_a^b (d_new − s²) ds
+    I_top = W + (lam * gap - w_top) * a + lam * bound
+    I_bot = W + (-lam * gap - w_top) * a - lam * bound
+    if tgt >= I_top:
+        I_hi = I_top
+        for j in range(m, 0, -1):
+            y0 = buf_ys[2 * j - 2]
+            s0 = buf_ys[2 * j - 1]
+            y1 = buf_ys[2 * j]
+            s1 = buf_ys[2 * j + 1]
+            w0 = buf_w[j - 1]
+            q = (buf_w[j] - w0) / (y1 - y0)
+            k = lam + q
+            c0 = s0 * s0 * s0
+            c1 = s1 * s1 * s1
+            I_lo = I_hi + (2.0 / 3.0) * k * (c1 - c0)
+            if I_lo >= tgt:
+                sc3 = c1 - (tgt - I_hi) * 1.5 / k if k > 0.0 else c1
+                sc3 = min(max(sc3, c0), c1)
+                sc = np.cbrt(sc3)
+                yc = min(max(sc * sc, y0), y1)
+                return lam * (d_new - yc) - (w0 + q * (yc - y0))
+            I_hi = I_lo
+        return hi
+    if tgt <= I_bot:
+        I_lo = I_bot
+        for j in range(m, 0, -1):
+            y0 = buf_ys[2 * j - 2]
+            s0 = buf_ys[2 * j - 1]
+            y1 = buf_ys[2 * j]
+            s1 = buf_ys[2 * j + 1]
+            w0 = buf_w[j - 1]
+            q = (buf_w[j] - w0) / (y1 - y0)
+            k = lam - q
+            c0 = s0 * s0 * s0
+            c1 = s1 * s1 * s1
+            I_next = I_lo - (2.0 / 3.0) * k * (c1 - c0)
+            if I_next <= tgt:
+                sc3 = c1 - (I_lo - tgt) * 1.5 / k if k > 0.0 else c1
+                sc3 = min(max(sc3, c0), c1)
+                sc = np.cbrt(sc3)
+                yc = min(max(sc * sc, y0), y1)
+                return -lam * (d_new - yc) - (w0 + q * (yc - y0))
+            I_lo = I_next
+        return lo
+    # a growing contact between the slip branches: everything sticks, I is linear in Δ
+    return (tgt - W) / (a + bma * (2.0 * b + a) / (3.0 * (b + a)))
+
+
+@nb.njit(cache=True)
+def _solve_force_bracketing(ys, ws, nbk, d_old, d_new, lam, tgt, lo, hi, work_y, work_w):
+    """The force-control solve before ``_solve_force``: the full-slip ends by two trial
+    steps, then ``_solve_const_d`` at constant d or Brent's method (kept as its reference)."""
+    Ilo, _, _, _, _ = _clip_step(ys, ws, nbk, d_old, d_new, lo, lam, work_y, work_w, False)
+    Ihi, _, _, _, _ = _clip_step(ys, ws, nbk, d_old, d_new, hi, lam, work_y, work_w, False)
+    if Ilo - tgt >= 0.0:
+        return lo
+    if Ihi - tgt <= 0.0:
+        return hi
+    if d_new == d_old and nbk > 1:
+        return _solve_const_d(ys, ws, nbk, d_new, lam, tgt)
+    return _brent(ys, ws, nbk, d_old, d_new, lam, tgt, lo, hi, Ilo - tgt, Ihi - tgt)
+
+
+@nb.njit(cache=True)
 def md_step_one(
     i, ys, ws, nbk, d, delta, slide, diss, T, N, state, stick_y,
     estar, gp, rstar, fric, d_new, x, force_mode, work_y, work_w, N_force,
@@ -416,17 +524,7 @@ def md_step_one(
         elif target <= -fN:
             step = lo
         else:
-            tgt = target / pref
-            Ilo, _, _, _, _ = _clip_step(ys[i], ws[i], nb_i, d[i], d_new, lo, lam, work_y, work_w, False)
-            Ihi, _, _, _, _ = _clip_step(ys[i], ws[i], nb_i, d[i], d_new, hi, lam, work_y, work_w, False)
-            if Ilo - tgt >= 0.0:
-                step = lo
-            elif Ihi - tgt <= 0.0:
-                step = hi
-            elif d_new == d[i] and nb_i > 1:
-                step = _solve_const_d(ys[i], ws[i], nb_i, d_new, lam, tgt)
-            else:
-                step = _brent(ys[i], ws[i], nb_i, d[i], d_new, lam, tgt, lo, hi, Ilo - tgt, Ihi - tgt)
+            step = _solve_force(ys[i], ws[i], nb_i, d[i], d_new, lam, target / pref, lo, hi, work_y, work_w)
     else:
         step = x - delta[i]
     Iw, Id, nout, ysc, full = _clip_step(ys[i], ws[i], nb_i, d[i], d_new, step, lam, work_y, work_w, True)
@@ -547,18 +645,12 @@ def md_path(N_path, T_path, estar, gp, rstar, fric, cap):
     g1 = np.array([gp])
     r1 = np.array([rstar])
     f1 = np.array([fric])
-    dn = np.zeros(1)
-    xa = np.zeros(1)
-    na = np.zeros(1)
     work_y = np.empty(2 * cap + 8)
     work_w = np.empty(2 * cap + 8)
     maxnb = 1
     for k in range(m):
-        dn[0] = _approach_from_force(N_path[k], estar, rstar)
-        xa[0] = T_path[k]
-        na[0] = N_path[k]
-        bad = md_step(ys, ws, nbk, d, delta, slide, diss, T, N, st, sy, e1, g1, r1, f1, dn, xa, True, work_y, work_w, na)
-        if bad >= 0:
+        if md_step_one(0, ys, ws, nbk, d, delta, slide, diss, T, N, st, sy, e1, g1, r1, f1,
+                       _approach_from_force(N_path[k], estar, rstar), T_path[k], True, work_y, work_w, N_path[k]):
             return out, k, maxnb  # capacity exhausted: the caller retries with a larger capacity
         if nbk[0] > maxnb:
             maxnb = nbk[0]
