@@ -54,15 +54,15 @@ EV_OPENING = 2
 
 
 @nb.njit(cache=True, inline="always")
-def _trial(law, i, alpha, dl, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, has_t, dummy):
+def _trial(law, i, alpha, dl, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, has_t, dummy):
     """(N, T) [N] of contact i after a straight step to (α, δ) = (alpha, dl), α > 0; the
     committed state is not changed (``md_evaluate`` / ``NoSlip.trial_force``)."""
-    Nn = _force_from_approach(alpha, estar[i], rstar[i])
+    # kf = (4/3) E* √R*, lam = f E*/G_p, pref = 2 G_p √R*: the kernels' own products, per contact
+    Nn = kf[i] * alpha * math.sqrt(alpha)
     if law == MD:
         if fric[i] > 0.0 and has_t:
-            lam = fric[i] * estar[i] / gp[i]
-            Iw, _, _, _, _ = _clip_step(ys[i], ws[i], nbk[i], d[i], alpha, dl - delta[i], lam, dummy, dummy, False)
-            return Nn, 2.0 * gp[i] * math.sqrt(rstar[i]) * Iw
+            Iw, _, _, _, _ = _clip_step(ys[i], ws[i], nbk[i], d[i], alpha, dl - delta[i], lam[i], dummy, dummy, False)
+            return Nn, pref[i] * Iw
         return Nn, 0.0
     a_mid = 0.5 * (math.sqrt(rstar[i] * d[i]) + math.sqrt(rstar[i] * alpha))
     kt = 2.0 * gp[i] * a_mid
@@ -77,7 +77,7 @@ def _trial(law, i, alpha, dl, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, 
 
 
 @nb.njit(cache=True, inline="always")
-def _set_stress(law, p, e1, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy):
+def _set_stress(law, p, e1, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy):
     """Love–Weber stresses (σ1, σ3) [Pa] of set p after a trial straight step to the strains
     (e1, e3): one trial per family, the sum over every contact in the lattice's order."""
     base = p * C
@@ -88,7 +88,7 @@ def _set_stress(law, p, e1, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric
         if alpha <= 0.0:
             continue
         dl = B1[p, c] * e1 + B3[p, c] * e3
-        Nf[c], Tf[c] = _trial(law, base + c, alpha, dl, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, B1[p, c] != 0.0 or B3[p, c] != 0.0, dummy)
+        Nf[c], Tf[c] = _trial(law, base + c, alpha, dl, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, B1[p, c] != 0.0 or B3[p, c] != 0.0, dummy)
     s1 = 0.0
     s3 = 0.0
     for c in range(C):
@@ -137,12 +137,12 @@ def _set_status(p, cstate, C):
 
 
 @nb.njit(cache=True)
-def _newton_set(law, p, t0, t1, x0, x1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy):
+def _newton_set(law, p, t0, t1, x0, x1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy):
     """Strains of set p carrying (t0, t1) from the guess (x0, x1): damped Newton with a
     forward-difference Jacobian and backtracking (``_kernels.lattice_solve_stress``, per set).
     Returns (x0, x1, converged)."""
     scale = max(abs(t0), abs(t1), 1e-300)
-    g0, g1 = _set_stress(law, p, x0, x1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
+    g0, g1 = _set_stress(law, p, x0, x1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
     r0 = g0 - t0
     r1 = g1 - t1
     rn = max(abs(r0), abs(r1))
@@ -151,10 +151,10 @@ def _newton_set(law, p, t0, t1, x0, x1, ys, ws, nbk, d, delta, T, estar, gp, rst
             break
         xs = max(abs(x0), abs(x1), 1e-12)
         h = 1e-9 * xs
-        g0, g1 = _set_stress(law, p, x0 + h, x1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
+        g0, g1 = _set_stress(law, p, x0 + h, x1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
         j00 = (g0 - t0 - r0) / h
         j10 = (g1 - t1 - r1) / h
-        g0, g1 = _set_stress(law, p, x0, x1 + h, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
+        g0, g1 = _set_stress(law, p, x0, x1 + h, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
         j01 = (g0 - t0 - r0) / h
         j11 = (g1 - t1 - r1) / h
         det = j00 * j11 - j01 * j10
@@ -177,7 +177,7 @@ def _newton_set(law, p, t0, t1, x0, x1, ys, ws, nbk, d, delta, T, estar, gp, rst
         for _ls in range(20):
             y0 = x0 + step * dx0
             y1 = x1 + step * dx1
-            g0, g1 = _set_stress(law, p, y0, y1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
+            g0, g1 = _set_stress(law, p, y0, y1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
             q0 = g0 - t0
             q1 = g1 - t1
             qn = max(abs(q0), abs(q1))
@@ -192,12 +192,12 @@ def _newton_set(law, p, t0, t1, x0, x1, ys, ws, nbk, d, delta, T, estar, gp, rst
 
 
 @nb.njit(cache=True)
-def _oned_set(law, p, t, e3, x, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy):
+def _oned_set(law, p, t, e3, x, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy):
     """ε1 of set p carrying σ1 = t with ε3 = e3 held, from the guess x: Newton on the monotone
     σ1(ε1) with bisection safeguards (``_kernels.lattice_solve_oned``, per set).
     Returns (x, converged)."""
     scale = max(abs(t), 1e-300)
-    g0, g1 = _set_stress(law, p, x, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
+    g0, g1 = _set_stress(law, p, x, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
     r = g0 - t
     lo = -np.inf
     hi = np.inf
@@ -209,7 +209,7 @@ def _oned_set(law, p, t, e3, x, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric
         else:
             hi = x
         h = 1e-9 * max(abs(x), abs(e3), 1e-12)
-        g0, g1 = _set_stress(law, p, x + h, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
+        g0, g1 = _set_stress(law, p, x + h, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
         k = (g0 - t - r) / h
         if k > 0.0 and math.isfinite(k):
             xn = x - r / k
@@ -225,12 +225,12 @@ def _oned_set(law, p, t, e3, x, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric
         if xn == x:
             break
         x = xn
-        g0, g1 = _set_stress(law, p, x, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
+        g0, g1 = _set_stress(law, p, x, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
         r = g0 - t
     return x, abs(r) <= tol * scale
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _commit_set(law, p, x0, x1, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, C, work_y, work_w):
     """Step set p's contacts straight to the strains (x0, x1) with the law (one contact per
     sign class, copied to its identical members).  Returns False if a contact's breakpoint
@@ -272,7 +272,7 @@ def _snapshot(C, cap):
     return np.zeros(C * (2 * cap + 7) + 2), np.zeros(2 * C, dtype=np.int64)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _save(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf, bi):
     cap = ys.shape[1]
     k = 0
@@ -296,7 +296,7 @@ def _save(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf
     bf[k + 1] = X[p, 1]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf, bi):
     cap = ys.shape[1]
     k = 0
@@ -349,7 +349,7 @@ def solve_stress_sets(law, state, material, lattice, dim, C, targets, X, guess, 
     the sets from ``start`` on (after the state grew).  Returns −1, or the set whose
     breakpoint capacity ran out (restored)."""
     ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y = state
-    estar, gp, rstar, fric = material
+    estar, gp, rstar, fric, kf, lam, pref = material
     A1, A3, B1, B3, V, rep, sgn, crep = lattice
     P = X.shape[0]
     Nf = np.zeros(C)
@@ -360,7 +360,7 @@ def solve_stress_sets(law, state, material, lattice, dim, C, targets, X, guess, 
             ok[p] = 0
             if active[p]:
                 x0, x1, conv = _newton_set(law, p, targets[p, 0], targets[p, 1], guess[p, 0], guess[p, 1],
-                                           ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy)
+                                           ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy)
                 guess[p, 0] = x0
                 guess[p, 1] = x1
                 ok[p] = 1 if conv else 0
@@ -372,7 +372,7 @@ def solve_oned_sets(law, state, material, lattice, dim, C, s1, eps3, X, guess, a
     """``ConsistentModel.solve_oned``: ε1 carrying σ1 = s1 (P,) with ε3 = eps3 (P,) held, from
     guess[:, 0]; committed where converged (see ``solve_stress_sets``)."""
     ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y = state
-    estar, gp, rstar, fric = material
+    estar, gp, rstar, fric, kf, lam, pref = material
     A1, A3, B1, B3, V, rep, sgn, crep = lattice
     P = X.shape[0]
     Nf = np.zeros(C)
@@ -382,7 +382,7 @@ def solve_oned_sets(law, state, material, lattice, dim, C, s1, eps3, X, guess, a
         for p in range(P):
             ok[p] = 0
             if active[p]:
-                x, conv = _oned_set(law, p, s1[p], eps3[p], guess[p, 0], ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy)
+                x, conv = _oned_set(law, p, s1[p], eps3[p], guess[p, 0], ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy)
                 guess[p, 0] = x
                 guess[p, 1] = eps3[p]
                 ok[p] = 1 if conv else 0
@@ -409,7 +409,7 @@ def stress_path(law, state, material, lattice, dim, C, targets, X, tol, max_iter
     reason 0 done, 1 some set found no equilibrium at the next level, 2 the breakpoint capacity
     ran out at the next level (state as before it)."""
     ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y = state
-    estar, gp, rstar, fric = material
+    estar, gp, rstar, fric, kf, lam, pref = material
     A1, A3, B1, B3, V, rep, sgn, crep = lattice
     Lv = targets.shape[0]
     P = X.shape[0]
@@ -427,7 +427,7 @@ def stress_path(law, state, material, lattice, dim, C, targets, X, tol, max_iter
     for lev in range(Lv):
         for p in range(P):
             g0, g1 = _stress_guess(p, targets[lev, p, 0], targets[lev, p, 1], T, N, A1, A3, B1, B3, V, dim, C, X)
-            x0, x1, conv = _newton_set(law, p, targets[lev, p, 0], targets[lev, p, 1], g0, g1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C,
+            x0, x1, conv = _newton_set(law, p, targets[lev, p, 0], targets[lev, p, 1], g0, g1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C,
                                        tol, max_iter, Nf, Tf, dummy)
             G[p, 0] = x0
             G[p, 1] = x1
@@ -523,7 +523,7 @@ def _noslip_closed(p, t0, t1, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, 
 
 # ---------------------------------------------------------------------------- whole drivers
 @nb.njit(cache=True)
-def _solve_commit(law, oned, closed, p, t0, t1, e3ref, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol, max_iter, Nf, Tf, dummy,
+def _solve_commit(law, oned, closed, p, t0, t1, e3ref, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol, max_iter, Nf, Tf, dummy,
                   work_y, work_w, bf, bi):
     """One ``solve`` of the per-point driver for set p: returns (converged, capacity ran out)."""
     if closed:
@@ -533,11 +533,11 @@ def _solve_commit(law, oned, closed, p, t0, t1, e3ref, ys, ws, nbk, d, delta, sl
         x = X[p, 0]
         if s_now > 0.0:
             x = X[p, 0] * (max(t0, 1e-300) / s_now) ** (2.0 / 3.0)
-        x0, conv = _oned_set(law, p, t0, e3ref, x, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, 200, Nf, Tf, dummy)
+        x0, conv = _oned_set(law, p, t0, e3ref, x, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, 200, Nf, Tf, dummy)
         x1 = e3ref
     else:
         g0, g1 = _stress_guess(p, t0, t1, T, N, A1, A3, B1, B3, V, dim, C, X)
-        x0, x1, conv = _newton_set(law, p, t0, t1, g0, g1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy)
+        x0, x1, conv = _newton_set(law, p, t0, t1, g0, g1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy)
     if not conv:
         return False, False
     _save(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf, bi)
@@ -575,7 +575,7 @@ def drive(law, oned, closed, state, material, lattice, dim, C, targets, X, e3ref
     set p (that level undone): grow the state and call again with start_p, start_k = p, k.
     """
     ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y = state
-    estar, gp, rstar, fric = material
+    estar, gp, rstar, fric, kf, lam, pref = material
     A1, A3, B1, B3, V, rep, sgn, crep = lattice
     K = targets.shape[0]
     P = X.shape[0]
@@ -598,7 +598,7 @@ def drive(law, oned, closed, state, material, lattice, dim, C, targets, X, e3ref
             sliding0 = was_sliding[p]
             if alive[p]:
                 have_level = False  # bf_level holds this level's starting state
-                ok, full = _solve_commit(law, oned, closed, p, t0, t1, e3, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol, max_iter,
+                ok, full = _solve_commit(law, oned, closed, p, t0, t1, e3, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol, max_iter,
                                          Nf, Tf, dummy, work_y, work_w, bf_commit, bi_commit)
                 if full:
                     return p, k, n_ev0
@@ -618,7 +618,7 @@ def drive(law, oned, closed, state, material, lattice, dim, C, targets, X, e3ref
                         m0 = 0.5 * (lo0 + hi0)
                         m1 = 0.5 * (lo1 + hi1)
                         _save(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_mid, bi_mid)
-                        okm, full = _solve_commit(law, oned, closed, p, m0, m1, e3, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol,
+                        okm, full = _solve_commit(law, oned, closed, p, m0, m1, e3, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol,
                                                   max_iter, Nf, Tf, dummy, work_y, work_w, bf_commit, bi_commit)
                         if full:
                             _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_level, bi_level)
@@ -631,7 +631,7 @@ def drive(law, oned, closed, state, material, lattice, dim, C, targets, X, e3ref
                             _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_mid, bi_mid)
                             hi0 = m0
                             hi1 = m1
-                    _, full = _solve_commit(law, oned, closed, p, hi0, hi1, e3, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol,
+                    _, full = _solve_commit(law, oned, closed, p, hi0, hi1, e3, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol,
                                             max_iter, Nf, Tf, dummy, work_y, work_w, bf_commit, bi_commit)
                     if full:
                         _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_level, bi_level)
@@ -639,7 +639,7 @@ def drive(law, oned, closed, state, material, lattice, dim, C, targets, X, e3ref
                     s_on0, s_on1 = _committed_stress(p, T, N, A1, A3, B1, B3, V, dim, C)
                     n_ev = _event(ev_i, ev_f, n_ev, p, EV_ONSET, k, s_on0, s_on1, 0)
                     was_sliding[p] = True
-                    ok, full = _solve_commit(law, oned, closed, p, t0, t1, e3, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol,
+                    ok, full = _solve_commit(law, oned, closed, p, t0, t1, e3, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol,
                                              max_iter, Nf, Tf, dummy, work_y, work_w, bf_commit, bi_commit)
                     if full:
                         _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_level, bi_level)
@@ -657,7 +657,7 @@ def drive(law, oned, closed, state, material, lattice, dim, C, targets, X, e3ref
                         for _ in range(nbisect):
                             m0 = 0.5 * (lo0 + hi0)
                             m1 = 0.5 * (lo1 + hi1)
-                            okm, full = _solve_commit(law, oned, closed, p, m0, m1, e3, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X,
+                            okm, full = _solve_commit(law, oned, closed, p, m0, m1, e3, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X,
                                                       tol, max_iter, Nf, Tf, dummy, work_y, work_w, bf_commit, bi_commit)
                             if full:
                                 _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_level, bi_level)

@@ -17,7 +17,8 @@ import numpy as np
 from ..errors import InputError
 from ..events import Event
 from . import _path_kernels as PK
-from .models import FAILED, SLIDING, STATUS_NAMES, ConsistentModel
+from . import _published_kernels as PUB
+from .models import FAILED, SLIDING, STATUS_NAMES, ConsistentModel, PublishedModel
 
 TESTS = ("triaxial", "one-dimensional", "proportional")
 _BISECT = 14  # halvings used to locate a collapse between two requested points
@@ -266,11 +267,14 @@ _COLLAPSE_DETAIL = "no equilibrium beyond this stress: the array becomes a mecha
 
 
 def _path_driver(model, sigma30, targets, test, oned=False):
-    """Every driver's path: one compiled call for the consistent model (:func:`_compiled_path`),
-    the per-point driver (:func:`_path_driver_reference`) for every other model and for a
-    consistent model with ``reference = True``."""
+    """Every driver's path: one compiled call for the consistent model (:func:`_compiled_path`)
+    and for one-dimensional compression of the published one (:func:`_published_oned_path`);
+    the per-point driver (:func:`_path_driver_reference`) for every other model and path, and
+    for a model with ``reference = True``."""
     if isinstance(model, ConsistentModel) and not model.reference:
         return _compiled_path(model, sigma30, targets, test, oned)
+    if isinstance(model, PublishedModel) and oned and not getattr(model, "reference", False):
+        return _published_oned_path(model, sigma30, targets, test)
     return _path_driver_reference(model, sigma30, targets, test, oned)
 
 
@@ -295,15 +299,7 @@ def _compiled_path(model, sigma30, targets, test, oned=False):
     (:func:`closed_form_noslip`)."""
     P = model.P
     S = targets.shape[0]
-    s30 = np.broadcast_to(_check_stress("sigma3", sigma30), (P,)).astype(float)
-    if np.any(s30 < 0):
-        raise InputError("sigma3", float(np.min(s30)), "a confining pressure >= 0")
-    alive = np.ascontiguousarray(model.hydrostatic(s30), dtype=np.bool_).copy()
-    events = [[] for _ in range(P)]
-    for p in np.flatnonzero(~alive):
-        events[p].append(Event("collapse", step=0, values={"sigma1": s30[p], "sigma3": s30[p]},
-                               detail="no equilibrium at the hydrostatic state (|T| > fN)"))
-    eps_ref = model.eps.copy()
+    s30, alive, events, eps_ref = _start(model, sigma30)
     tg = np.ascontiguousarray(np.broadcast_to(targets.reshape(S, -1, 2), (S, P, 2)), dtype=float)
     was_sliding = np.zeros(P, np.bool_)
     prev_open = np.ascontiguousarray(model.open_contacts(), dtype=np.int64)
@@ -323,7 +319,25 @@ def _compiled_path(model, sigma30, targets, test, oned=False):
         if start_p < 0:
             break
         model.state.grow()  # the breakpoint memory ran out: that level is run again with room
-    for (p, kind, k, count), (e_s1, e_s3) in zip(ev_i[:n_ev].tolist(), ev_f[:n_ev].tolist()):
+    return _curve(test, s30, out_f, out_i, ev_i[:n_ev], ev_f[:n_ev], eps_ref, events)
+
+
+def _start(model, sigma30):
+    """The hydrostatic start of every driver: (σ3₀ per set, alive, events, strains there)."""
+    s30 = np.broadcast_to(_check_stress("sigma3", sigma30), (model.P,)).astype(float)
+    if np.any(s30 < 0):
+        raise InputError("sigma3", float(np.min(s30)), "a confining pressure >= 0")
+    alive = np.ascontiguousarray(model.hydrostatic(s30), dtype=np.bool_).copy()
+    events = [[] for _ in range(model.P)]
+    for p in np.flatnonzero(~alive):
+        events[p].append(Event("collapse", step=0, values={"sigma1": s30[p], "sigma3": s30[p]},
+                               detail="no equilibrium at the hydrostatic state (|T| > fN)"))
+    return s30, alive, events, model.eps.copy()
+
+
+def _curve(test, s30, out_f, out_i, ev_i, ev_f, eps_ref, events):
+    """The :class:`Curve` of a compiled path from its outputs (see ``_path_kernels.drive``)."""
+    for (p, kind, k, count), (e_s1, e_s3) in zip(ev_i.tolist(), ev_f.tolist()):
         if kind == PK.EV_OPENING:
             events[p].append(Event("contact_opening", step=k, values={"sigma1": e_s1, "sigma3": e_s3, "contacts": count}))
             continue
@@ -338,4 +352,28 @@ def _compiled_path(model, sigma30, targets, test, oned=False):
     s1, s3 = out_f[0], np.where(np.isfinite(out_f[1]), out_f[1], 0.0)
     if not (np.all(np.isfinite(e1)) and np.all(np.isfinite(e3)) and np.all(np.isfinite(s1))):
         raise FloatingPointError("non-finite strain in a driver (a bug: please report)")
-    return Curve(test, np.zeros(S), s1, s3, np.ma.array(e1, mask=mask), np.ma.array(e3, mask=mask), out_i[0], events)
+    return Curve(test, np.zeros(out_f.shape[2]), s1, s3, np.ma.array(e1, mask=mask), np.ma.array(e3, mask=mask),
+                 out_i[0], events)
+
+
+def _published_oned_path(model, sigma30, targets, test):
+    """:func:`_path_driver_reference` for one-dimensional compression of the published model as
+    one compiled call (``_published_kernels.oned_path``): the same doubles."""
+    P, S = model.P, targets.shape[0]
+    s30, alive, events, eps_ref = _start(model, sigma30)
+    tg = np.ascontiguousarray(np.broadcast_to(targets.reshape(S, -1, 2)[:, :, 0], (S, P)), dtype=float)
+    m = model.mat
+    mat = tuple(np.ascontiguousarray(np.broadcast_to(a, (P,)), dtype=float) for a in (m.E, m.nu, m.f, m.r))
+    model._status = np.ascontiguousarray(model._status, dtype=np.int64)
+    state = (model.eps, model.s, model.slide, model._status, model.TL, model.alpha0, model.delta0)
+    out_f = np.zeros((4, P, S))
+    out_i = np.zeros((2, P, S), dtype=np.int64)
+    ev_i, ev_f = np.zeros((2 * P, 4), dtype=np.int64), np.zeros((2 * P, 2))  # one onset, one collapse per set
+    code, n_ev = PUB.oned_path(model.array == "dense-planar", np.array(model.c, float), mat, state, tg, alive,
+                               np.stack([s30, s30], axis=1), _BISECT, out_f, out_i, ev_i, ev_f)
+    if code == PUB.NOT_MONOTONE:
+        raise InputError("formulation", "published",
+                         "monotone loading from the hydrostatic state (use --formulation consistent for unloading and reloading)")
+    if code == PUB.BEYOND_LIMIT:
+        raise InputError("T", "|T| > f N", "|T| <= f N (beyond it the contact slides)")
+    return _curve(test, s30, out_f, out_i, ev_i[:n_ev], ev_f[:n_ev], eps_ref, events)

@@ -69,13 +69,22 @@ class ConsistentModel:
         """(S, M, L): the state, material and lattice tuples of the ``_path_kernels`` solves."""
         st = self.state
         S = (st.ys, st.ws, st.nbk, st.alpha, st.delta, st.slide, st.dissipated, st.T, st.N, st.state, st.stick_depth)
-        M = tuple(self.law._arrays(st.n))
+        M = self._material_args(st.n)
         lat = self.__dict__.get("_lattice_args")
         if lat is None:
             lat = tuple(np.ascontiguousarray(c, dtype=float) for c in self.coef) + (np.ascontiguousarray(self.V, dtype=float),)
             self._lattice_args = lat
         rep, sgn, crep = self.families if families is None else families
         return S, M, lat + (rep, sgn, crep)
+
+    def _material_args(self, n):
+        """(E*, G_p, R*, f) per contact and the products the trial steps use: (4/3) E* √R*,
+        f E*/G_p, 2 G_p √R* (computed as the kernels compute them, so the same doubles)."""
+        cache = self.__dict__.setdefault("_material_cache", {})
+        if n not in cache:
+            estar, gp, rstar, f = self.law._arrays(n)
+            cache[n] = (estar, gp, rstar, f, (4.0 / 3.0) * estar * np.sqrt(rstar), f * estar / gp, 2.0 * gp * np.sqrt(rstar))
+        return cache[n]
 
     def _run_sets(self, kernel, data, x0, active):
         """Solve and commit through a ``_path_kernels`` set solve, growing the breakpoint

@@ -7,7 +7,7 @@ Tolerance: Brent stops within 2 ulp of the step Δ; the closed form inverts I = 
 s_c³ for the stick edge.  Both carry the requested T to rounding; Δ itself is ill-conditioned
 only as the contact nears gross sliding (dΔ/dT ∝ 1/s_c, the (1 − T/fN)^{-1/3} compliance), so
 the difference is measured on the displacement scale of the step, λ d (the full-slip range):
-1e-11 of it.
+1e-13 of it (7e-15 observed: both are exact to rounding).
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ def test_closed_form_force_step_equals_the_bracketing_solve():
             # the force asked for is the force carried
             assert abs(Tc[0] - np.clip(T[k], -f * N[k], f * N[k])) <= 1e-12 * f * N[k]
     assert steps > 4000 and len(branches) >= 6  # growing, shrinking, constant; up and down
-    assert worst < 1e-11
+    assert worst < 1e-13
 
 
 def test_first_loading_under_rising_N_is_still_exact():
