@@ -484,11 +484,12 @@ def _solve_force_bracketing(ys, ws, nbk, d_old, d_new, lam, tgt, lo, hi, work_y,
 @nb.njit(cache=True)
 def md_step_one(
     i, ys, ws, nbk, d, delta, slide, diss, T, N, state, stick_y,
-    estar, gp, rstar, fric, d_new, x, force_mode, work_y, work_w, N_force,
+    estar, gp, rstar, fric, d_new, x, force_mode, work_y, work_w, N_force, bracketing=False,
 ):
     """One linear step of contact i (see ``md_step``): to the approach ``d_new`` [m] and the
     tangential force ``x`` [N] (force mode, normal force ``N_force`` [N]) or the tangential
-    displacement ``x`` [m].  Returns True if the contact's breakpoint capacity ran out (its
+    displacement ``x`` [m].  ``bracketing``: solve a force step by the bracketing method of
+    before (``_solve_force_bracketing``, the reference) instead of in closed form.  Returns True if the contact's breakpoint capacity ran out (its
     state is then left as it was)."""
     lam = fric[i] * estar[i] / gp[i]
     pref = 2.0 * gp[i] * math.sqrt(rstar[i])
@@ -524,7 +525,10 @@ def md_step_one(
         elif target <= -fN:
             step = lo
         else:
-            step = _solve_force(ys[i], ws[i], nb_i, d[i], d_new, lam, target / pref, lo, hi, work_y, work_w)
+            if bracketing:
+                step = _solve_force_bracketing(ys[i], ws[i], nb_i, d[i], d_new, lam, target / pref, lo, hi, work_y, work_w)
+            else:
+                step = _solve_force(ys[i], ws[i], nb_i, d[i], d_new, lam, target / pref, lo, hi, work_y, work_w)
     else:
         step = x - delta[i]
     Iw, Id, nout, ysc, full = _clip_step(ys[i], ws[i], nb_i, d[i], d_new, step, lam, work_y, work_w, True)
@@ -620,8 +624,9 @@ def md_stored_energy(ys, ws, nbk, gp, rstar, E_out):
 
 
 @nb.njit(cache=True)
-def md_path(N_path, T_path, estar, gp, rstar, fric, cap):
-    """One contact driven along a path of (N, T) points; returns per-point arrays.
+def md_path(N_path, T_path, estar, gp, rstar, fric, cap, bracketing=False):
+    """One contact driven along a path of (N, T) points; returns per-point arrays
+    (``bracketing``: force steps by the reference solve, see ``md_step_one``).
 
     Used by the contact explorer and the million-step benchmark: the whole loop is compiled.
     Output columns: approach d, delta, stick radius, state, dissipated energy, T actually
@@ -650,7 +655,8 @@ def md_path(N_path, T_path, estar, gp, rstar, fric, cap):
     maxnb = 1
     for k in range(m):
         if md_step_one(0, ys, ws, nbk, d, delta, slide, diss, T, N, st, sy, e1, g1, r1, f1,
-                       _approach_from_force(N_path[k], estar, rstar), T_path[k], True, work_y, work_w, N_path[k]):
+                       _approach_from_force(N_path[k], estar, rstar), T_path[k], True, work_y, work_w, N_path[k],
+                       bracketing):
             return out, k, maxnb  # capacity exhausted: the caller retries with a larger capacity
         if nbk[0] > maxnb:
             maxnb = nbk[0]

@@ -252,8 +252,9 @@ def _commit_set(law, p, x0, x1, ys, ws, nbk, d, delta, slide, diss, T, N, cstate
             continue
         src = base + crep[c]
         dst = base + c
-        ys[dst, :] = ys[src, :]
-        ws[dst, :] = ws[src, :]
+        for j in range(ys.shape[1]):
+            ys[dst, j] = ys[src, j]
+            ws[dst, j] = ws[src, j]
         nbk[dst] = nbk[src]
         d[dst] = d[src]
         delta[dst] = delta[src]

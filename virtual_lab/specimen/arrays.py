@@ -60,6 +60,13 @@ class Lattice:
         object.__setattr__(self, "_mt", self._tangents() @ m)
 
     @property
+    def families(self):
+        """(rep, sgn, crep) of :func:`contact_families` at unit radius (computed once)."""
+        if "_families" not in self.__dict__:
+            object.__setattr__(self, "_families", contact_families(*self.coefficients(1.0)))
+        return self._families
+
+    @property
     def n_contacts(self) -> int:
         return self.normals.shape[0]
 
@@ -136,7 +143,7 @@ def get_lattice(name: str) -> Lattice:
         raise InputError("array", name, "one of " + ", ".join(ARRAY_NAMES)) from None
 
 
-def contact_families(a1, a3, b1, b3):
+def contact_families(a1, a3, b1, b3, candidate=None):
     """Families of equivalent contacts from the kinematic coefficients (P, C) of a lattice.
 
     Contact c belongs to the family of the first contact r whose coefficients equal its own
@@ -146,9 +153,12 @@ def contact_families(a1, a3, b1, b3):
     times the same T: the symmetry of the lattice and of the load (module docstring of
     ``_path_kernels``).  Returns (rep, sgn, crep): the family representative and s per contact,
     and the first contact with the same coefficients and the same s (the one the law steps).
+    ``candidate``: families found before (``Lattice.families``, at unit radius), only checked.
     """
     a1, a3, b1, b3 = (np.atleast_2d(np.asarray(c, float)) for c in (a1, a3, b1, b3))
     C = a1.shape[-1]
+    if candidate is not None:
+        return _checked_families(a1, a3, b1, b3, *candidate)
     rep = np.arange(C, dtype=np.int64)
     crep = np.arange(C, dtype=np.int64)
     sgn = np.ones(C)
@@ -168,9 +178,15 @@ def contact_families(a1, a3, b1, b3):
             if rep[r] == rep[c] and sgn[r] == sgn[c]:
                 crep[c] = r
                 break
-    # every set must agree (the coefficients scale with each set's radius): else no families
+    return _checked_families(a1, a3, b1, b3, rep, sgn, crep)
+
+
+def _checked_families(a1, a3, b1, b3, rep, sgn, crep):
+    """The families if every set's coefficients agree with them bit for bit (they scale with
+    each set's radius), else every contact its own family."""
     same = (np.array_equal(a1, a1[:, rep]) and np.array_equal(a3, a3[:, rep])
             and np.array_equal(b1, sgn * b1[:, rep]) and np.array_equal(b3, sgn * b3[:, rep]))
     if not same:
+        C = a1.shape[-1]
         return np.arange(C, dtype=np.int64), np.ones(C), np.arange(C, dtype=np.int64)
     return rep, sgn, crep

@@ -31,6 +31,7 @@ from ..errors import InputError
 from . import _kernels as K
 
 STATE_NAMES = {K.STICK: "stick", K.SLIP: "slip", K.SLIDING: "sliding", K.OPEN: "open"}
+_NAMES = np.array([STATE_NAMES[k] for k in range(len(STATE_NAMES))], dtype=object)  # by code, for whole paths
 TANGENTIAL_LAWS = ("mindlin-deresiewicz", "no-slip")
 
 
@@ -71,6 +72,14 @@ class Material:
             raise InputError("radius", self.r, "r > 0")
         for k, v in zip("E nu f r".split(), (E, nu, f, r)):
             object.__setattr__(self, k, v)
+
+    @classmethod
+    def _checked(cls, E, nu, f, r):
+        """A Material of arrays already checked by another Material (no second check)."""
+        new = object.__new__(cls)
+        for k, v in zip("E nu f r".split(), (E, nu, f, r)):
+            object.__setattr__(new, k, v)
+        return new
 
     @property
     def G(self):
@@ -351,11 +360,13 @@ def make_law(name: str, mat: Material) -> TangentialLaw:
     raise InputError("tangential", name, "one of " + ", ".join(TANGENTIAL_LAWS))
 
 
-def contact_path(mat: Material, N_path, T_path, tangential: str = "mindlin-deresiewicz"):
+def contact_path(mat: Material, N_path, T_path, tangential: str = "mindlin-deresiewicz", *, reference: bool = False):
     """Drive one contact along points (N_k, T_k) [N]; returns a dict of arrays per point.
 
     Keys: ``N``, ``T`` (carried) [N], ``alpha``, ``delta``, ``slide`` [m], ``stick_radius``
     [m], ``state`` (names), ``dissipated`` [J].  Each step is straight in (α, δ).
+    ``reference``: solve the force steps by the bracketing method of before (the closed form
+    agrees with it to rounding: tests/unit/specimen/test_force_steps.py).
     """
     N_path = np.ascontiguousarray(_as_array("N", N_path), dtype=float).ravel()
     T_path = np.ascontiguousarray(_as_array("T", T_path), dtype=float).ravel()
@@ -366,7 +377,8 @@ def contact_path(mat: Material, N_path, T_path, tangential: str = "mindlin-deres
     if tangential == "mindlin-deresiewicz":
         cap = 16
         while True:
-            out, bad, maxnb = K.md_path(N_path, T_path, float(mat.estar), float(mat.gp), float(mat.rstar), float(mat.f), cap)
+            out, bad, maxnb = K.md_path(N_path, T_path, float(mat.estar), float(mat.gp), float(mat.rstar), float(mat.f), cap,
+                                        bool(reference))
             if bad < 0:
                 break
             cap *= 4
@@ -377,7 +389,7 @@ def contact_path(mat: Material, N_path, T_path, tangential: str = "mindlin-deres
             "delta": out[:, 1],
             "slide": out[:, 6],
             "stick_radius": out[:, 2],
-            "state": [STATE_NAMES[int(s)] for s in out[:, 3]],
+            "state": _NAMES[out[:, 3].astype(np.int64)].tolist(),
             "dissipated": out[:, 4],
             "max_breakpoints": int(maxnb),
         }

@@ -49,9 +49,10 @@ class ConsistentModel:
         self.P = int(np.size(E))
         C = self.lattice.n_contacts
         self.C = C
-        self.set_material = Material(E.ravel(), nu.ravel(), f.ravel(), r.ravel())
+        # (mat checked its values: the per-set and per-contact copies need no second check)
+        self.set_material = Material._checked(*(np.ascontiguousarray(a.ravel(), dtype=float) for a in (E, nu, f, r)))
         rep = lambda a: np.repeat(np.ravel(a), C)  # noqa: E731  (per-contact copy of a per-set value)
-        self.mat = Material(rep(E), rep(nu), rep(f), rep(r))
+        self.mat = Material._checked(rep(E), rep(nu), rep(f), rep(r))
         self.law = make_law(tangential, self.mat)
         self.tangential = tangential
         a1, a3, b1, b3 = self.lattice.coefficients(self.set_material.r)
@@ -61,7 +62,7 @@ class ConsistentModel:
         self.state = self.law.new_state(self.P * C)
         self.eps = np.zeros((self.P, 2))
         self._J = None  # last converged Jacobian dσ/dε (predictor for the next solve)
-        self.families = contact_families(a1, a3, b1, b3)  # (rep, sgn, crep) per contact
+        self.families = contact_families(a1, a3, b1, b3, self.lattice.families)  # (rep, sgn, crep) per contact
         self._law_code = PK.MD if isinstance(self.law, MindlinDeresiewicz) else PK.NOSLIP
 
     # ------------------------------------------------------------------ compiled-kernel arguments
