@@ -53,17 +53,13 @@ EV_OPENING = 2
 # entry points take the tuples (state, material, lattice) and unpack them once.
 
 
-@nb.njit(cache=True, inline="always")
-def _trial(law, i, alpha, dl, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, has_t, dummy):
-    """(N, T) [N] of contact i after a straight step to (α, δ) = (alpha, dl), α > 0; the
-    committed state is not changed (``md_evaluate`` / ``NoSlip.trial_force``)."""
-    # kf = (4/3) E* √R*, lam = f E*/G_p, pref = 2 G_p √R*: the kernels' own products, per contact
+@nb.njit(cache=True)
+def _trial_noslip(i, alpha, dl, d, delta, T, gp, rstar, fric, kf):
+    """(N, T) [N] of contact i after a straight step to (α, δ) = (alpha, dl), α > 0, by the
+    no-slip law (``NoSlip.trial_force``); the committed state is not changed.  (The
+    Mindlin–Deresiewicz trial, ``md_evaluate``, is written out in ``_set_stress``.)"""
+    # kf = (4/3) E* √R*: the kernels' own product, per contact (``_material_args``)
     Nn = kf[i] * alpha * math.sqrt(alpha)
-    if law == MD:
-        if fric[i] > 0.0 and has_t:
-            Iw, _, _, _, _ = _clip_step(ys[i], ws[i], nbk[i], d[i], alpha, dl - delta[i], lam[i], dummy, dummy, False)
-            return Nn, pref[i] * Iw
-        return Nn, 0.0
     a_mid = 0.5 * (math.sqrt(rstar[i] * d[i]) + math.sqrt(rstar[i] * alpha))
     kt = 2.0 * gp[i] * a_mid
     fN = fric[i] * Nn
@@ -88,7 +84,16 @@ def _set_stress(law, p, e1, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric
         if alpha <= 0.0:
             continue
         dl = B1[p, c] * e1 + B3[p, c] * e3
-        Nf[c], Tf[c] = _trial(law, base + c, alpha, dl, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, B1[p, c] != 0.0 or B3[p, c] != 0.0, dummy)
+        i = base + c
+        if law == MD:
+            # md_evaluate; kf = (4/3) E* √R*, lam = f E*/G_p, pref = 2 G_p √R* per contact
+            Nf[c] = kf[i] * alpha * math.sqrt(alpha)
+            Tf[c] = 0.0
+            if fric[i] > 0.0 and (B1[p, c] != 0.0 or B3[p, c] != 0.0):
+                Iw, _, _, _, _ = _clip_step(ys[i], ws[i], nbk[i], d[i], alpha, dl - delta[i], lam[i], dummy, dummy, False)
+                Tf[c] = pref[i] * Iw
+        else:
+            Nf[c], Tf[c] = _trial_noslip(i, alpha, dl, d, delta, T, gp, rstar, fric, kf)
     s1 = 0.0
     s3 = 0.0
     for c in range(C):
