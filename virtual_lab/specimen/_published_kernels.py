@@ -1,7 +1,7 @@
-"""The published formulation's one-dimensional compression curve in one compiled call.
+"""The published formulation's driver curves in one compiled call.
 
-``oned_path`` is ``drivers._path_driver_reference`` run on a ``models.PublishedModel`` with
-``oned=True``, level by level and bisection by bisection, for every parameter set at once.
+``path`` is ``drivers._path_driver_reference`` run on a ``models.PublishedModel``, level by
+level and bisection by bisection, for every parameter set at once.
 ``PublishedModel._solve_oned`` is vectorised: its Illinois iteration for σ3 runs all the sets it
 is asked to solve in lockstep and stops when the last of them has converged, so a set's answer
 depends on which sets were solved with it.  ``_solve`` therefore runs exactly the sets the
@@ -123,7 +123,7 @@ def _strain3(dense, co, s1, s3, E, nu, f, r, TL, alpha0, delta0, eps03, extra):
 
 
 @nb.njit(**_JIT)
-def _solve(dense, co, mask, s1, mat, st, ok):
+def _solve_oned(dense, co, mask, s1, mat, st, ok):
     """``PublishedModel._solve_oned`` for the sets in ``mask`` together; ok[p] = 1 where the
     set was carried.  Returns OK or an error code."""
     E, nu, f, r = mat
@@ -225,6 +225,67 @@ def _solve(dense, co, mask, s1, mat, st, ok):
     return OK
 
 
+@nb.njit(inline="always", **_JIT)
+def _branch(dense, N, T, f, TL):
+    """``PublishedModel._branch``."""
+    if dense:
+        return _ratio(0.5 * (T - TL), N, f)
+    return _ratio(abs(T), N, f)
+
+
+@nb.njit(**_JIT)
+def _solve_stress(dense, co, mask, s1, s3, mat, st, ok):
+    """``PublishedModel.solve_stress`` for the sets in ``mask`` (closed form, set by set: no
+    coupling between sets).  Returns OK or an error code."""
+    E, nu, f, r = mat
+    eps, s, slide, status, TL, alpha0, delta0 = st
+    P = mask.shape[0]
+    for p in range(P):
+        if not mask[p]:
+            continue
+        r2 = r[p] ** 2
+        Nn = r2 * (co[0] * s[p, 0] + co[1] * s[p, 1])
+        Tn = r2 * (co[2] * s[p, 0] + co[3] * s[p, 1])
+        b_now = _branch(dense, Nn, Tn, f[p], TL[p])
+        N = r2 * (co[0] * s1[p] + co[1] * s3[p])
+        T = r2 * (co[2] * s1[p] + co[3] * s3[p])
+        if np.isfinite(b_now) and _branch(dense, N, T, f[p], TL[p]) < b_now - 1e-12:
+            return NOT_MONOTONE
+    for p in range(P):
+        ok[p] = 0
+        if not mask[p]:
+            continue
+        fp = f[p]
+        rp = r[p]
+        r2 = rp**2
+        N = r2 * (co[0] * s1[p] + co[1] * s3[p])
+        T = r2 * (co[2] * s1[p] + co[3] * s3[p])
+        x = _branch(dense, N, T, fp, TL[p])
+        if dense:
+            x = _maximum(x, _ratio(T, N, fp))
+        if not x <= 1.0:
+            continue
+        da = _hertz_approach(N, E[p], nu[p], rp) - alpha0[p]
+        dl, err = _delta(dense, N, T, E[p], nu[p], fp, rp, TL[p])
+        if err:
+            return BEYOND_LIMIT
+        dd = dl - delta0[p] + 0.0
+        ok[p] = 1
+        eps[p, 0] = (co[4] * da + co[5] * dd) / rp + 0.0
+        eps[p, 1] = (co[6] * da + co[7] * dd) / rp + 0.0
+        s[p, 0] = s1[p]
+        s[p, 1] = s3[p]
+        status[p] = SLIDING if x >= 1.0 else SLIPPING
+    return OK
+
+
+@nb.njit(**_JIT)
+def _solve(dense, oned, co, mask, t1, t3, mat, st, ok):
+    if oned:
+        return _solve_oned(dense, co, mask, t1, mat, st, ok)
+    return _solve_stress(dense, co, mask, t1, t3, mat, st, ok)
+
+
 @nb.njit(**_JIT)
 def _snapshot(st, snap):
     """``PublishedModel.snapshot`` into the buffers ``snap``."""
@@ -259,12 +320,14 @@ def _event(ev_i, ev_f, n_ev, p, kind, k, s1, s3):
 
 
 @nb.njit(**_JIT)
-def oned_path(dense, co, mat, st, targets, alive, last, nbisect, out_f, out_i, ev_i, ev_f):
-    """The one-dimensional compression driver on the published model, all sets at once.
+def path(dense, oned, co, mat, st, targets, alive, last, nbisect, out_f, out_i, ev_i, ev_f):
+    """A driver curve on the published model, all sets at once (``oned``: one-dimensional
+    compression, σ3 solved; else the stress path of the targets).
 
     co: the array's 8 coefficients (``PublishedModel.COEFFS``); mat = (E, nu, f, r) (P,);
     st = (eps (P, 2), s (P, 2), slide, status, TL, alpha0, delta0) after ``hydrostatic``
-    (updated); targets (K, P) σ1 [Pa]; alive (P,) and last (P, 2) as in the reference driver.
+    (updated); targets (K, P, 2) (σ1, σ3) [Pa]; alive (P,) and last (P, 2) as in the
+    reference driver.
     Outputs as ``_path_kernels.drive`` (ε absolute; the published strains start at zero).
     Returns (code, events written)."""
     eps, s, slide, status, TL, alpha0, delta0 = st
@@ -279,15 +342,15 @@ def oned_path(dense, co, mat, st, targets, alive, last, nbisect, out_f, out_i, e
     onset = np.zeros(P, dtype=np.bool_)
     below = np.zeros(P, dtype=np.bool_)
     newly = np.zeros(P, dtype=np.bool_)
-    lo = np.zeros(P)
-    hi = np.zeros(P)
-    mid = np.zeros(P)
+    lo = np.zeros((P, 2))
+    hi = np.zeros((P, 2))
+    mid = np.zeros((2, P))
     n_ev = 0
     for k in range(K):
         tgt = targets[k]
         act[:] = alive
         _snapshot(st, snap)
-        code = _solve(dense, co, act, tgt, mat, st, ok)
+        code = _solve(dense, oned, co, act, tgt[:, 0], tgt[:, 1], mat, st, ok)
         if code != OK:
             return code, n_ev
         any_onset = False
@@ -297,14 +360,14 @@ def oned_path(dense, co, mat, st, targets, alive, last, nbisect, out_f, out_i, e
         if any_onset:
             # locate the sliding onset between the last point and this one by halving
             _restore(st, snap, onset)
-            for p in range(P):
-                lo[p] = last[p, 0]
-                hi[p] = tgt[p]
+            lo[:] = last
+            hi[:] = tgt
             for _ in range(nbisect):
                 for p in range(P):
-                    mid[p] = 0.5 * (lo[p] + hi[p])
+                    mid[0, p] = 0.5 * (lo[p, 0] + hi[p, 0])
+                    mid[1, p] = 0.5 * (lo[p, 1] + hi[p, 1])
                 _snapshot(st, snap_m)
-                code = _solve(dense, co, onset, mid, mat, st, okm)
+                code = _solve(dense, oned, co, onset, mid[0], mid[1], mat, st, okm)
                 if code != OK:
                     return code, n_ev
                 for p in range(P):
@@ -313,17 +376,19 @@ def oned_path(dense, co, mat, st, targets, alive, last, nbisect, out_f, out_i, e
                 _restore(st, snap_m, newly)
                 for p in range(P):
                     if below[p]:
-                        lo[p] = mid[p]
+                        lo[p, 0] = mid[0, p]
+                        lo[p, 1] = mid[1, p]
                     elif onset[p]:
-                        hi[p] = mid[p]
-            code = _solve(dense, co, onset, hi, mat, st, okm)
+                        hi[p, 0] = mid[0, p]
+                        hi[p, 1] = mid[1, p]
+            code = _solve(dense, oned, co, onset, hi[:, 0].copy(), hi[:, 1].copy(), mat, st, okm)
             if code != OK:
                 return code, n_ev
             for p in range(P):
                 if onset[p]:
                     n_ev = _event(ev_i, ev_f, n_ev, p, EV_ONSET, k, s[p, 0], s[p, 1])
                     was_sliding[p] = True
-            code = _solve(dense, co, onset, tgt, mat, st, okm)
+            code = _solve(dense, oned, co, onset, tgt[:, 0], tgt[:, 1], mat, st, okm)
             if code != OK:
                 return code, n_ev
             for p in range(P):
@@ -335,21 +400,23 @@ def oned_path(dense, co, mat, st, targets, alive, last, nbisect, out_f, out_i, e
             any_new = any_new or newly[p]
         if any_new:
             # locate the collapse between the last carried point and this one by halving
-            for p in range(P):
-                lo[p] = last[p, 0]
-                hi[p] = tgt[p]
+            lo[:] = last
+            hi[:] = tgt
             for _ in range(nbisect):
                 for p in range(P):
-                    mid[p] = 0.5 * (lo[p] + hi[p])
-                code = _solve(dense, co, newly, mid, mat, st, okm)
+                    mid[0, p] = 0.5 * (lo[p, 0] + hi[p, 0])
+                    mid[1, p] = 0.5 * (lo[p, 1] + hi[p, 1])
+                code = _solve(dense, oned, co, newly, mid[0], mid[1], mat, st, okm)
                 if code != OK:
                     return code, n_ev
                 for p in range(P):
                     if newly[p]:
                         if okm[p] == 1:
-                            lo[p] = mid[p]
+                            lo[p, 0] = mid[0, p]
+                            lo[p, 1] = mid[1, p]
                         else:
-                            hi[p] = mid[p]
+                            hi[p, 0] = mid[0, p]
+                            hi[p, 1] = mid[1, p]
             for p in range(P):
                 if newly[p]:
                     if not was_sliding[p]:
@@ -369,8 +436,11 @@ def oned_path(dense, co, mat, st, targets, alive, last, nbisect, out_f, out_i, e
                 last[p, 0] = s[p, 0]
                 last[p, 1] = s[p, 1]
             else:
-                out_f[0, p, k] = tgt[p]
-                out_f[1, p, k] = s[p, 1] if k == 0 else out_f[1, p, k - 1]
+                out_f[0, p, k] = tgt[p, 0]
+                if oned:
+                    out_f[1, p, k] = s[p, 1] if k == 0 else out_f[1, p, k - 1]
+                else:
+                    out_f[1, p, k] = tgt[p, 1]
                 out_i[0, p, k] = FAILED
                 out_i[1, p, k] = 1
             out_f[2, p, k] = eps[p, 0]

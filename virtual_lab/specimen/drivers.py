@@ -268,13 +268,13 @@ _COLLAPSE_DETAIL = "no equilibrium beyond this stress: the array becomes a mecha
 
 def _path_driver(model, sigma30, targets, test, oned=False):
     """Every driver's path: one compiled call for the consistent model (:func:`_compiled_path`)
-    and for one-dimensional compression of the published one (:func:`_published_oned_path`);
-    the per-point driver (:func:`_path_driver_reference`) for every other model and path, and
-    for a model with ``reference = True``."""
+    and for the published one (:func:`_published_path`); the per-point driver
+    (:func:`_path_driver_reference`) for every other model, and for a model with
+    ``reference = True``."""
     if isinstance(model, ConsistentModel) and not model.reference:
         return _compiled_path(model, sigma30, targets, test, oned)
-    if isinstance(model, PublishedModel) and oned and not getattr(model, "reference", False):
-        return _published_oned_path(model, sigma30, targets, test)
+    if isinstance(model, PublishedModel) and not getattr(model, "reference", False):
+        return _published_path(model, sigma30, targets, test, oned)
     return _path_driver_reference(model, sigma30, targets, test, oned)
 
 
@@ -356,12 +356,12 @@ def _curve(test, s30, out_f, out_i, ev_i, ev_f, eps_ref, events):
                  out_i[0], events)
 
 
-def _published_oned_path(model, sigma30, targets, test):
-    """:func:`_path_driver_reference` for one-dimensional compression of the published model as
-    one compiled call (``_published_kernels.oned_path``): the same doubles."""
+def _published_path(model, sigma30, targets, test, oned=False):
+    """:func:`_path_driver_reference` on the published model as one compiled call
+    (``_published_kernels.path``): the same doubles."""
     P, S = model.P, targets.shape[0]
     s30, alive, events, eps_ref = _start(model, sigma30)
-    tg = np.ascontiguousarray(np.broadcast_to(targets.reshape(S, -1, 2)[:, :, 0], (S, P)), dtype=float)
+    tg = np.ascontiguousarray(np.broadcast_to(targets.reshape(S, -1, 2), (S, P, 2)), dtype=float)
     m = model.mat
     mat = tuple(np.ascontiguousarray(np.broadcast_to(a, (P,)), dtype=float) for a in (m.E, m.nu, m.f, m.r))
     model._status = np.ascontiguousarray(model._status, dtype=np.int64)
@@ -369,8 +369,8 @@ def _published_oned_path(model, sigma30, targets, test):
     out_f = np.zeros((4, P, S))
     out_i = np.zeros((2, P, S), dtype=np.int64)
     ev_i, ev_f = np.zeros((2 * P, 4), dtype=np.int64), np.zeros((2 * P, 2))  # one onset, one collapse per set
-    code, n_ev = PUB.oned_path(model.array == "dense-planar", np.array(model.c, float), mat, state, tg, alive,
-                               np.stack([s30, s30], axis=1), _BISECT, out_f, out_i, ev_i, ev_f)
+    code, n_ev = PUB.path(model.array == "dense-planar", oned, np.array(model.c, float), mat, state, tg, alive,
+                          np.stack([s30, s30], axis=1), _BISECT, out_f, out_i, ev_i, ev_f)
     if code == PUB.NOT_MONOTONE:
         raise InputError("formulation", "published",
                          "monotone loading from the hydrostatic state (use --formulation consistent for unloading and reloading)")
