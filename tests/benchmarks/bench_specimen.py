@@ -124,7 +124,8 @@ def targets():
         ta, ra = best_of(lambda: contact_path(mat, N, T), 3)
         row(f"1,000,000-step cyclic contact path, {label}", tb, ta, 1.0 if label != "constant N" else None, unit="s")
         print(f"  {'':58s} breakpoints held: {ra['max_breakpoints']}; delta differs by "
-              f"{np.abs(ra['delta'] - rb['delta']).max() / np.abs(rb['delta']).max():.1e} of its range")
+              f"{np.abs(ra['delta'] - rb['delta']).max() / np.abs(rb['delta']).max():.1e} of its range; "
+              f"CPU time after: {cpu_of(lambda: contact_path(mat, N, T), 2):.3f} s")
     print(f"  peak resident memory so far: {peak_mib():.0f} MiB")
 
 
@@ -178,7 +179,7 @@ def growth():
     print("\nhow the cost grows (after; the exponent is the slope of log time against log size)")
     # curve points
     sizes = (25, 100, 400)
-    ts = [best_of(lambda: triaxial(model("loose-3d", "consistent", MAT_CURVE), 10 * PSI, np.linspace(8.0 / s, 8.0, s) * PSI), 10)[0]
+    ts = [best_of(lambda: triaxial(model("loose-3d", "consistent", MAT_CURVE), 10 * PSI, np.linspace(8.0 / s, 8.0, s) * PSI), 20)[0]
           for s in sizes]
     print(f"  curve points {sizes}: {', '.join(fmt_ms(t) for t in ts)}  exponent {exponent(sizes, ts):.2f} (loose-3d triaxial to 8 psi)")
     # parameter sets
@@ -191,22 +192,29 @@ def growth():
             ts.append(best_of(lambda: one_dimensional(model(array, form, sub), s3[:P], d), 3)[0])
         print(f"  parameter sets {sizes}: {', '.join(fmt_ms(t) for t in ts)}  exponent {exponent(sizes, ts):.2f} "
               f"(Figure 4.11 grid, {form})")
-    # contacts: lattices with 2, 3 and 6 contacts, every contact solved (no families) and by families
-    lat = (("loose-planar", 2), ("dense-planar", 3), ("fcc", 6))
+    # contacts: the fcc lattice with every contact repeated k = 1, 2, 4 times (C = 6, 12, 24;
+    # volume × k, so every contact carries the same forces), solved contact by contact and by
+    # families (the repeats fall into the same 2 families as fcc's own contacts)
+    from virtual_lab.specimen.arrays import LATTICES, Lattice
+    from virtual_lab.specimen.models import ConsistentModel
+
+    fcc = LATTICES["fcc"]
     mat = Material(10e6 * PSI, 0.2, 0.6, 0.1 * IN)
     d = np.linspace(0.2, 20.0, 100) * PSI
+    sizes = (1, 2, 4)
+    lattices = [Lattice(f"fcc x{k}", 3, np.tile(fcc.normals, (k, 1)), fcc.axis, fcc.volume_factor * k) for k in sizes]
     for fam in (False, True):
         ts = []
-        for name, C in lat:
+        for lat in lattices:
             def run():
-                m = model(name, "consistent", mat)
+                m = ConsistentModel(lat, mat)
                 if not fam:
-                    m.families = (np.arange(C), np.ones(C), np.arange(C))
+                    m.families = (np.arange(m.C), np.ones(m.C), np.arange(m.C))
                 return triaxial(m, 20 * PSI, d)
-            ts.append(best_of(run, 10)[0])
-        label = "by families (1, 2, 3 of them)" if fam else "every contact"
-        print(f"  contacts (2, 3, 6): {', '.join(fmt_ms(t) for t in ts)}  exponent {exponent([c for _, c in lat], ts):.2f} "
-              f"({label}; 100-point triaxial, f = 0.6)")
+            ts.append(best_of(run, 20)[0])
+        label = "by families (2 of them, 3 sign classes)" if fam else "contact by contact"
+        print(f"  contacts (6, 12, 24): {', '.join(fmt_ms(t) for t in ts)}  exponent {exponent([6 * k for k in sizes], ts):.2f} "
+              f"({label}; 100-point fcc triaxial, f = 0.6)")
     # contact-path steps
     sizes = (10_000, 100_000, 1_000_000)
     mat = Material(E=10e6 * PSI, nu=0.2, f=0.3, r=0.1 * IN)
