@@ -374,6 +374,35 @@ def _solve_const_d(ys, ws, nbk, d, lam, tgt):
 
 
 @nb.njit(cache=True)
+def _walk_slip_edge(sgn, I_edge, tgt, m, buf_ys, buf_w, lam, d_new, full_slip):
+    """The stick edge of a force step on the upward (sgn = 1) or downward (sgn = −1) slip
+    branch of ``_solve_force``: from the edge of the old contact (I = I_edge) inward, segment
+    by segment, I changes by sgn (2/3)(λ + sgn q)(s1³ − s0³); in the segment holding tgt,
+    s_c³ follows in closed form, and Δ = sgn λ (d_new − y_c) − w_old(y_c).  ``full_slip``
+    (the Δ of gross sliding) if tgt lies beyond the last segment."""
+    I_out = I_edge
+    for j in range(m, 0, -1):
+        y0 = buf_ys[2 * j - 2]
+        s0 = buf_ys[2 * j - 1]
+        y1 = buf_ys[2 * j]
+        s1 = buf_ys[2 * j + 1]
+        w0 = buf_w[j - 1]
+        q = (buf_w[j] - w0) / (y1 - y0)
+        k = lam + sgn * q
+        c0 = s0 * s0 * s0
+        c1 = s1 * s1 * s1
+        I_in = I_out + sgn * ((2.0 / 3.0) * k * (c1 - c0))
+        if sgn * (I_in - tgt) >= 0.0:
+            sc3 = c1 - sgn * (tgt - I_out) * 1.5 / k if k > 0.0 else c1
+            sc3 = min(max(sc3, c0), c1)
+            sc = np.cbrt(sc3)
+            yc = min(max(sc * sc, y0), y1)
+            return sgn * lam * (d_new - yc) - (w0 + q * (yc - y0))
+        I_out = I_in
+    return full_slip
+
+
+@nb.njit(cache=True)
 def _solve_force(ys, ws, nbk, d_old, d_new, lam, tgt, lo, hi, buf_ys, buf_w):
     """Exact Δ of a linear step (d_old → d_new) whose clipped field carries ∫ w ds = tgt, in
     closed form (force control; ``lo``/``hi`` are the Δ of full slip down/up).
@@ -421,47 +450,9 @@ def _solve_force(ys, ws, nbk, d_old, d_new, lam, tgt, lo, hi, buf_ys, buf_w):
     I_top = W + (lam * gap - w_top) * a + lam * bound
     I_bot = W + (-lam * gap - w_top) * a - lam * bound
     if tgt >= I_top:
-        I_hi = I_top
-        for j in range(m, 0, -1):
-            y0 = buf_ys[2 * j - 2]
-            s0 = buf_ys[2 * j - 1]
-            y1 = buf_ys[2 * j]
-            s1 = buf_ys[2 * j + 1]
-            w0 = buf_w[j - 1]
-            q = (buf_w[j] - w0) / (y1 - y0)
-            k = lam + q
-            c0 = s0 * s0 * s0
-            c1 = s1 * s1 * s1
-            I_lo = I_hi + (2.0 / 3.0) * k * (c1 - c0)
-            if I_lo >= tgt:
-                sc3 = c1 - (tgt - I_hi) * 1.5 / k if k > 0.0 else c1
-                sc3 = min(max(sc3, c0), c1)
-                sc = np.cbrt(sc3)
-                yc = min(max(sc * sc, y0), y1)
-                return lam * (d_new - yc) - (w0 + q * (yc - y0))
-            I_hi = I_lo
-        return hi
+        return _walk_slip_edge(1.0, I_top, tgt, m, buf_ys, buf_w, lam, d_new, hi)
     if tgt <= I_bot:
-        I_lo = I_bot
-        for j in range(m, 0, -1):
-            y0 = buf_ys[2 * j - 2]
-            s0 = buf_ys[2 * j - 1]
-            y1 = buf_ys[2 * j]
-            s1 = buf_ys[2 * j + 1]
-            w0 = buf_w[j - 1]
-            q = (buf_w[j] - w0) / (y1 - y0)
-            k = lam - q
-            c0 = s0 * s0 * s0
-            c1 = s1 * s1 * s1
-            I_next = I_lo - (2.0 / 3.0) * k * (c1 - c0)
-            if I_next <= tgt:
-                sc3 = c1 - (I_lo - tgt) * 1.5 / k if k > 0.0 else c1
-                sc3 = min(max(sc3, c0), c1)
-                sc = np.cbrt(sc3)
-                yc = min(max(sc * sc, y0), y1)
-                return -lam * (d_new - yc) - (w0 + q * (yc - y0))
-            I_lo = I_next
-        return lo
+        return _walk_slip_edge(-1.0, I_bot, tgt, m, buf_ys, buf_w, lam, d_new, lo)
     # a growing contact between the slip branches: everything sticks, I is linear in Δ
     return (tgt - W) / (a + bma * (2.0 * b + a) / (3.0 * (b + a)))
 
@@ -731,250 +722,3 @@ def noslip_step(d, delta, slide, diss, T, N, state, estar, gp, rstar, fric, d_ne
     """
     for i in range(d.shape[0]):
         noslip_step_one(i, d, delta, slide, diss, T, N, state, estar, gp, rstar, fric, d_new_arr[i], x_arr[i], force_mode)
-
-
-@nb.njit(cache=True)
-def _lattice_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, a1, a3, b1, b3, V, dim, base, C, e1, e3, out):
-    """Love–Weber stresses (σ1, σ3) of one parameter set after a trial straight step to the
-    strains (e1, e3) (Mindlin–Deresiewicz contacts, committed state unchanged)."""
-    dummy_y = np.empty(1)
-    dummy_w = np.empty(1)
-    s1 = 0.0
-    s3 = 0.0
-    for c in range(C):
-        i = base + c
-        alpha = a1[c] * e1 + a3[c] * e3
-        dl = b1[c] * e1 + b3[c] * e3
-        if alpha <= 0.0:
-            continue
-        N = _force_from_approach(alpha, estar[i], rstar[i])
-        T = 0.0
-        if fric[i] > 0.0 and (b1[c] != 0.0 or b3[c] != 0.0):
-            lam = fric[i] * estar[i] / gp[i]
-            Iw, _, _, _, _ = _clip_step(ys[i], ws[i], nbk[i], d[i], alpha, dl - delta[i], lam, dummy_y, dummy_w, False)
-            T = 2.0 * gp[i] * math.sqrt(rstar[i]) * Iw
-        s1 += N * a1[c] + T * b1[c]
-        s3 += N * a3[c] + T * b3[c]
-    out[0] = s1 / V
-    out[1] = s3 / (V * (dim - 1))
-
-
-@nb.njit(cache=True)
-def lattice_solve_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, A1, A3, B1, B3, Vs, dim, C,
-                         targets, X, active, tol, max_iter, ok_out):
-    """Strains carrying the target stresses for each active parameter set (damped Newton
-    with a forward-difference Jacobian and backtracking; compiled).  X holds the initial
-    guesses and receives the solutions; ok_out[p] = 1 where equilibrium was reached to
-    ``tol`` relative to the largest target stress."""
-    P = X.shape[0]
-    sig = np.empty(2)
-    sig2 = np.empty(2)
-    for p in range(P):
-        ok_out[p] = 0
-        if not active[p]:
-            continue
-        base = p * C
-        a1 = A1[p]
-        a3 = A3[p]
-        b1 = B1[p]
-        b3 = B3[p]
-        V = Vs[p]
-        t0 = targets[p, 0]
-        t1 = targets[p, 1]
-        scale = max(abs(t0), abs(t1), 1e-300)
-        x0 = X[p, 0]
-        x1 = X[p, 1]
-        _lattice_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, a1, a3, b1, b3, V, dim, base, C, x0, x1, sig)
-        r0 = sig[0] - t0
-        r1 = sig[1] - t1
-        rn = max(abs(r0), abs(r1))
-        for it in range(max_iter):
-            if rn <= tol * scale:
-                ok_out[p] = 1
-                break
-            xs = max(abs(x0), abs(x1), 1e-12)
-            h = 1e-9 * xs
-            _lattice_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, a1, a3, b1, b3, V, dim, base, C, x0 + h, x1, sig2)
-            j00 = (sig2[0] - t0 - r0) / h
-            j10 = (sig2[1] - t1 - r1) / h
-            _lattice_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, a1, a3, b1, b3, V, dim, base, C, x0, x1 + h, sig2)
-            j01 = (sig2[0] - t0 - r0) / h
-            j11 = (sig2[1] - t1 - r1) / h
-            det = j00 * j11 - j01 * j10
-            if not (abs(det) > 0.0) or not math.isfinite(det):
-                break
-            dx0 = -(j11 * r0 - j01 * r1) / det
-            dx1 = -(-j10 * r0 + j00 * r1) / det
-            big = max(abs(dx0), abs(dx1))
-            lim = 0.5 * xs + 1e-12
-            if big > lim:
-                dx0 *= lim / big
-                dx1 *= lim / big
-            step = 1.0
-            improved = False
-            for _ls in range(20):
-                y0 = x0 + step * dx0
-                y1 = x1 + step * dx1
-                _lattice_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, a1, a3, b1, b3, V, dim, base, C, y0, y1, sig2)
-                q0 = sig2[0] - t0
-                q1 = sig2[1] - t1
-                qn = max(abs(q0), abs(q1))
-                if qn <= rn * (1.0 - 1e-4 * step):
-                    improved = True
-                    break
-                step *= 0.5
-            if not improved:
-                break
-            x0, x1, r0, r1, rn = y0, y1, q0, q1, qn
-        if rn <= tol * scale:
-            ok_out[p] = 1
-        X[p, 0] = x0
-        X[p, 1] = x1
-
-
-@nb.njit(cache=True)
-def lattice_solve_oned(ys, ws, nbk, d, delta, estar, gp, rstar, fric, A1, A3, B1, B3, Vs, dim, C,
-                       s1_target, eps3, X, active, tol, max_iter, ok_out):
-    """ε1 carrying σ1 with ε3 held (one-dimensional compression), per active set: Newton on
-    the monotone σ1(ε1) with bisection safeguards inside an expanding bracket (compiled)."""
-    P = X.shape[0]
-    sig = np.empty(2)
-    for p in range(P):
-        ok_out[p] = 0
-        if not active[p]:
-            continue
-        base = p * C
-        a1 = A1[p]
-        a3 = A3[p]
-        b1 = B1[p]
-        b3 = B3[p]
-        V = Vs[p]
-        e3 = eps3[p]
-        t = s1_target[p]
-        scale = max(abs(t), 1e-300)
-        x = X[p, 0]
-        _lattice_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, a1, a3, b1, b3, V, dim, base, C, x, e3, sig)
-        r = sig[0] - t
-        # bracket [lo, hi] with r(lo) < 0 < r(hi) (σ1 increases with ε1)
-        lo = -np.inf
-        hi = np.inf
-        for it in range(max_iter):
-            if abs(r) <= tol * scale:
-                ok_out[p] = 1
-                break
-            if r < 0:
-                lo = x
-            else:
-                hi = x
-            h = 1e-9 * max(abs(x), abs(e3), 1e-12)
-            _lattice_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, a1, a3, b1, b3, V, dim, base, C, x + h, e3, sig)
-            k = (sig[0] - t - r) / h
-            if k > 0.0 and math.isfinite(k):
-                xn = x - r / k
-            else:
-                xn = x + (1.0 if r < 0 else -1.0) * max(abs(x), 1e-9)
-            if np.isfinite(lo) and np.isfinite(hi):
-                if not (lo < xn < hi):
-                    xn = 0.5 * (lo + hi)
-            elif np.isfinite(hi) and xn >= hi:
-                xn = 0.5 * (x + hi)
-            elif np.isfinite(lo) and xn <= lo:
-                xn = 0.5 * (x + lo)
-            if xn == x:
-                break
-            x = xn
-            _lattice_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, a1, a3, b1, b3, V, dim, base, C, x, e3, sig)
-            r = sig[0] - t
-        if abs(r) <= tol * scale:
-            ok_out[p] = 1
-        X[p, 0] = x
-        X[p, 1] = e3
-
-
-@nb.njit(cache=True)
-def lattice_stress_path(ys, ws, nbk, d, delta, slide, diss, T, N, state, stick_y,
-                        estar, gp, rstar, fric, A1, A3, B1, B3, Vs, dim, C,
-                        targets, X, tol, max_iter, eps_out, work_y, work_w):
-    """A sequence of stress-controlled steps, solved and committed one after the other
-    (compiled): level l carries targets[l] (P, 2) [Pa]; after it the strains are
-    eps_out[l] (P, 2).  Each level is exactly a ``solve_stress`` of the consistent model
-    (equilibrium to ``tol``; the committed state is advanced by ``md_step`` along the
-    straight step in (α, δ) from the previous level), with the Hertzian-scaling guess of
-    ``ConsistentModel._extrapolated_guess``.  X (P, 2): the committed strains on entry,
-    the strains of the last committed level on return.
-
-    Returns (levels committed, reason): reason 0 = all levels done, 1 = some set found no
-    equilibrium at the next level (nothing committed for it), 2 = the breakpoint capacity
-    ran out at the next level (state left as before it: grow the state and call again).
-    """
-    L = targets.shape[0]
-    P = X.shape[0]
-    n = d.shape[0]
-    active = np.ones(P, dtype=np.bool_)
-    ok = np.zeros(P, dtype=np.int64)
-    G = np.empty((P, 2))
-    d_new = np.empty(n)
-    x_new = np.empty(n)
-    N_new = np.zeros(n)
-    for l in range(L):
-        # guess: the committed strains scaled by the Hertzian law toward the target mean stress
-        for p in range(P):
-            base = p * C
-            s1 = 0.0
-            s3 = 0.0
-            for c in range(C):
-                i = base + c
-                s1 += N[i] * A1[p, c] + T[i] * B1[p, c]
-                s3 += N[i] * A3[p, c] + T[i] * B3[p, c]
-            s1 /= Vs[p]
-            s3 /= Vs[p] * (dim - 1)
-            m_now = 0.5 * (s1 + s3)
-            m_t = 0.5 * (targets[l, p, 0] + targets[l, p, 1])
-            fac = 1.0
-            if m_now > 0.0 and m_t > 0.0:
-                fac = (m_t / m_now) ** (2.0 / 3.0)
-            G[p, 0] = X[p, 0] * fac
-            G[p, 1] = X[p, 1] * fac
-        lattice_solve_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, A1, A3, B1, B3, Vs, dim, C,
-                             targets[l], G, active, tol, max_iter, ok)
-        for p in range(P):
-            if ok[p] == 0:
-                return l, 1
-        for p in range(P):
-            for c in range(C):
-                i = p * C + c
-                d_new[i] = A1[p, c] * G[p, 0] + A3[p, c] * G[p, 1]
-                x_new[i] = B1[p, c] * G[p, 0] + B3[p, c] * G[p, 1]
-        # the step is atomic: keep the state to put back if the breakpoint capacity runs out
-        k_ys = ys.copy()
-        k_ws = ws.copy()
-        k_nbk = nbk.copy()
-        k_d = d.copy()
-        k_delta = delta.copy()
-        k_slide = slide.copy()
-        k_diss = diss.copy()
-        k_T = T.copy()
-        k_N = N.copy()
-        k_state = state.copy()
-        k_stick = stick_y.copy()
-        bad = md_step(ys, ws, nbk, d, delta, slide, diss, T, N, state, stick_y, estar, gp, rstar, fric,
-                      d_new, x_new, False, work_y, work_w, N_new)
-        if bad >= 0:
-            ys[:] = k_ys
-            ws[:] = k_ws
-            nbk[:] = k_nbk
-            d[:] = k_d
-            delta[:] = k_delta
-            slide[:] = k_slide
-            diss[:] = k_diss
-            T[:] = k_T
-            N[:] = k_N
-            state[:] = k_state
-            stick_y[:] = k_stick
-            return l, 2
-        for p in range(P):
-            X[p, 0] = G[p, 0]
-            X[p, 1] = G[p, 1]
-            eps_out[l, p, 0] = G[p, 0]
-            eps_out[l, p, 1] = G[p, 1]
-    return L, 0

@@ -17,9 +17,11 @@ exact and rounding is symmetric).  Commits step one contact per sign class (``cr
 the law itself and copy it to its identical members, so the committed state is the full
 lattice's bit for bit (tests/unit/specimen/test_families.py).
 
-Every solve below is the corresponding solve of ``_kernels`` (``lattice_solve_stress``,
-``lattice_solve_oned``, ``lattice_stress_path``) with the family evaluation in place of the
-contact loop, for either tangential law (``law``: 0 Mindlin–Deresiewicz, 1 no-slip).
+The solves are those the consistent model had as compiled kernels before the families (a damped
+Newton iteration with a forward-difference Jacobian for stress control, a safeguarded Newton
+iteration in ε1 for one-dimensional compression), operation for operation, with the family
+evaluation in place of the contact loop, for either tangential law (``law``: 0
+Mindlin–Deresiewicz, 1 no-slip).  With every contact its own family they are those kernels.
 
 ``drive`` runs a whole driver curve — every level, the sliding-onset and collapse bisections
 and the event bookkeeping of ``drivers._path_driver_reference`` — for each parameter set in
@@ -44,6 +46,10 @@ SET_ELASTIC = 0
 SET_SLIPPING = 1
 SET_SLIDING = 2
 SET_FAILED = 3
+# the bisections of ``drive``
+NONE = 0
+ONSET = 1
+COLLAPSE = 2
 # event kinds written by ``drive``
 EV_ONSET = 0
 EV_COLLAPSE = 1
@@ -73,7 +79,8 @@ def _trial_noslip(i, alpha, dl, d, delta, T, gp, rstar, fric, kf):
 
 
 @nb.njit(cache=True, inline="always")
-def _set_stress(law, p, e1, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy):
+def _set_stress(law, p, e1, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V,
+                rep, sgn, dim, C, Nf, Tf, dummy):
     """Love–Weber stresses (σ1, σ3) [Pa] of set p after a trial straight step to the strains
     (e1, e3): one trial per family, the sum over every contact in the lattice's order."""
     base = p * C
@@ -90,7 +97,8 @@ def _set_stress(law, p, e1, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric
             Nf[c] = kf[i] * alpha * math.sqrt(alpha)
             Tf[c] = 0.0
             if fric[i] > 0.0 and (B1[p, c] != 0.0 or B3[p, c] != 0.0):
-                Iw, _, _, _, _ = _clip_step(ys[i], ws[i], nbk[i], d[i], alpha, dl - delta[i], lam[i], dummy, dummy, False)
+                Iw, _, _, _, _ = _clip_step(ys[i], ws[i], nbk[i], d[i], alpha, dl - delta[i], lam[i], dummy, dummy,
+                                            False)
                 Tf[c] = pref[i] * Iw
         else:
             Nf[c], Tf[c] = _trial_noslip(i, alpha, dl, d, delta, T, gp, rstar, fric, kf)
@@ -142,12 +150,14 @@ def _set_status(p, cstate, C):
 
 
 @nb.njit(cache=True)
-def _newton_set(law, p, t0, t1, x0, x1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy):
+def _newton_set(law, p, t0, t1, x0, x1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1,
+                B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy):
     """Strains of set p carrying (t0, t1) from the guess (x0, x1): damped Newton with a
-    forward-difference Jacobian and backtracking (``_kernels.lattice_solve_stress``, per set).
+    forward-difference Jacobian and backtracking.
     Returns (x0, x1, converged)."""
     scale = max(abs(t0), abs(t1), 1e-300)
-    g0, g1 = _set_stress(law, p, x0, x1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
+    g0, g1 = _set_stress(law, p, x0, x1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3,
+                         B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
     r0 = g0 - t0
     r1 = g1 - t1
     rn = max(abs(r0), abs(r1))
@@ -156,10 +166,12 @@ def _newton_set(law, p, t0, t1, x0, x1, ys, ws, nbk, d, delta, T, estar, gp, rst
             break
         xs = max(abs(x0), abs(x1), 1e-12)
         h = 1e-9 * xs
-        g0, g1 = _set_stress(law, p, x0 + h, x1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
+        g0, g1 = _set_stress(law, p, x0 + h, x1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref,
+                             A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
         j00 = (g0 - t0 - r0) / h
         j10 = (g1 - t1 - r1) / h
-        g0, g1 = _set_stress(law, p, x0, x1 + h, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
+        g0, g1 = _set_stress(law, p, x0, x1 + h, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref,
+                             A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
         j01 = (g0 - t0 - r0) / h
         j11 = (g1 - t1 - r1) / h
         det = j00 * j11 - j01 * j10
@@ -182,7 +194,8 @@ def _newton_set(law, p, t0, t1, x0, x1, ys, ws, nbk, d, delta, T, estar, gp, rst
         for _ls in range(20):
             y0 = x0 + step * dx0
             y1 = x1 + step * dx1
-            g0, g1 = _set_stress(law, p, y0, y1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
+            g0, g1 = _set_stress(law, p, y0, y1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref,
+                                 A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
             q0 = g0 - t0
             q1 = g1 - t1
             qn = max(abs(q0), abs(q1))
@@ -197,12 +210,14 @@ def _newton_set(law, p, t0, t1, x0, x1, ys, ws, nbk, d, delta, T, estar, gp, rst
 
 
 @nb.njit(cache=True)
-def _oned_set(law, p, t, e3, x, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy):
+def _oned_set(law, p, t, e3, x, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V,
+              rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy):
     """ε1 of set p carrying σ1 = t with ε3 = e3 held, from the guess x: Newton on the monotone
-    σ1(ε1) with bisection safeguards (``_kernels.lattice_solve_oned``, per set).
+    σ1(ε1) with bisection safeguards.
     Returns (x, converged)."""
     scale = max(abs(t), 1e-300)
-    g0, g1 = _set_stress(law, p, x, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
+    g0, g1 = _set_stress(law, p, x, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1,
+                         B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
     r = g0 - t
     lo = -np.inf
     hi = np.inf
@@ -214,7 +229,8 @@ def _oned_set(law, p, t, e3, x, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric
         else:
             hi = x
         h = 1e-9 * max(abs(x), abs(e3), 1e-12)
-        g0, g1 = _set_stress(law, p, x + h, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
+        g0, g1 = _set_stress(law, p, x + h, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1,
+                             A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
         k = (g0 - t - r) / h
         if k > 0.0 and math.isfinite(k):
             xn = x - r / k
@@ -230,13 +246,15 @@ def _oned_set(law, p, t, e3, x, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric
         if xn == x:
             break
         x = xn
-        g0, g1 = _set_stress(law, p, x, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
+        g0, g1 = _set_stress(law, p, x, e3, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3,
+                             B1, B3, V, rep, sgn, dim, C, Nf, Tf, dummy)
         r = g0 - t
     return x, abs(r) <= tol * scale
 
 
 @nb.njit(cache=True, inline="always")
-def _commit_set(law, p, x0, x1, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, C, work_y, work_w):
+def _commit_set(law, p, x0, x1, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric,
+                A1, A3, B1, B3, V, rep, sgn, crep, C, work_y, work_w):
     """Step set p's contacts straight to the strains (x0, x1) with the law (one contact per
     sign class, copied to its identical members).  Returns False if a contact's breakpoint
     capacity ran out (the set is then partly stepped: the caller restores it)."""
@@ -248,7 +266,8 @@ def _commit_set(law, p, x0, x1, ys, ws, nbk, d, delta, slide, diss, T, N, cstate
         dn = A1[p, c] * x0 + A3[p, c] * x1
         xn = B1[p, c] * x0 + B3[p, c] * x1
         if law == MD:
-            if md_step_one(i, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, dn, xn, False, work_y, work_w, 0.0):
+            if md_step_one(i, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, dn,
+                           xn, False, work_y, work_w, 0.0):
                 return False
         else:
             noslip_step_one(i, d, delta, slide, diss, T, N, cstate, estar, gp, rstar, fric, dn, xn, False)
@@ -273,74 +292,68 @@ def _commit_set(law, p, x0, x1, ys, ws, nbk, d, delta, slide, diss, T, N, cstate
 
 
 @nb.njit(cache=True)
+def _scratch(C, cap):
+    """Work arrays of a solve: family forces N, T (C,), a dummy, two breakpoint buffers."""
+    return np.zeros(C), np.zeros(C), np.empty(1), np.empty(2 * cap + 8), np.empty(2 * cap + 8)
+
+
+@nb.njit(cache=True)
 def _snapshot(C, cap):
     """Buffers (floats, ints) holding one set's contacts and strains."""
     return np.zeros(C * (2 * cap + 7) + 2), np.zeros(2 * C, dtype=np.int64)
 
 
 @nb.njit(cache=True, inline="always")
-def _save(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf, bi):
-    cap = ys.shape[1]
+def _transfer(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf, bi, save):
+    """Copy set p's contacts and strains into the buffers (``save``) or back from them."""
+    base = p * C
     k = 0
+    for arr in (ys, ws):
+        for c in range(C):
+            for j in range(arr.shape[1]):
+                if save:
+                    bf[k] = arr[base + c, j]
+                else:
+                    arr[base + c, j] = bf[k]
+                k += 1
+    for vec in (d, delta, slide, diss, T, N, stick_y):
+        for c in range(C):
+            if save:
+                bf[k] = vec[base + c]
+            else:
+                vec[base + c] = bf[k]
+            k += 1
     for c in range(C):
-        i = p * C + c
-        for j in range(cap):
-            bf[k] = ys[i, j]
-            bf[k + 1] = ws[i, j]
-            k += 2
-        bf[k] = d[i]
-        bf[k + 1] = delta[i]
-        bf[k + 2] = slide[i]
-        bf[k + 3] = diss[i]
-        bf[k + 4] = T[i]
-        bf[k + 5] = N[i]
-        bf[k + 6] = stick_y[i]
-        k += 7
-        bi[2 * c] = nbk[i]
-        bi[2 * c + 1] = cstate[i]
-    bf[k] = X[p, 0]
-    bf[k + 1] = X[p, 1]
-
-
-@nb.njit(cache=True, inline="always")
-def _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf, bi):
-    cap = ys.shape[1]
-    k = 0
-    for c in range(C):
-        i = p * C + c
-        for j in range(cap):
-            ys[i, j] = bf[k]
-            ws[i, j] = bf[k + 1]
-            k += 2
-        d[i] = bf[k]
-        delta[i] = bf[k + 1]
-        slide[i] = bf[k + 2]
-        diss[i] = bf[k + 3]
-        T[i] = bf[k + 4]
-        N[i] = bf[k + 5]
-        stick_y[i] = bf[k + 6]
-        k += 7
-        nbk[i] = bi[2 * c]
-        cstate[i] = bi[2 * c + 1]
-    X[p, 0] = bf[k]
-    X[p, 1] = bf[k + 1]
+        if save:
+            bi[2 * c] = nbk[base + c]
+            bi[2 * c + 1] = cstate[base + c]
+        else:
+            nbk[base + c] = bi[2 * c]
+            cstate[base + c] = bi[2 * c + 1]
+    if save:
+        bf[k] = X[p, 0]
+        bf[k + 1] = X[p, 1]
+    else:
+        X[p, 0] = bf[k]
+        X[p, 1] = bf[k + 1]
 
 
 # ---------------------------------------------------------------------------- model solves
 @nb.njit(cache=True)
-def _commit_sets(law, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, C, X, sol, ok, start):
+def _commit_sets(law, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1,
+                 B3, V, rep, sgn, crep, C, X, sol, ok, start):
     """Commit the converged sets from ``start`` on; −1, or the set that ran out (restored)."""
     P = X.shape[0]
     cap = ys.shape[1]
-    work_y = np.empty(2 * cap + 8)
-    work_w = np.empty(2 * cap + 8)
+    _, _, _, work_y, work_w = _scratch(C, cap)
     bf, bi = _snapshot(C, cap)
     for p in range(start, P):
         if ok[p] == 0:
             continue
-        _save(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf, bi)
-        if not _commit_set(law, p, sol[p, 0], sol[p, 1], ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, C, work_y, work_w):
-            _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf, bi)
+        _transfer(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf, bi, True)
+        if not _commit_set(law, p, sol[p, 0], sol[p, 1], ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y,
+                           estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, C, work_y, work_w):
+            _transfer(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf, bi, False)
             return p
         X[p, 0] = sol[p, 0]
         X[p, 1] = sol[p, 1]
@@ -348,9 +361,10 @@ def _commit_sets(law, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y,
 
 
 @nb.njit(cache=True)
-def solve_stress_sets(law, state, material, lattice, dim, C, targets, X, guess, active, tol, max_iter, ok, start):
-    """``ConsistentModel.solve_stress``: the strains carrying targets (P, 2) [Pa] from the
-    guesses (P, 2, overwritten by the solutions) for the active sets, committed where
+def solve_sets(law, oned, state, material, lattice, dim, C, targets, eps3, X, guess, active, tol, ok, start):
+    """``ConsistentModel.solve_stress`` (the strains carrying targets (P, 2) [Pa]) or, with
+    ``oned``, ``solve_oned`` (ε1 carrying σ1 = targets[:, 0] with ε3 = eps3 (P,) held), from
+    the guesses (P, 2, overwritten by the solutions) for the active sets, committed where
     converged (ok[p] = 1) and written to X.  ``start`` = 0 solves and commits; > 0 only commits
     the sets from ``start`` on (after the state grew).  Returns −1, or the set whose
     breakpoint capacity ran out (restored)."""
@@ -358,41 +372,26 @@ def solve_stress_sets(law, state, material, lattice, dim, C, targets, X, guess, 
     estar, gp, rstar, fric, kf, lam, pref = material
     A1, A3, B1, B3, V, rep, sgn, crep = lattice
     P = X.shape[0]
-    Nf = np.zeros(C)
-    Tf = np.zeros(C)
-    dummy = np.empty(1)
+    Nf, Tf, dummy, _, _ = _scratch(C, 1)
     if start == 0:
         for p in range(P):
             ok[p] = 0
-            if active[p]:
+            if not active[p]:
+                continue
+            if oned:
+                x0, conv = _oned_set(law, p, targets[p, 0], eps3[p], guess[p, 0], ys, ws, nbk, d, delta, T, estar,
+                                     gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, 200,
+                                     Nf, Tf, dummy)
+                x1 = eps3[p]
+            else:
                 x0, x1, conv = _newton_set(law, p, targets[p, 0], targets[p, 1], guess[p, 0], guess[p, 1],
-                                           ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy)
-                guess[p, 0] = x0
-                guess[p, 1] = x1
-                ok[p] = 1 if conv else 0
-    return _commit_sets(law, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, C, X, guess, ok, start)
-
-
-@nb.njit(cache=True)
-def solve_oned_sets(law, state, material, lattice, dim, C, s1, eps3, X, guess, active, tol, max_iter, ok, start):
-    """``ConsistentModel.solve_oned``: ε1 carrying σ1 = s1 (P,) with ε3 = eps3 (P,) held, from
-    guess[:, 0]; committed where converged (see ``solve_stress_sets``)."""
-    ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y = state
-    estar, gp, rstar, fric, kf, lam, pref = material
-    A1, A3, B1, B3, V, rep, sgn, crep = lattice
-    P = X.shape[0]
-    Nf = np.zeros(C)
-    Tf = np.zeros(C)
-    dummy = np.empty(1)
-    if start == 0:
-        for p in range(P):
-            ok[p] = 0
-            if active[p]:
-                x, conv = _oned_set(law, p, s1[p], eps3[p], guess[p, 0], ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy)
-                guess[p, 0] = x
-                guess[p, 1] = eps3[p]
-                ok[p] = 1 if conv else 0
-    return _commit_sets(law, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, C, X, guess, ok, start)
+                                           ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3,
+                                           B1, B3, V, rep, sgn, dim, C, tol, 60, Nf, Tf, dummy)
+            guess[p, 0] = x0
+            guess[p, 1] = x1
+            ok[p] = 1 if conv else 0
+    return _commit_sets(law, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1,
+                        A3, B1, B3, V, rep, sgn, crep, C, X, guess, ok, start)
 
 
 @nb.njit(cache=True, inline="always")
@@ -410,30 +409,26 @@ def _stress_guess(p, t0, t1, T, N, A1, A3, B1, B3, V, dim, C, X):
 
 @nb.njit(cache=True)
 def stress_path(law, state, material, lattice, dim, C, targets, X, tol, max_iter, eps_out):
-    """``ConsistentModel.solve_stress_path`` (``_kernels.lattice_stress_path`` over families,
-    either law): level l carries targets[l] (P, 2); returns (levels committed, reason) with
-    reason 0 done, 1 some set found no equilibrium at the next level, 2 the breakpoint capacity
-    ran out at the next level (state as before it)."""
+    """``ConsistentModel.solve_stress_path`` (either law): level l carries targets[l] (P, 2);
+    returns (levels committed, reason) with reason 0 done, 1 some set found no equilibrium at
+    the next level, 2 the breakpoint capacity ran out at the next level (state as before it)."""
     ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y = state
     estar, gp, rstar, fric, kf, lam, pref = material
     A1, A3, B1, B3, V, rep, sgn, crep = lattice
-    Lv = targets.shape[0]
-    P = X.shape[0]
     cap = ys.shape[1]
-    Nf = np.zeros(C)
-    Tf = np.zeros(C)
-    dummy = np.empty(1)
+    Nf, Tf, dummy, work_y, work_w = _scratch(C, cap)
+    Lv, P = targets.shape[0], X.shape[0]
     G = np.empty((P, 2))
     ok = np.zeros(P, dtype=np.int64)
-    work_y = np.empty(2 * cap + 8)
-    work_w = np.empty(2 * cap + 8)
     size = C * (2 * cap + 7) + 2
     bf = np.zeros((P, size))
     bi = np.zeros((P, 2 * C), dtype=np.int64)
     for lev in range(Lv):
         for p in range(P):
             g0, g1 = _stress_guess(p, targets[lev, p, 0], targets[lev, p, 1], T, N, A1, A3, B1, B3, V, dim, C, X)
-            x0, x1, conv = _newton_set(law, p, targets[lev, p, 0], targets[lev, p, 1], g0, g1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C,
+            x0, x1, conv = _newton_set(law, p, targets[lev, p, 0], targets[lev, p, 1], g0, g1, ys, ws, nbk, d,
+                                       delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn,
+                                       dim, C,
                                        tol, max_iter, Nf, Tf, dummy)
             G[p, 0] = x0
             G[p, 1] = x1
@@ -442,10 +437,12 @@ def stress_path(law, state, material, lattice, dim, C, targets, X, tol, max_iter
             if ok[p] == 0:
                 return lev, 1
         for p in range(P):
-            _save(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf[p], bi[p])
-            if not _commit_set(law, p, G[p, 0], G[p, 1], ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, C, work_y, work_w):
+            _transfer(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf[p], bi[p], True)
+            if not _commit_set(law, p, G[p, 0], G[p, 1], ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y,
+                               estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, C, work_y, work_w):
                 for q in range(p + 1):
-                    _load(q, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf[q], bi[q])
+                    _transfer(q, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf[q], bi[q],
+                              False)
                 return lev, 2
         for p in range(P):
             X[p, 0] = G[p, 0]
@@ -473,7 +470,8 @@ def noslip_delta(T0, T1, N0, N1, gp, estar, rstar):
 
 
 @nb.njit(cache=True)
-def _noslip_closed(p, t0, t1, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X):
+def _noslip_closed(p, t0, t1, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1,
+                   A3, B1, B3, V, rep, sgn, crep, dim, C, X):
     """Step set p (one family, no-slip law) along the straight force path from its committed
     forces to those carrying (t0, t1) [Pa] (Love–Weber: σ1 V = C (N a1 + T b1),
     (D − 1) σ3 V = C (N a3 + T b3)), in closed form.  Returns the fraction s ∈ [0, 1] of the
@@ -529,26 +527,32 @@ def _noslip_closed(p, t0, t1, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, 
 
 # ---------------------------------------------------------------------------- whole drivers
 @nb.njit(cache=True)
-def _solve_commit(law, oned, closed, p, t0, t1, e3ref, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol, max_iter, Nf, Tf, dummy,
+def _solve_commit(law, oned, closed, p, t0, t1, e3ref, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y,
+                  estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol,
+                  max_iter, Nf, Tf, dummy,
                   work_y, work_w, bf, bi):
     """One ``solve`` of the per-point driver for set p: returns (converged, capacity ran out)."""
     if closed:
-        return _noslip_closed(p, t0, t1, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X) >= 1.0, False
+        return _noslip_closed(p, t0, t1, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp,
+                              rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X) >= 1.0, False
     if oned:
         s_now, _ = _committed_stress(p, T, N, A1, A3, B1, B3, V, dim, C)
         x = X[p, 0]
         if s_now > 0.0:
             x = X[p, 0] * (max(t0, 1e-300) / s_now) ** (2.0 / 3.0)
-        x0, conv = _oned_set(law, p, t0, e3ref, x, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, 200, Nf, Tf, dummy)
+        x0, conv = _oned_set(law, p, t0, e3ref, x, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref,
+                             A1, A3, B1, B3, V, rep, sgn, dim, C, tol, 200, Nf, Tf, dummy)
         x1 = e3ref
     else:
         g0, g1 = _stress_guess(p, t0, t1, T, N, A1, A3, B1, B3, V, dim, C, X)
-        x0, x1, conv = _newton_set(law, p, t0, t1, g0, g1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy)
+        x0, x1, conv = _newton_set(law, p, t0, t1, g0, g1, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf,
+                                   lam, pref, A1, A3, B1, B3, V, rep, sgn, dim, C, tol, max_iter, Nf, Tf, dummy)
     if not conv:
         return False, False
-    _save(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf, bi)
-    if not _commit_set(law, p, x0, x1, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, A1, A3, B1, B3, V, rep, sgn, crep, C, work_y, work_w):
-        _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf, bi)
+    _transfer(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf, bi, True)
+    if not _commit_set(law, p, x0, x1, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar,
+                       fric, A1, A3, B1, B3, V, rep, sgn, crep, C, work_y, work_w):
+        _transfer(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf, bi, False)
         return False, True
     X[p, 0] = x0
     X[p, 1] = x1
@@ -586,11 +590,7 @@ def drive(law, oned, closed, state, material, lattice, dim, C, targets, X, e3ref
     K = targets.shape[0]
     P = X.shape[0]
     cap = ys.shape[1]
-    Nf = np.zeros(C)
-    Tf = np.zeros(C)
-    dummy = np.empty(1)
-    work_y = np.empty(2 * cap + 8)
-    work_w = np.empty(2 * cap + 8)
+    Nf, Tf, dummy, work_y, work_w = _scratch(C, cap)
     bf_level, bi_level = _snapshot(C, cap)
     bf_mid, bi_mid = _snapshot(C, cap)
     bf_commit, bi_commit = _snapshot(C, cap)
@@ -603,84 +603,75 @@ def drive(law, oned, closed, state, material, lattice, dim, C, targets, X, e3ref
             n_ev0 = n_ev
             sliding0 = was_sliding[p]
             if alive[p]:
-                have_level = False  # bf_level holds this level's starting state
-                ok, full = _solve_commit(law, oned, closed, p, t0, t1, e3, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol, max_iter,
+                ok, full = _solve_commit(law, oned, closed, p, t0, t1, e3, ys, ws, nbk, d, delta, slide, diss, T, N,
+                                         cstate, stick_y, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V,
+                                         rep, sgn, crep, dim, C, X, tol, max_iter,
                                          Nf, Tf, dummy, work_y, work_w, bf_commit, bi_commit)
                 if full:
                     return p, k, n_ev0
                 status, n_open = _set_status(p, cstate, C)
+                phase = NONE
                 if ok and status == SET_SLIDING and not was_sliding[p] and not closed:
-                    # locate the sliding onset between the last point and this one by halving;
-                    # the commit just made saved the level's starting state in bf_commit
+                    # the sliding onset lies between the last point and this one: back to the
+                    # level's start (the commit just made saved it in bf_commit) and halve
+                    phase = ONSET
                     bf_level[:] = bf_commit
                     bi_level[:] = bi_commit
-                    have_level = True
-                    _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_level, bi_level)
-                    lo0 = last[p, 0]
-                    lo1 = last[p, 1]
-                    hi0 = t0
-                    hi1 = t1
-                    for _ in range(nbisect):
-                        m0 = 0.5 * (lo0 + hi0)
-                        m1 = 0.5 * (lo1 + hi1)
-                        _save(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_mid, bi_mid)
-                        okm, full = _solve_commit(law, oned, closed, p, m0, m1, e3, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol,
+                    _transfer(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_level,
+                              bi_level, False)
+                elif not ok:
+                    phase = COLLAPSE  # between the last carried point and this one
+                    _transfer(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_level,
+                              bi_level, True)  # (nothing was committed)
+                while phase != NONE:
+                    lo0, lo1, hi0, hi1 = last[p, 0], last[p, 1], t0, t1
+                    n_solves = 0 if closed else (nbisect + 2 if phase == ONSET else nbisect)
+                    for j in range(n_solves):
+                        if j < nbisect:
+                            m0, m1 = 0.5 * (lo0 + hi0), 0.5 * (lo1 + hi1)
+                            if phase == ONSET:
+                                _transfer(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X,
+                                          bf_mid, bi_mid, True)
+                        elif j == nbisect:
+                            m0, m1 = hi0, hi1  # just beyond the onset
+                        else:
+                            m0, m1 = t0, t1  # and on to the requested point
+                        okm, full = _solve_commit(law, oned, closed, p, m0, m1, e3, ys, ws, nbk, d, delta, slide,
+                                                  diss, T, N, cstate, stick_y, estar, gp, rstar, fric, kf, lam,
+                                                  pref, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol,
                                                   max_iter, Nf, Tf, dummy, work_y, work_w, bf_commit, bi_commit)
                         if full:
-                            _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_level, bi_level)
+                            _transfer(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_level,
+                                      bi_level, False)
+                            was_sliding[p] = sliding0
                             return p, k, n_ev0
-                        st_m, _ = _set_status(p, cstate, C)
-                        if okm and st_m != SET_SLIDING:
-                            lo0 = m0
-                            lo1 = m1
-                        else:
-                            _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_mid, bi_mid)
-                            hi0 = m0
-                            hi1 = m1
-                    _, full = _solve_commit(law, oned, closed, p, hi0, hi1, e3, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol,
-                                            max_iter, Nf, Tf, dummy, work_y, work_w, bf_commit, bi_commit)
-                    if full:
-                        _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_level, bi_level)
-                        return p, k, n_ev0
-                    s_on0, s_on1 = _committed_stress(p, T, N, A1, A3, B1, B3, V, dim, C)
-                    n_ev = _event(ev_i, ev_f, n_ev, p, EV_ONSET, k, s_on0, s_on1, 0)
-                    was_sliding[p] = True
-                    ok, full = _solve_commit(law, oned, closed, p, t0, t1, e3, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X, tol,
-                                             max_iter, Nf, Tf, dummy, work_y, work_w, bf_commit, bi_commit)
-                    if full:
-                        _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_level, bi_level)
-                        was_sliding[p] = sliding0
-                        return p, k, n_ev0
-                if not ok:
-                    if not closed:
-                        # locate the collapse between the last carried point and this one by halving
-                        if not have_level:
-                            _save(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_level, bi_level)  # (nothing was committed)
-                        lo0 = last[p, 0]
-                        lo1 = last[p, 1]
-                        hi0 = t0
-                        hi1 = t1
-                        for _ in range(nbisect):
-                            m0 = 0.5 * (lo0 + hi0)
-                            m1 = 0.5 * (lo1 + hi1)
-                            okm, full = _solve_commit(law, oned, closed, p, m0, m1, e3, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, estar, gp, rstar, fric, kf, lam, pref, A1, A3, B1, B3, V, rep, sgn, crep, dim, C, X,
-                                                      tol, max_iter, Nf, Tf, dummy, work_y, work_w, bf_commit, bi_commit)
-                            if full:
-                                _load(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X, bf_level, bi_level)
-                                was_sliding[p] = sliding0
-                                return p, k, n_ev0
-                            if okm:
-                                lo0 = m0
-                                lo1 = m1
+                        if j < nbisect:
+                            below = okm
+                            if phase == ONSET:
+                                below = okm and _set_status(p, cstate, C)[0] != SET_SLIDING
+                                if not below:
+                                    _transfer(p, C, ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y, X,
+                                              bf_mid, bi_mid, False)
+                            if below:
+                                lo0, lo1 = m0, m1
                             else:
-                                hi0 = m0
-                                hi1 = m1
-                    sn0, sn1 = _committed_stress(p, T, N, A1, A3, B1, B3, V, dim, C)
-                    if not was_sliding[p]:
-                        n_ev = _event(ev_i, ev_f, n_ev, p, EV_ONSET, k, sn0, sn1, 0)
-                        was_sliding[p] = True
-                    n_ev = _event(ev_i, ev_f, n_ev, p, EV_COLLAPSE, k, sn0, sn1, 0)
-                    alive[p] = False
+                                hi0, hi1 = m0, m1
+                        elif j == nbisect:
+                            s_on0, s_on1 = _committed_stress(p, T, N, A1, A3, B1, B3, V, dim, C)
+                            n_ev = _event(ev_i, ev_f, n_ev, p, EV_ONSET, k, s_on0, s_on1, 0)
+                            was_sliding[p] = True
+                        else:
+                            ok = okm
+                    if phase == ONSET:
+                        phase = NONE if ok else COLLAPSE
+                    else:
+                        sn0, sn1 = _committed_stress(p, T, N, A1, A3, B1, B3, V, dim, C)
+                        if not was_sliding[p]:
+                            n_ev = _event(ev_i, ev_f, n_ev, p, EV_ONSET, k, sn0, sn1, 0)
+                            was_sliding[p] = True
+                        n_ev = _event(ev_i, ev_f, n_ev, p, EV_COLLAPSE, k, sn0, sn1, 0)
+                        alive[p] = False
+                        phase = NONE
             status, n_open = _set_status(p, cstate, C)
             s1, s3 = _committed_stress(p, T, N, A1, A3, B1, B3, V, dim, C)
             if alive[p]:

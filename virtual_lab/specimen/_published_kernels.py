@@ -16,6 +16,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from ._path_kernels import _event
+
 SLIPPING = 1
 SLIDING = 2
 FAILED = 3
@@ -110,12 +112,17 @@ def _ratio(num, N, f):
     return 0.0 if (N == 0.0 and num == 0.0) else np.inf
 
 
+@nb.njit(inline="always", **_JIT)
+def _forces(co, s1, s3, r):
+    """``PublishedModel.forces``: N = r² (n1 σ1 + n3 σ3), T = r² (t1 σ1 + t3 σ3) [N]."""
+    r2 = r**2
+    return r2 * (co[0] * s1 + co[1] * s3), r2 * (co[2] * s1 + co[3] * s3)
+
+
 @nb.njit(**_JIT)
 def _strain3(dense, co, s1, s3, E, nu, f, r, TL, alpha0, delta0, eps03, extra):
     """ε3 of ``PublishedModel._strain`` at the stresses (s1, s3); returns (ε3, error flag)."""
-    r2 = r**2
-    N = r2 * (co[0] * s1 + co[1] * s3)
-    T = r2 * (co[2] * s1 + co[3] * s3)
+    N, T = _forces(co, s1, s3, r)
     da = _hertz_approach(N, E, nu, r) - alpha0
     dl, bad = _delta(dense, N, T, E, nu, f, r, TL)
     dd = dl - delta0 + extra
@@ -200,9 +207,7 @@ def _solve_oned(dense, co, mask, s1, mat, st, ok):
         fp = f[p]
         rp = r[p]
         s3 = b[p] if elastic[p] else lo[p]
-        r2 = rp**2
-        N = r2 * (co[0] * s1[p] + co[1] * s3)
-        T = r2 * (co[2] * s1[p] + co[3] * s3)
+        N, T = _forces(co, s1[p], s3, rp)
         da = _hertz_approach(N, E[p], nu[p], rp) - alpha0[p]
         dl, err = _delta(dense, N, T, E[p], nu[p], fp, rp, TL[p])
         if err:
@@ -243,36 +248,27 @@ def _solve_stress(dense, co, mask, s1, s3, mat, st, ok):
     for p in range(P):
         if not mask[p]:
             continue
-        r2 = r[p] ** 2
-        Nn = r2 * (co[0] * s[p, 0] + co[1] * s[p, 1])
-        Tn = r2 * (co[2] * s[p, 0] + co[3] * s[p, 1])
+        Nn, Tn = _forces(co, s[p, 0], s[p, 1], r[p])
         b_now = _branch(dense, Nn, Tn, f[p], TL[p])
-        N = r2 * (co[0] * s1[p] + co[1] * s3[p])
-        T = r2 * (co[2] * s1[p] + co[3] * s3[p])
+        N, T = _forces(co, s1[p], s3[p], r[p])
         if np.isfinite(b_now) and _branch(dense, N, T, f[p], TL[p]) < b_now - 1e-12:
             return NOT_MONOTONE
     for p in range(P):
         ok[p] = 0
-        if not mask[p]:
-            continue
-        fp = f[p]
-        rp = r[p]
-        r2 = rp**2
-        N = r2 * (co[0] * s1[p] + co[1] * s3[p])
-        T = r2 * (co[2] * s1[p] + co[3] * s3[p])
-        x = _branch(dense, N, T, fp, TL[p])
+        N, T = _forces(co, s1[p], s3[p], r[p])
+        x = _branch(dense, N, T, f[p], TL[p])
         if dense:
-            x = _maximum(x, _ratio(T, N, fp))
-        if not x <= 1.0:
+            x = _maximum(x, _ratio(T, N, f[p]))
+        if not (mask[p] and x <= 1.0):
             continue
-        da = _hertz_approach(N, E[p], nu[p], rp) - alpha0[p]
-        dl, err = _delta(dense, N, T, E[p], nu[p], fp, rp, TL[p])
+        da = _hertz_approach(N, E[p], nu[p], r[p]) - alpha0[p]
+        dl, err = _delta(dense, N, T, E[p], nu[p], f[p], r[p], TL[p])
         if err:
             return BEYOND_LIMIT
         dd = dl - delta0[p] + 0.0
         ok[p] = 1
-        eps[p, 0] = (co[4] * da + co[5] * dd) / rp + 0.0
-        eps[p, 1] = (co[6] * da + co[7] * dd) / rp + 0.0
+        eps[p, 0] = (co[4] * da + co[5] * dd) / r[p] + 0.0
+        eps[p, 1] = (co[6] * da + co[7] * dd) / r[p] + 0.0
         s[p, 0] = s1[p]
         s[p, 1] = s3[p]
         status[p] = SLIDING if x >= 1.0 else SLIPPING
@@ -309,14 +305,24 @@ def _restore(st, snap, mask):
             status[p] = s_status[p]
 
 
-@nb.njit(**_JIT)
-def _event(ev_i, ev_f, n_ev, p, kind, k, s1, s3):
-    ev_i[n_ev, 0] = p
-    ev_i[n_ev, 1] = kind
-    ev_i[n_ev, 2] = k
-    ev_f[n_ev, 0] = s1
-    ev_f[n_ev, 1] = s3
-    return n_ev + 1
+@nb.njit(inline="always", **_JIT)
+def _midpoints(lo, hi, mid):
+    for p in range(lo.shape[0]):
+        mid[0, p] = 0.5 * (lo[p, 0] + hi[p, 0])
+        mid[1, p] = 0.5 * (lo[p, 1] + hi[p, 1])
+
+
+@nb.njit(inline="always", **_JIT)
+def _narrow(lo, hi, mid, carried, mask):
+    """One halving: the sets in ``mask`` keep the half below the midpoint if it was
+    ``carried`` there, else the half above."""
+    for p in range(lo.shape[0]):
+        if carried[p]:
+            lo[p, 0] = mid[0, p]
+            lo[p, 1] = mid[1, p]
+        elif mask[p]:
+            hi[p, 0] = mid[0, p]
+            hi[p, 1] = mid[1, p]
 
 
 @nb.njit(**_JIT)
@@ -363,9 +369,7 @@ def path(dense, oned, co, mat, st, targets, alive, last, nbisect, out_f, out_i, 
             lo[:] = last
             hi[:] = tgt
             for _ in range(nbisect):
-                for p in range(P):
-                    mid[0, p] = 0.5 * (lo[p, 0] + hi[p, 0])
-                    mid[1, p] = 0.5 * (lo[p, 1] + hi[p, 1])
+                _midpoints(lo, hi, mid)
                 _snapshot(st, snap_m)
                 code = _solve(dense, oned, co, onset, mid[0], mid[1], mat, st, okm)
                 if code != OK:
@@ -374,19 +378,13 @@ def path(dense, oned, co, mat, st, targets, alive, last, nbisect, out_f, out_i, 
                     below[p] = onset[p] and okm[p] == 1 and status[p] != SLIDING
                     newly[p] = onset[p] and not below[p]  # (scratch: put back)
                 _restore(st, snap_m, newly)
-                for p in range(P):
-                    if below[p]:
-                        lo[p, 0] = mid[0, p]
-                        lo[p, 1] = mid[1, p]
-                    elif onset[p]:
-                        hi[p, 0] = mid[0, p]
-                        hi[p, 1] = mid[1, p]
+                _narrow(lo, hi, mid, below, onset)
             code = _solve(dense, oned, co, onset, hi[:, 0].copy(), hi[:, 1].copy(), mat, st, okm)
             if code != OK:
                 return code, n_ev
             for p in range(P):
                 if onset[p]:
-                    n_ev = _event(ev_i, ev_f, n_ev, p, EV_ONSET, k, s[p, 0], s[p, 1])
+                    n_ev = _event(ev_i, ev_f, n_ev, p, EV_ONSET, k, s[p, 0], s[p, 1], 0)
                     was_sliding[p] = True
             code = _solve(dense, oned, co, onset, tgt[:, 0], tgt[:, 1], mat, st, okm)
             if code != OK:
@@ -403,31 +401,24 @@ def path(dense, oned, co, mat, st, targets, alive, last, nbisect, out_f, out_i, 
             lo[:] = last
             hi[:] = tgt
             for _ in range(nbisect):
-                for p in range(P):
-                    mid[0, p] = 0.5 * (lo[p, 0] + hi[p, 0])
-                    mid[1, p] = 0.5 * (lo[p, 1] + hi[p, 1])
+                _midpoints(lo, hi, mid)
                 code = _solve(dense, oned, co, newly, mid[0], mid[1], mat, st, okm)
                 if code != OK:
                     return code, n_ev
                 for p in range(P):
-                    if newly[p]:
-                        if okm[p] == 1:
-                            lo[p, 0] = mid[0, p]
-                            lo[p, 1] = mid[1, p]
-                        else:
-                            hi[p, 0] = mid[0, p]
-                            hi[p, 1] = mid[1, p]
+                    below[p] = newly[p] and okm[p] == 1
+                _narrow(lo, hi, mid, below, newly)
             for p in range(P):
                 if newly[p]:
                     if not was_sliding[p]:
-                        n_ev = _event(ev_i, ev_f, n_ev, p, EV_ONSET, k, s[p, 0], s[p, 1])
+                        n_ev = _event(ev_i, ev_f, n_ev, p, EV_ONSET, k, s[p, 0], s[p, 1], 0)
                         was_sliding[p] = True
-                    n_ev = _event(ev_i, ev_f, n_ev, p, EV_COLLAPSE, k, s[p, 0], s[p, 1])
+                    n_ev = _event(ev_i, ev_f, n_ev, p, EV_COLLAPSE, k, s[p, 0], s[p, 1], 0)
                     alive[p] = False
         for p in range(P):
             if alive[p]:
                 if status[p] == SLIDING and not was_sliding[p]:
-                    n_ev = _event(ev_i, ev_f, n_ev, p, EV_ONSET, k, s[p, 0], s[p, 1])
+                    n_ev = _event(ev_i, ev_f, n_ev, p, EV_ONSET, k, s[p, 0], s[p, 1], 0)
                     was_sliding[p] = True
                 out_f[0, p, k] = s[p, 0]
                 out_f[1, p, k] = s[p, 1]

@@ -35,8 +35,9 @@ class ConsistentModel:
     """Affine / Love–Weber model of a lattice with history-carrying contacts.
 
     Solves run compiled over the lattice's contact families (``_path_kernels``); with
-    ``reference = True`` the model solves as before the families existed (every contact, the
-    Python Newton iteration for the no-slip law) — the reference the tests compare against.
+    ``reference = True`` the model solves contact by contact, and the no-slip law by the Python
+    Newton iteration it had before it was compiled — the reference the tests compare against
+    (the drivers then run point by point: ``drivers._path_driver_reference``).
     """
 
     formulation = "consistent"
@@ -75,8 +76,14 @@ class ConsistentModel:
         if lat is None:
             lat = tuple(np.ascontiguousarray(c, dtype=float) for c in self.coef) + (np.ascontiguousarray(self.V, dtype=float),)
             self._lattice_args = lat
-        rep, sgn, crep = self.families if families is None else families
-        return S, M, lat + (rep, sgn, crep)
+        if families is None:
+            families = self._identity_families() if self.reference else self.families
+        return S, M, lat + tuple(families)
+
+    def _identity_families(self):
+        """Every contact its own family: the solves contact by contact (the reference)."""
+        C = self.C
+        return np.arange(C, dtype=np.int64), np.ones(C), np.arange(C, dtype=np.int64)
 
     def _material_args(self, n):
         """(E*, G_p, R*, f) per contact and the products the trial steps use: (4/3) E* √R*,
@@ -87,7 +94,7 @@ class ConsistentModel:
             cache[n] = (estar, gp, rstar, f, (4.0 / 3.0) * estar * np.sqrt(rstar), f * estar / gp, 2.0 * gp * np.sqrt(rstar))
         return cache[n]
 
-    def _run_sets(self, kernel, data, x0, active):
+    def _run_sets(self, oned, targets, eps3, x0, active):
         """Solve and commit through a ``_path_kernels`` set solve, growing the breakpoint
         memory when a contact runs out of it (the sets committed so far stay committed)."""
         ok = np.zeros(self.P, dtype=np.int64)
@@ -96,16 +103,12 @@ class ConsistentModel:
         start = 0
         while True:
             S, M, L = self._kernel_args()
-            bad = kernel(self._law_code, S, M, L, self.dim, self.C, *data, self.eps, sol, act, 1e-12,
-                         self._max_iter(kernel), ok, start)
+            bad = PK.solve_sets(self._law_code, oned, S, M, L, self.dim, self.C, targets, eps3, self.eps, sol, act,
+                                1e-12, ok, start)
             if bad < 0:
                 return ok.astype(bool) & active
             self.state.grow()
             start = int(bad)  # 0: the first set ran out, solve again (same result)
-
-    @staticmethod
-    def _max_iter(kernel):
-        return 200 if kernel is PK.solve_oned_sets else 60
 
     # ------------------------------------------------------------------ kinematics/statics
     def _displacements(self, x):
@@ -274,18 +277,18 @@ class ConsistentModel:
 
     def solve_stress(self, s1, s3, guess=None, active=None):
         """Strains that carry stresses (s1, s3) [Pa]; commits converged sets, returns them."""
-        if self.reference:
-            return self._solve_stress_reference(s1, s3, guess, active)
+        if self.reference and self._law_code == PK.NOSLIP:
+            return self._solve_stress_python(s1, s3, guess, active)
         target = np.stack([np.broadcast_to(np.asarray(s1, float), (self.P,)),
                            np.broadcast_to(np.asarray(s3, float), (self.P,))], axis=1)
         active = np.ones(self.P, bool) if active is None else active
         x0 = self._extrapolated_guess(target, self.eps.copy()) if guess is None else guess
         # equilibrium to 1e-12 of the stress itself, compiled, one trial per contact family
-        return self._run_sets(PK.solve_stress_sets, (target,), x0, active)
+        return self._run_sets(False, target, target[:, 1].copy(), x0, active)
 
-    def _solve_stress_reference(self, s1, s3, guess=None, active=None):
-        """``solve_stress`` as before the contact families: every contact, the Python Newton
-        iteration (with the tangent predictor) for the no-slip law."""
+    def _solve_stress_python(self, s1, s3, guess=None, active=None):
+        """``solve_stress`` of the no-slip law as before it was compiled: the Python Newton
+        iteration with the tangent predictor (the reference)."""
         target = np.stack([np.broadcast_to(np.asarray(s1, float), (self.P,)),
                            np.broadcast_to(np.asarray(s3, float), (self.P,))], axis=1)
         scale = np.maximum(np.abs(target).max(axis=1), 1e-300)
@@ -305,13 +308,8 @@ class ConsistentModel:
                 x0 = np.where(okd[:, None], self.eps + dx, self._extrapolated_guess(target, x0))
             else:
                 x0 = self._extrapolated_guess(target, x0)
-        if isinstance(self.law, MindlinDeresiewicz):
-            # the compiled solve checks equilibrium to 1e-12 of the stress itself
-            x, ok = self._compiled_solve(target, x0, active)
-            J = None
-        else:
-            x, ok, J = self._newton(lambda x: self.stress_trial(x) - target, x0, scale, active, J0=J0)
-            ok &= self._equilibrium_ok(x, target, scale)
+        x, ok, J = self._newton(lambda x: self.stress_trial(x) - target, x0, scale, active, J0=J0)
+        ok &= self._equilibrium_ok(x, target, scale)
         self._commit(x, ok)
         if J is not None and np.all(np.isfinite(J)) and np.all(ok):
             self._J = J
@@ -327,8 +325,8 @@ class ConsistentModel:
         tells which sets fail).  The committed state is that of n sequential ``solve_stress``
         calls, to the solver's tolerance (1e-12 of the stress); the whole path runs compiled,
         without Python between the levels."""
-        if self.reference:
-            return self._solve_stress_path_reference(s1, s3)
+        if self.reference and self._law_code == PK.NOSLIP:
+            return SequentialPath.solve_stress_path(self, s1, s3)
         targets = path_targets(self.P, s1, s3)
         L = targets.shape[0]
         eps = np.empty((L, self.P, 2))
@@ -345,52 +343,10 @@ class ConsistentModel:
                 break
         return eps[:done], done
 
-    def _solve_stress_path_reference(self, s1, s3):
-        """``solve_stress_path`` as before the contact families (every contact)."""
-        if not isinstance(self.law, MindlinDeresiewicz):
-            return SequentialPath.solve_stress_path(self, s1, s3)
-        targets = path_targets(self.P, s1, s3)
-        L = targets.shape[0]
-        eps = np.empty((L, self.P, 2))
-        estar, gp, rstar, f = self.law._arrays(self.state.n)
-        a1, a3, b1, b3 = (np.ascontiguousarray(c, dtype=float) for c in self.coef)
-        V = np.ascontiguousarray(self.V, dtype=float)
-        X = np.ascontiguousarray(self.eps, dtype=float).copy()
-        done = 0
-        while done < L:
-            st = self.state
-            cap = st.ys.shape[1]
-            n, reason = K.lattice_stress_path(
-                st.ys, st.ws, st.nbk, st.alpha, st.delta, st.slide, st.dissipated, st.T, st.N, st.state,
-                st.stick_depth, estar, gp, rstar, f, a1, a3, b1, b3, V, self.dim, self.C,
-                np.ascontiguousarray(targets[done:]), X, 1e-12, 60, eps[done:],
-                np.empty(2 * cap + 8), np.empty(2 * cap + 8))
-            done += int(n)
-            self.eps[:] = X
-            if reason == 2:
-                st.grow()  # the breakpoint memory ran out: the level is retried with room
-                continue
-            if reason == 1:
-                self._J = None
-                break
-        return eps[:done], done
-
-    def _compiled_solve(self, target, x0, active):
-        st = self.state
-        estar, gp, rstar, f = self.law._arrays(st.n)
-        a1, a3, b1, b3 = (np.ascontiguousarray(c, dtype=float) for c in self.coef)
-        X = np.ascontiguousarray(x0, dtype=float).copy()
-        ok = np.zeros(self.P, dtype=np.int64)
-        K.lattice_solve_stress(st.ys, st.ws, st.nbk, st.alpha, st.delta, estar, gp, rstar, f, a1, a3, b1, b3,
-                               np.ascontiguousarray(self.V, dtype=float), self.dim, self.C,
-                               np.ascontiguousarray(target, dtype=float), X, np.ascontiguousarray(active, dtype=np.bool_),
-                               1e-12, 60, ok)
-        return X, ok.astype(bool) & active
-
     def solve_oned(self, s1, eps3, active=None):
         """Strain ε1 with ε3 = eps3 held (one-dimensional compression) carrying σ1 = s1."""
-        if self.reference:
-            return self._solve_oned_reference(s1, eps3, active)
+        if self.reference and self._law_code == PK.NOSLIP:
+            return self._solve_oned_python(s1, eps3, active)
         s1 = np.ascontiguousarray(np.broadcast_to(np.asarray(s1, float), (self.P,)))
         eps3 = np.ascontiguousarray(np.broadcast_to(np.asarray(eps3, float), (self.P,)))
         active = np.ones(self.P, bool) if active is None else active
@@ -398,11 +354,11 @@ class ConsistentModel:
         x0[:, 1] = eps3
         s_now = self.stress()[:, 0]
         x0[:, 0] = np.where(s_now > 0, self.eps[:, 0] * (np.maximum(s1, 1e-300) / np.where(s_now > 0, s_now, 1.0)) ** (2 / 3), self.eps[:, 0])
-        return self._run_sets(PK.solve_oned_sets, (s1, eps3), x0, active)
+        return self._run_sets(True, np.stack([s1, s1], axis=1), eps3, x0, active)
 
-    def _solve_oned_reference(self, s1, eps3, active=None):
-        """``solve_oned`` as before the contact families (every contact; the Python Newton
-        iteration for the no-slip law)."""
+    def _solve_oned_python(self, s1, eps3, active=None):
+        """``solve_oned`` of the no-slip law as before it was compiled: the Python Newton
+        iteration (the reference)."""
         s1 = np.broadcast_to(np.asarray(s1, float), (self.P,))
         eps3 = np.broadcast_to(np.asarray(eps3, float), (self.P,))
         scale = np.maximum(np.abs(s1), 1e-300)
@@ -417,19 +373,6 @@ class ConsistentModel:
         x0[:, 1] = eps3
         s_now = self.stress()[:, 0]
         x0[:, 0] = np.where(s_now > 0, self.eps[:, 0] * (np.maximum(s1, 1e-300) / np.where(s_now > 0, s_now, 1.0)) ** (2 / 3), self.eps[:, 0])
-        if isinstance(self.law, MindlinDeresiewicz):
-            st = self.state
-            estar, gp, rstar, f = self.law._arrays(st.n)
-            a1, a3, b1, b3 = (np.ascontiguousarray(c, dtype=float) for c in self.coef)
-            x = np.ascontiguousarray(x0, dtype=float).copy()
-            okk = np.zeros(self.P, dtype=np.int64)
-            K.lattice_solve_oned(st.ys, st.ws, st.nbk, st.alpha, st.delta, estar, gp, rstar, f, a1, a3, b1, b3,
-                                 np.ascontiguousarray(self.V, dtype=float), self.dim, self.C,
-                                 np.ascontiguousarray(s1, dtype=float), np.ascontiguousarray(eps3, dtype=float), x,
-                                 np.ascontiguousarray(active, dtype=np.bool_), 1e-12, 200, okk)
-            ok = okk.astype(bool) & active
-            self._commit(x, ok)
-            return ok
         x, ok, _ = self._newton(residual, x0, scale, active)
         self._commit(x, ok)
         return ok

@@ -88,8 +88,10 @@ def _path(kind):
 @pytest.mark.parametrize("name", sorted(LATTICES))
 @pytest.mark.parametrize("kind", ["triaxial", "lateral"])
 def test_family_solve_equals_the_full_lattice_bit_for_bit(name, kind):
-    """Mindlin–Deresiewicz: the family solve against the full-lattice solve of before (the
-    ``reference`` model: every contact, the previous compiled kernels)."""
+    """Mindlin–Deresiewicz: the family solve against the ``reference`` model, which solves
+    contact by contact — the computation of the kernels before the families, operation for
+    operation (and the run files of the shipped protocols, which go through these solves, are
+    bit for bit those of before: tests/regression/compare_runs.py)."""
     mat = Material(10e6 * PSI, 0.2, np.array([0.25, 0.4, 0.6]), 0.1 * IN)
     fam, full = make_model(name, "consistent", mat), make_model(name, "consistent", mat)
     full.reference = True
