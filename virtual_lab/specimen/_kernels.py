@@ -480,8 +480,8 @@ def md_step_one(
     """One linear step of contact i (see ``md_step``): to the approach ``d_new`` [m] and the
     tangential force ``x`` [N] (force mode, normal force ``N_force`` [N]) or the tangential
     displacement ``x`` [m].  ``bracketing``: solve a force step by the bracketing method of
-    before (``_solve_force_bracketing``, the reference) instead of in closed form.  Returns True if the contact's breakpoint capacity ran out (its
-    state is then left as it was)."""
+    before (``_solve_force_bracketing``, the reference) instead of in closed form.  Returns
+    True if the contact's breakpoint capacity ran out (its state is then left as it was)."""
     lam = fric[i] * estar[i] / gp[i]
     pref = 2.0 * gp[i] * math.sqrt(rstar[i])
     nb_i = nbk[i]

@@ -37,7 +37,8 @@ import math
 import numba as nb
 import numpy as np
 
-from ._kernels import OPEN, SLIDING, SLIP, STICK, _approach_from_force, _clip_step, _force_from_approach, md_step_one, noslip_step_one
+from ._kernels import (OPEN, SLIDING, SLIP, STICK, _approach_from_force, _clip_step, _force_from_approach, md_step_one,
+                       noslip_step_one)
 
 MD = 0
 NOSLIP = 1

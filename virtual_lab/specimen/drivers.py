@@ -85,8 +85,8 @@ def _check_stress(name, v):
 
 
 def _path_driver_reference(model, sigma30, targets, test, oned=False):
-    """Run a list of target points, one solve per point from Python (the per-point driver).  targets: (S, 2) absolute (σ1, σ3) [Pa]; for oned, σ3 is
-    solved and the column is ignored."""
+    """Run a list of target points, one solve per point from Python (the per-point driver).
+    targets: (S, 2) absolute (σ1, σ3) [Pa]; for oned, σ3 is solved and the column is ignored."""
     P = model.P
     S = targets.shape[0]
     s30 = np.broadcast_to(_check_stress("sigma3", sigma30), (P,)).astype(float)

@@ -18,7 +18,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from virtual_lab.specimen import drivers
+from virtual_lab.specimen import _path_kernels as PK
+from virtual_lab.specimen import _published_kernels as PUB
+from virtual_lab.specimen import drivers, models
 from virtual_lab.specimen.contact import Material
 from virtual_lab.specimen.models import make_model
 
@@ -129,3 +131,10 @@ def test_frictionless_array_collapses_at_the_first_point():
     assert a.state_names(0) == ["failed", "failed"] and [e.kind for e in a.events[0]] == ["sliding_onset", "collapse"]
     assert a.events[0][1].values["sigma1"] == pytest.approx(10 * PSI, rel=1e-12)
     assert a.state_names(1) == ["slipping", "slipping"]
+
+
+def test_kernels_speak_the_models_status_codes():
+    codes = (models.ELASTIC, models.SLIPPING, models.SLIDING, models.FAILED)
+    assert codes == (PK.SET_ELASTIC, PK.SET_SLIPPING, PK.SET_SLIDING, PK.SET_FAILED)
+    assert (PUB.SLIPPING, PUB.SLIDING, PUB.FAILED) == codes[1:]
+    assert (PUB.EV_ONSET, PUB.EV_COLLAPSE) == (PK.EV_ONSET, PK.EV_COLLAPSE)
