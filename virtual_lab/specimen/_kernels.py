@@ -93,7 +93,7 @@ def _clip_step(ys, ws, nbk, d_old, d_new, delta_step, lam, out_y, out_w, want_ou
 
     Returns (I_w, I_diss, nout, ys_c, n_slipped_total):
       I_w     = ∫ w_new ds                       (T = 2 G_p √R* I_w)
-      I_diss  = ∫ (d_new − s²) |trial − w_new| ds (W = 2 f E* √R* I_diss)
+      I_diss  = ∫ (d_new − s²) |trial − w_new| ds (W = 2 f E* √R* I_diss; 0 unless want_out)
       nout    = number of new breakpoints written to out_y/out_w (if want_out)
       ys_c    = smallest y that slipped in this step (d_new if none)
       full    = 1 if every spring slipped
@@ -110,6 +110,8 @@ def _clip_step(ys, ws, nbk, d_old, d_new, delta_step, lam, out_y, out_w, want_ou
     total = nseg_old + (1 if grow else 0)
     if d_new <= 0.0:
         return 0.0, 0.0, 0, 0.0, 1
+    last_y = -1.0  # the previous sub-segment's end and its square root (shared boundary)
+    last_s = 0.0
     for j in range(total):
         if j < nseg_old:
             y0 = ys[j]
@@ -165,8 +167,10 @@ def _clip_step(ys, ws, nbk, d_old, d_new, delta_step, lam, out_y, out_w, want_ou
             ym = 0.5 * (a_y + b_y)
             tm = 0.5 * (ta + tb)
             bm = lam * (d_new - ym)
-            sa = math.sqrt(a_y)
+            sa = last_s if a_y == last_y else math.sqrt(a_y)
             sb = math.sqrt(b_y)
+            last_y = b_y
+            last_s = sb
             if tm > bm:
                 wa = lam * (d_new - a_y)
                 wb = lam * (d_new - b_y)
@@ -181,7 +185,8 @@ def _clip_step(ys, ws, nbk, d_old, d_new, delta_step, lam, out_y, out_w, want_ou
                 slipped = False
             I_w += _int_linear(sa, sb, wa, wb)
             if slipped:
-                I_diss += _int_bound_times_excess(sa, sb, abs(ta - wa), abs(tb - wb), d_new)
+                if want_out:  # (a trial step needs only I_w)
+                    I_diss += _int_bound_times_excess(sa, sb, abs(ta - wa), abs(tb - wb), d_new)
                 if a_y < ys_c:
                     ys_c = a_y
             else:
@@ -369,6 +374,192 @@ def _solve_const_d(ys, ws, nbk, d, lam, tgt):
 
 
 @nb.njit(cache=True)
+def _walk_slip_edge(sgn, I_edge, tgt, m, buf_ys, buf_w, lam, d_new, full_slip):
+    """The stick edge of a force step on the upward (sgn = 1) or downward (sgn = −1) slip
+    branch of ``_solve_force``: from the edge of the old contact (I = I_edge) inward, segment
+    by segment, I changes by sgn (2/3)(λ + sgn q)(s1³ − s0³); in the segment holding tgt,
+    s_c³ follows in closed form, and Δ = sgn λ (d_new − y_c) − w_old(y_c).  ``full_slip``
+    (the Δ of gross sliding) if tgt lies beyond the last segment."""
+    I_out = I_edge
+    for j in range(m, 0, -1):
+        y0 = buf_ys[2 * j - 2]
+        s0 = buf_ys[2 * j - 1]
+        y1 = buf_ys[2 * j]
+        s1 = buf_ys[2 * j + 1]
+        w0 = buf_w[j - 1]
+        q = (buf_w[j] - w0) / (y1 - y0)
+        k = lam + sgn * q
+        c0 = s0 * s0 * s0
+        c1 = s1 * s1 * s1
+        I_in = I_out + sgn * ((2.0 / 3.0) * k * (c1 - c0))
+        if sgn * (I_in - tgt) >= 0.0:
+            sc3 = c1 - sgn * (tgt - I_out) * 1.5 / k if k > 0.0 else c1
+            sc3 = min(max(sc3, c0), c1)
+            sc = np.cbrt(sc3)
+            yc = min(max(sc * sc, y0), y1)
+            return sgn * lam * (d_new - yc) - (w0 + q * (yc - y0))
+        I_out = I_in
+    return full_slip
+
+
+@nb.njit(cache=True)
+def _solve_force(ys, ws, nbk, d_old, d_new, lam, tgt, lo, hi, buf_ys, buf_w):
+    """Exact Δ of a linear step (d_old → d_new) whose clipped field carries ∫ w ds = tgt, in
+    closed form (force control; ``lo``/``hi`` are the Δ of full slip down/up).
+
+    The trial field is w_old + Δ on the old contact [0, min(d_old, d_new)] and Δ (d_new − y)/
+    (d_new − d_old) on an annulus entering contact.  Since w_old has slopes in [−λ, λ], the
+    springs slip upward exactly where Δ > h(y) = λ(d_new − y) − w_old(y) (h non-increasing:
+    an outer zone (y_c, d_new]) or downward where Δ < −λ(d_new − y) − w_old(y); the annulus
+    sticks as a whole while |Δ| <= λ(d_new − d_old).  With s = √y and w_old = p + q y on the
+    segment holding the stick edge, I = K ∓ (2/3)(λ ± q) s_c³: s_c³ follows from I at the
+    segment's end without iteration (the generalised Cattaneo–Mindlin c³ ∝ fN − T; at
+    constant d this is ``_solve_const_d``), and between the two slip branches of a growing
+    contact I is linear in Δ.  buf_ys (>= 2 nbk) and buf_w (>= nbk) are scratch."""
+    d_m = d_old if d_old < d_new else d_new
+    # the old field truncated to [0, d_m]: points j = 0..m as (y, s) in buf_ys, w in buf_w
+    m = 0
+    buf_ys[0] = 0.0
+    buf_ys[1] = 0.0
+    buf_w[0] = ws[0] if nbk > 1 else 0.0
+    W = 0.0
+    for j in range(nbk - 1):
+        y0 = ys[j]
+        y1 = ys[j + 1]
+        if y0 >= d_m:
+            break
+        w0 = ws[j]
+        w1 = ws[j + 1]
+        if y1 > d_m:
+            w1 = w0 + (w1 - w0) * ((d_m - y0) / (y1 - y0))
+            y1 = d_m
+        if y1 <= y0:
+            continue
+        s1 = math.sqrt(y1)
+        W += _int_linear(buf_ys[2 * m + 1], s1, buf_w[m], w1)
+        m += 1
+        buf_ys[2 * m] = y1
+        buf_ys[2 * m + 1] = s1
+        buf_w[m] = w1
+    a = buf_ys[2 * m + 1]
+    w_top = buf_w[m] if m > 0 else 0.0
+    b = math.sqrt(d_new)
+    gap = d_new - buf_ys[2 * m]
+    bma = gap / (b + a) if b + a > 0.0 else 0.0  # b − a without cancellation
+    bound = bma * bma * (2.0 * b + a) / 3.0  # ∫_a^b (d_new − s²) ds
+    I_top = W + (lam * gap - w_top) * a + lam * bound
+    I_bot = W + (-lam * gap - w_top) * a - lam * bound
+    if tgt >= I_top:
+        return _walk_slip_edge(1.0, I_top, tgt, m, buf_ys, buf_w, lam, d_new, hi)
+    if tgt <= I_bot:
+        return _walk_slip_edge(-1.0, I_bot, tgt, m, buf_ys, buf_w, lam, d_new, lo)
+    # a growing contact between the slip branches: everything sticks, I is linear in Δ
+    return (tgt - W) / (a + bma * (2.0 * b + a) / (3.0 * (b + a)))
+
+
+@nb.njit(cache=True)
+def _solve_force_bracketing(ys, ws, nbk, d_old, d_new, lam, tgt, lo, hi, work_y, work_w):
+    """The force-control solve before ``_solve_force``: the full-slip ends by two trial
+    steps, then ``_solve_const_d`` at constant d or Brent's method (kept as its reference)."""
+    Ilo, _, _, _, _ = _clip_step(ys, ws, nbk, d_old, d_new, lo, lam, work_y, work_w, False)
+    Ihi, _, _, _, _ = _clip_step(ys, ws, nbk, d_old, d_new, hi, lam, work_y, work_w, False)
+    if Ilo - tgt >= 0.0:
+        return lo
+    if Ihi - tgt <= 0.0:
+        return hi
+    if d_new == d_old and nbk > 1:
+        return _solve_const_d(ys, ws, nbk, d_new, lam, tgt)
+    return _brent(ys, ws, nbk, d_old, d_new, lam, tgt, lo, hi, Ilo - tgt, Ihi - tgt)
+
+
+@nb.njit(cache=True)
+def md_step_one(
+    i, ys, ws, nbk, d, delta, slide, diss, T, N, state, stick_y,
+    estar, gp, rstar, fric, d_new, x, force_mode, work_y, work_w, N_force, bracketing=False,
+):
+    """One linear step of contact i (see ``md_step``): to the approach ``d_new`` [m] and the
+    tangential force ``x`` [N] (force mode, normal force ``N_force`` [N]) or the tangential
+    displacement ``x`` [m].  ``bracketing``: solve a force step by the bracketing method of
+    before (``_solve_force_bracketing``, the reference) instead of in closed form.  Returns
+    True if the contact's breakpoint capacity ran out (its state is then left as it was)."""
+    lam = fric[i] * estar[i] / gp[i]
+    pref = 2.0 * gp[i] * math.sqrt(rstar[i])
+    nb_i = nbk[i]
+    if d_new <= 0.0:
+        # contact opens: every spring leaves contact, the tangential field is reset
+        nbk[i] = 1
+        ys[i, 0] = 0.0
+        ws[i, 0] = 0.0
+        d[i] = 0.0
+        N[i] = 0.0
+        T[i] = 0.0
+        state[i] = OPEN
+        stick_y[i] = 0.0
+        if not force_mode:
+            delta[i] = x
+        return False
+    Nn = N_force if force_mode else _force_from_approach(d_new, estar[i], rstar[i])
+    w0 = ws[i, 0] if nb_i > 1 else 0.0
+    if nb_i <= 1:
+        # a contact closing again starts with no tangential memory
+        nb_i = 1
+    if force_mode:
+        target = x
+        fN = fric[i] * Nn
+        hi = lam * d_new - w0
+        lo = -lam * d_new - w0
+        if fric[i] == 0.0:
+            step = 0.0
+            # frictionless: no tangential stiffness, any T != 0 slides
+        elif target >= fN:
+            step = hi
+        elif target <= -fN:
+            step = lo
+        else:
+            if bracketing:
+                step = _solve_force_bracketing(ys[i], ws[i], nb_i, d[i], d_new, lam, target / pref, lo, hi, work_y, work_w)
+            else:
+                step = _solve_force(ys[i], ws[i], nb_i, d[i], d_new, lam, target / pref, lo, hi, work_y, work_w)
+    else:
+        step = x - delta[i]
+    Iw, Id, nout, ysc, full = _clip_step(ys[i], ws[i], nb_i, d[i], d_new, step, lam, work_y, work_w, True)
+    if nout < 0:
+        return True
+    nout = _simplify(work_y, work_w, nout, lam, d_new)
+    if nout > ys.shape[1]:
+        return True
+    for k in range(nout):
+        ys[i, k] = work_y[k]
+        ws[i, k] = work_w[k]
+    nbk[i] = nout
+    Tn = pref * Iw
+    if force_mode and fric[i] > 0.0 and (x >= fric[i] * Nn or x <= -fric[i] * Nn):
+        full = 1
+    if full == 1 and fric[i] > 0.0:
+        # gross sliding: the whole contact moves; the part of the step beyond what the
+        # elastic field absorbed is slide displacement (Eq 3.5: δ = δ_elastic + S)
+        fN = fric[i] * Nn
+        Tn = fN if step > 0 else -fN
+        state[i] = SLIDING
+    elif ysc < d_new:
+        state[i] = SLIP
+    else:
+        state[i] = STICK
+    if fric[i] == 0.0:
+        Tn = 0.0
+    if full == 1:
+        # slide displacement: trial excess at y = 0 (uniform over the contact when sliding)
+        slide[i] += step - (work_w[0] - w0) if fric[i] > 0.0 else step
+    diss[i] += 2.0 * fric[i] * estar[i] * math.sqrt(rstar[i]) * Id
+    delta[i] += step
+    d[i] = d_new
+    N[i] = Nn
+    T[i] = Tn
+    stick_y[i] = 0.0 if full == 1 else ysc
+    return False
+
+
+@nb.njit(cache=True)
 def md_step(
     ys, ws, nbk, d, delta, slide, diss, T, N, state, stick_y,
     estar, gp, rstar, fric, d_new_arr, x_arr, force_mode, work_y, work_w, N_new_arr,
@@ -388,88 +579,9 @@ def md_step(
     """
     n = d.shape[0]
     for i in range(n):
-        d_new = d_new_arr[i]
-        lam = fric[i] * estar[i] / gp[i]
-        pref = 2.0 * gp[i] * math.sqrt(rstar[i])
-        nb_i = nbk[i]
-        if d_new <= 0.0:
-            # contact opens: every spring leaves contact, the tangential field is reset
-            nbk[i] = 1
-            ys[i, 0] = 0.0
-            ws[i, 0] = 0.0
-            d[i] = 0.0
-            N[i] = 0.0
-            T[i] = 0.0
-            state[i] = OPEN
-            stick_y[i] = 0.0
-            if not force_mode:
-                delta[i] = x_arr[i]
-            continue
-        Nn = N_new_arr[i] if force_mode else _force_from_approach(d_new, estar[i], rstar[i])
-        w0 = ws[i, 0] if nb_i > 1 else 0.0
-        if nb_i <= 1:
-            # a contact closing again starts with no tangential memory
-            nb_i = 1
-        if force_mode:
-            target = x_arr[i]
-            fN = fric[i] * Nn
-            hi = lam * d_new - w0
-            lo = -lam * d_new - w0
-            if fric[i] == 0.0:
-                step = 0.0
-                # frictionless: no tangential stiffness, any T != 0 slides
-            elif target >= fN:
-                step = hi
-            elif target <= -fN:
-                step = lo
-            else:
-                tgt = target / pref
-                Ilo, _, _, _, _ = _clip_step(ys[i], ws[i], nb_i, d[i], d_new, lo, lam, work_y, work_w, False)
-                Ihi, _, _, _, _ = _clip_step(ys[i], ws[i], nb_i, d[i], d_new, hi, lam, work_y, work_w, False)
-                if Ilo - tgt >= 0.0:
-                    step = lo
-                elif Ihi - tgt <= 0.0:
-                    step = hi
-                elif d_new == d[i] and nb_i > 1:
-                    step = _solve_const_d(ys[i], ws[i], nb_i, d_new, lam, tgt)
-                else:
-                    step = _brent(ys[i], ws[i], nb_i, d[i], d_new, lam, tgt, lo, hi, Ilo - tgt, Ihi - tgt)
-        else:
-            step = x_arr[i] - delta[i]
-        Iw, Id, nout, ysc, full = _clip_step(ys[i], ws[i], nb_i, d[i], d_new, step, lam, work_y, work_w, True)
-        if nout < 0:
+        if md_step_one(i, ys, ws, nbk, d, delta, slide, diss, T, N, state, stick_y, estar, gp, rstar, fric,
+                       d_new_arr[i], x_arr[i], force_mode, work_y, work_w, N_new_arr[i]):
             return i
-        nout = _simplify(work_y, work_w, nout, lam, d_new)
-        if nout > ys.shape[1]:
-            return i
-        for k in range(nout):
-            ys[i, k] = work_y[k]
-            ws[i, k] = work_w[k]
-        nbk[i] = nout
-        Tn = pref * Iw
-        if force_mode and fric[i] > 0.0 and (x_arr[i] >= fric[i] * Nn or x_arr[i] <= -fric[i] * Nn):
-            full = 1
-        if full == 1 and fric[i] > 0.0:
-            # gross sliding: the whole contact moves; the part of the step beyond what the
-            # elastic field absorbed is slide displacement (Eq 3.5: δ = δ_elastic + S)
-            fN = fric[i] * Nn
-            Tn = fN if step > 0 else -fN
-            state[i] = SLIDING
-        elif ysc < d_new:
-            state[i] = SLIP
-        else:
-            state[i] = STICK
-        if fric[i] == 0.0:
-            Tn = 0.0
-        if full == 1:
-            # slide displacement: trial excess at y = 0 (uniform over the contact when sliding)
-            slide[i] += step - (work_w[0] - w0) if fric[i] > 0.0 else step
-        diss[i] += 2.0 * fric[i] * estar[i] * math.sqrt(rstar[i]) * Id
-        delta[i] += step
-        d[i] = d_new
-        N[i] = Nn
-        T[i] = Tn
-        stick_y[i] = 0.0 if full == 1 else ysc
     return -1
 
 
@@ -503,8 +615,9 @@ def md_stored_energy(ys, ws, nbk, gp, rstar, E_out):
 
 
 @nb.njit(cache=True)
-def md_path(N_path, T_path, estar, gp, rstar, fric, cap):
-    """One contact driven along a path of (N, T) points; returns per-point arrays.
+def md_path(N_path, T_path, estar, gp, rstar, fric, cap, bracketing=False):
+    """One contact driven along a path of (N, T) points; returns per-point arrays
+    (``bracketing``: force steps by the reference solve, see ``md_step_one``).
 
     Used by the contact explorer and the million-step benchmark: the whole loop is compiled.
     Output columns: approach d, delta, stick radius, state, dissipated energy, T actually
@@ -528,18 +641,13 @@ def md_path(N_path, T_path, estar, gp, rstar, fric, cap):
     g1 = np.array([gp])
     r1 = np.array([rstar])
     f1 = np.array([fric])
-    dn = np.zeros(1)
-    xa = np.zeros(1)
-    na = np.zeros(1)
     work_y = np.empty(2 * cap + 8)
     work_w = np.empty(2 * cap + 8)
     maxnb = 1
     for k in range(m):
-        dn[0] = _approach_from_force(N_path[k], estar, rstar)
-        xa[0] = T_path[k]
-        na[0] = N_path[k]
-        bad = md_step(ys, ws, nbk, d, delta, slide, diss, T, N, st, sy, e1, g1, r1, f1, dn, xa, True, work_y, work_w, na)
-        if bad >= 0:
+        if md_step_one(0, ys, ws, nbk, d, delta, slide, diss, T, N, st, sy, e1, g1, r1, f1,
+                       _approach_from_force(N_path[k], estar, rstar), T_path[k], True, work_y, work_w, N_path[k],
+                       bracketing):
             return out, k, maxnb  # capacity exhausted: the caller retries with a larger capacity
         if nbk[0] > maxnb:
             maxnb = nbk[0]
@@ -554,6 +662,57 @@ def md_path(N_path, T_path, estar, gp, rstar, fric, cap):
 
 
 @nb.njit(cache=True)
+def noslip_step_one(i, d, delta, slide, diss, T, N, state, estar, gp, rstar, fric, d_new, x, force_mode):
+    """One step of contact i of the no-slip law (see ``noslip_step``)."""
+    if d_new <= 0.0:
+        d[i] = 0.0
+        N[i] = 0.0
+        T[i] = 0.0
+        state[i] = OPEN
+        if not force_mode:
+            delta[i] = x
+        return
+    Nn = _force_from_approach(d_new, estar[i], rstar[i])
+    a_mid = 0.5 * (math.sqrt(rstar[i] * d[i]) + math.sqrt(rstar[i] * d_new))
+    kt = 2.0 * gp[i] * a_mid
+    fN = fric[i] * Nn
+    T_old = T[i] if d[i] > 0.0 else 0.0
+    if force_mode:
+        tgt = x
+        state[i] = STICK
+        if tgt >= fN:
+            tgt = fN
+            state[i] = SLIDING
+        elif tgt <= -fN:
+            tgt = -fN
+            state[i] = SLIDING
+        step = (tgt - T_old) / kt
+        Tn = tgt
+    else:
+        step = x - delta[i]
+        Tt = T_old + kt * step
+        if Tt > fN:
+            Tn = fN
+            ds = (Tt - fN) / kt
+            slide[i] += ds
+            diss[i] += fN * ds
+            state[i] = SLIDING
+        elif Tt < -fN:
+            Tn = -fN
+            ds = (Tt + fN) / kt
+            slide[i] += ds
+            diss[i] += -fN * ds
+            state[i] = SLIDING
+        else:
+            Tn = Tt
+            state[i] = STICK
+    delta[i] += step
+    d[i] = d_new
+    N[i] = Nn
+    T[i] = Tn
+
+
+@nb.njit(cache=True)
 def noslip_step(d, delta, slide, diss, T, N, state, estar, gp, rstar, fric, d_new_arr, x_arr, force_mode):
     """Incremental no-slip Mindlin law capped by Coulomb (the DEM-code law).
 
@@ -561,299 +720,5 @@ def noslip_step(d, delta, slide, diss, T, N, state, estar, gp, rstar, fric, d_ne
     contact radii (second-order accurate along smooth paths); |T| ≤ f N, the excess
     displacement is slide.
     """
-    n = d.shape[0]
-    for i in range(n):
-        d_new = d_new_arr[i]
-        if d_new <= 0.0:
-            d[i] = 0.0
-            N[i] = 0.0
-            T[i] = 0.0
-            state[i] = OPEN
-            if not force_mode:
-                delta[i] = x_arr[i]
-            continue
-        Nn = _force_from_approach(d_new, estar[i], rstar[i])
-        a_mid = 0.5 * (math.sqrt(rstar[i] * d[i]) + math.sqrt(rstar[i] * d_new))
-        kt = 2.0 * gp[i] * a_mid
-        fN = fric[i] * Nn
-        T_old = T[i] if d[i] > 0.0 else 0.0
-        if force_mode:
-            tgt = x_arr[i]
-            state[i] = STICK
-            if tgt >= fN:
-                tgt = fN
-                state[i] = SLIDING
-            elif tgt <= -fN:
-                tgt = -fN
-                state[i] = SLIDING
-            step = (tgt - T_old) / kt
-            Tn = tgt
-        else:
-            step = x_arr[i] - delta[i]
-            Tt = T_old + kt * step
-            if Tt > fN:
-                Tn = fN
-                ds = (Tt - fN) / kt
-                slide[i] += ds
-                diss[i] += fN * ds
-                state[i] = SLIDING
-            elif Tt < -fN:
-                Tn = -fN
-                ds = (Tt + fN) / kt
-                slide[i] += ds
-                diss[i] += -fN * ds
-                state[i] = SLIDING
-            else:
-                Tn = Tt
-                state[i] = STICK
-        delta[i] += step
-        d[i] = d_new
-        N[i] = Nn
-        T[i] = Tn
-
-
-@nb.njit(cache=True)
-def _lattice_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, a1, a3, b1, b3, V, dim, base, C, e1, e3, out):
-    """Love–Weber stresses (σ1, σ3) of one parameter set after a trial straight step to the
-    strains (e1, e3) (Mindlin–Deresiewicz contacts, committed state unchanged)."""
-    dummy_y = np.empty(1)
-    dummy_w = np.empty(1)
-    s1 = 0.0
-    s3 = 0.0
-    for c in range(C):
-        i = base + c
-        alpha = a1[c] * e1 + a3[c] * e3
-        dl = b1[c] * e1 + b3[c] * e3
-        if alpha <= 0.0:
-            continue
-        N = _force_from_approach(alpha, estar[i], rstar[i])
-        T = 0.0
-        if fric[i] > 0.0 and (b1[c] != 0.0 or b3[c] != 0.0):
-            lam = fric[i] * estar[i] / gp[i]
-            Iw, _, _, _, _ = _clip_step(ys[i], ws[i], nbk[i], d[i], alpha, dl - delta[i], lam, dummy_y, dummy_w, False)
-            T = 2.0 * gp[i] * math.sqrt(rstar[i]) * Iw
-        s1 += N * a1[c] + T * b1[c]
-        s3 += N * a3[c] + T * b3[c]
-    out[0] = s1 / V
-    out[1] = s3 / (V * (dim - 1))
-
-
-@nb.njit(cache=True)
-def lattice_solve_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, A1, A3, B1, B3, Vs, dim, C,
-                         targets, X, active, tol, max_iter, ok_out):
-    """Strains carrying the target stresses for each active parameter set (damped Newton
-    with a forward-difference Jacobian and backtracking; compiled).  X holds the initial
-    guesses and receives the solutions; ok_out[p] = 1 where equilibrium was reached to
-    ``tol`` relative to the largest target stress."""
-    P = X.shape[0]
-    sig = np.empty(2)
-    sig2 = np.empty(2)
-    for p in range(P):
-        ok_out[p] = 0
-        if not active[p]:
-            continue
-        base = p * C
-        a1 = A1[p]
-        a3 = A3[p]
-        b1 = B1[p]
-        b3 = B3[p]
-        V = Vs[p]
-        t0 = targets[p, 0]
-        t1 = targets[p, 1]
-        scale = max(abs(t0), abs(t1), 1e-300)
-        x0 = X[p, 0]
-        x1 = X[p, 1]
-        _lattice_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, a1, a3, b1, b3, V, dim, base, C, x0, x1, sig)
-        r0 = sig[0] - t0
-        r1 = sig[1] - t1
-        rn = max(abs(r0), abs(r1))
-        for it in range(max_iter):
-            if rn <= tol * scale:
-                ok_out[p] = 1
-                break
-            xs = max(abs(x0), abs(x1), 1e-12)
-            h = 1e-9 * xs
-            _lattice_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, a1, a3, b1, b3, V, dim, base, C, x0 + h, x1, sig2)
-            j00 = (sig2[0] - t0 - r0) / h
-            j10 = (sig2[1] - t1 - r1) / h
-            _lattice_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, a1, a3, b1, b3, V, dim, base, C, x0, x1 + h, sig2)
-            j01 = (sig2[0] - t0 - r0) / h
-            j11 = (sig2[1] - t1 - r1) / h
-            det = j00 * j11 - j01 * j10
-            if not (abs(det) > 0.0) or not math.isfinite(det):
-                break
-            dx0 = -(j11 * r0 - j01 * r1) / det
-            dx1 = -(-j10 * r0 + j00 * r1) / det
-            big = max(abs(dx0), abs(dx1))
-            lim = 0.5 * xs + 1e-12
-            if big > lim:
-                dx0 *= lim / big
-                dx1 *= lim / big
-            step = 1.0
-            improved = False
-            for _ls in range(20):
-                y0 = x0 + step * dx0
-                y1 = x1 + step * dx1
-                _lattice_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, a1, a3, b1, b3, V, dim, base, C, y0, y1, sig2)
-                q0 = sig2[0] - t0
-                q1 = sig2[1] - t1
-                qn = max(abs(q0), abs(q1))
-                if qn <= rn * (1.0 - 1e-4 * step):
-                    improved = True
-                    break
-                step *= 0.5
-            if not improved:
-                break
-            x0, x1, r0, r1, rn = y0, y1, q0, q1, qn
-        if rn <= tol * scale:
-            ok_out[p] = 1
-        X[p, 0] = x0
-        X[p, 1] = x1
-
-
-@nb.njit(cache=True)
-def lattice_solve_oned(ys, ws, nbk, d, delta, estar, gp, rstar, fric, A1, A3, B1, B3, Vs, dim, C,
-                       s1_target, eps3, X, active, tol, max_iter, ok_out):
-    """ε1 carrying σ1 with ε3 held (one-dimensional compression), per active set: Newton on
-    the monotone σ1(ε1) with bisection safeguards inside an expanding bracket (compiled)."""
-    P = X.shape[0]
-    sig = np.empty(2)
-    for p in range(P):
-        ok_out[p] = 0
-        if not active[p]:
-            continue
-        base = p * C
-        a1 = A1[p]
-        a3 = A3[p]
-        b1 = B1[p]
-        b3 = B3[p]
-        V = Vs[p]
-        e3 = eps3[p]
-        t = s1_target[p]
-        scale = max(abs(t), 1e-300)
-        x = X[p, 0]
-        _lattice_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, a1, a3, b1, b3, V, dim, base, C, x, e3, sig)
-        r = sig[0] - t
-        # bracket [lo, hi] with r(lo) < 0 < r(hi) (σ1 increases with ε1)
-        lo = -np.inf
-        hi = np.inf
-        for it in range(max_iter):
-            if abs(r) <= tol * scale:
-                ok_out[p] = 1
-                break
-            if r < 0:
-                lo = x
-            else:
-                hi = x
-            h = 1e-9 * max(abs(x), abs(e3), 1e-12)
-            _lattice_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, a1, a3, b1, b3, V, dim, base, C, x + h, e3, sig)
-            k = (sig[0] - t - r) / h
-            if k > 0.0 and math.isfinite(k):
-                xn = x - r / k
-            else:
-                xn = x + (1.0 if r < 0 else -1.0) * max(abs(x), 1e-9)
-            if np.isfinite(lo) and np.isfinite(hi):
-                if not (lo < xn < hi):
-                    xn = 0.5 * (lo + hi)
-            elif np.isfinite(hi) and xn >= hi:
-                xn = 0.5 * (x + hi)
-            elif np.isfinite(lo) and xn <= lo:
-                xn = 0.5 * (x + lo)
-            if xn == x:
-                break
-            x = xn
-            _lattice_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, a1, a3, b1, b3, V, dim, base, C, x, e3, sig)
-            r = sig[0] - t
-        if abs(r) <= tol * scale:
-            ok_out[p] = 1
-        X[p, 0] = x
-        X[p, 1] = e3
-
-
-@nb.njit(cache=True)
-def lattice_stress_path(ys, ws, nbk, d, delta, slide, diss, T, N, state, stick_y,
-                        estar, gp, rstar, fric, A1, A3, B1, B3, Vs, dim, C,
-                        targets, X, tol, max_iter, eps_out, work_y, work_w):
-    """A sequence of stress-controlled steps, solved and committed one after the other
-    (compiled): level l carries targets[l] (P, 2) [Pa]; after it the strains are
-    eps_out[l] (P, 2).  Each level is exactly a ``solve_stress`` of the consistent model
-    (equilibrium to ``tol``; the committed state is advanced by ``md_step`` along the
-    straight step in (α, δ) from the previous level), with the Hertzian-scaling guess of
-    ``ConsistentModel._extrapolated_guess``.  X (P, 2): the committed strains on entry,
-    the strains of the last committed level on return.
-
-    Returns (levels committed, reason): reason 0 = all levels done, 1 = some set found no
-    equilibrium at the next level (nothing committed for it), 2 = the breakpoint capacity
-    ran out at the next level (state left as before it: grow the state and call again).
-    """
-    L = targets.shape[0]
-    P = X.shape[0]
-    n = d.shape[0]
-    active = np.ones(P, dtype=np.bool_)
-    ok = np.zeros(P, dtype=np.int64)
-    G = np.empty((P, 2))
-    d_new = np.empty(n)
-    x_new = np.empty(n)
-    N_new = np.zeros(n)
-    for l in range(L):
-        # guess: the committed strains scaled by the Hertzian law toward the target mean stress
-        for p in range(P):
-            base = p * C
-            s1 = 0.0
-            s3 = 0.0
-            for c in range(C):
-                i = base + c
-                s1 += N[i] * A1[p, c] + T[i] * B1[p, c]
-                s3 += N[i] * A3[p, c] + T[i] * B3[p, c]
-            s1 /= Vs[p]
-            s3 /= Vs[p] * (dim - 1)
-            m_now = 0.5 * (s1 + s3)
-            m_t = 0.5 * (targets[l, p, 0] + targets[l, p, 1])
-            fac = 1.0
-            if m_now > 0.0 and m_t > 0.0:
-                fac = (m_t / m_now) ** (2.0 / 3.0)
-            G[p, 0] = X[p, 0] * fac
-            G[p, 1] = X[p, 1] * fac
-        lattice_solve_stress(ys, ws, nbk, d, delta, estar, gp, rstar, fric, A1, A3, B1, B3, Vs, dim, C,
-                             targets[l], G, active, tol, max_iter, ok)
-        for p in range(P):
-            if ok[p] == 0:
-                return l, 1
-        for p in range(P):
-            for c in range(C):
-                i = p * C + c
-                d_new[i] = A1[p, c] * G[p, 0] + A3[p, c] * G[p, 1]
-                x_new[i] = B1[p, c] * G[p, 0] + B3[p, c] * G[p, 1]
-        # the step is atomic: keep the state to put back if the breakpoint capacity runs out
-        k_ys = ys.copy()
-        k_ws = ws.copy()
-        k_nbk = nbk.copy()
-        k_d = d.copy()
-        k_delta = delta.copy()
-        k_slide = slide.copy()
-        k_diss = diss.copy()
-        k_T = T.copy()
-        k_N = N.copy()
-        k_state = state.copy()
-        k_stick = stick_y.copy()
-        bad = md_step(ys, ws, nbk, d, delta, slide, diss, T, N, state, stick_y, estar, gp, rstar, fric,
-                      d_new, x_new, False, work_y, work_w, N_new)
-        if bad >= 0:
-            ys[:] = k_ys
-            ws[:] = k_ws
-            nbk[:] = k_nbk
-            d[:] = k_d
-            delta[:] = k_delta
-            slide[:] = k_slide
-            diss[:] = k_diss
-            T[:] = k_T
-            N[:] = k_N
-            state[:] = k_state
-            stick_y[:] = k_stick
-            return l, 2
-        for p in range(P):
-            X[p, 0] = G[p, 0]
-            X[p, 1] = G[p, 1]
-            eps_out[l, p, 0] = G[p, 0]
-            eps_out[l, p, 1] = G[p, 1]
-    return L, 0
+    for i in range(d.shape[0]):
+        noslip_step_one(i, d, delta, slide, diss, T, N, state, estar, gp, rstar, fric, d_new_arr[i], x_arr[i], force_mode)

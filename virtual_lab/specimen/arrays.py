@@ -55,6 +55,16 @@ class Lattice:
         iso = np.trace(proj) / (self.dim - 1) * lateral
         if not np.allclose(proj, iso, atol=1e-12) or not np.allclose(lateral @ fabric @ m, 0.0, atol=1e-12):
             raise InputError("lattice", self.name, "a lattice whose fabric is axisymmetric about its loading axis")
+        # m·n and m·t of every contact, used by every model built on the lattice
+        object.__setattr__(self, "_mn", n @ m)
+        object.__setattr__(self, "_mt", self._tangents() @ m)
+
+    @property
+    def families(self):
+        """(rep, sgn, crep) of :func:`contact_families` at unit radius (computed once)."""
+        if "_families" not in self.__dict__:
+            object.__setattr__(self, "_families", contact_families(*self.coefficients(1.0)))
+        return self._families
 
     @property
     def n_contacts(self) -> int:
@@ -64,6 +74,9 @@ class Lattice:
     def tangents(self) -> np.ndarray:
         """Unit tangents along m − (m·n) n; zero rows where the contact has no tangential
         displacement under axisymmetric strain (n ∥ m or n ⟂ m)."""
+        return self._tangents()
+
+    def _tangents(self) -> np.ndarray:
         m = self.axis
         out = np.zeros_like(self.normals)
         for c, n in enumerate(self.normals):
@@ -77,8 +90,8 @@ class Lattice:
         """Kinematic coefficients per contact: (a1, a3, b1, b3) with α = a1 ε1 + a3 ε3,
         δ = b1 ε1 + b3 ε3 [m]; r may be an array of radii (P,) → arrays (P, C)."""
         r = np.asarray(r, float)[..., None]
-        mn = self.normals @ self.axis
-        mt = self.tangents @ self.axis
+        mn = self._mn
+        mt = self._mt
         a1 = 2.0 * r * mn**2
         a3 = 2.0 * r * (1.0 - mn**2)
         b1 = 2.0 * r * mn * mt
@@ -128,3 +141,52 @@ def get_lattice(name: str) -> Lattice:
         return LATTICES[name]
     except KeyError:
         raise InputError("array", name, "one of " + ", ".join(ARRAY_NAMES)) from None
+
+
+def contact_families(a1, a3, b1, b3, candidate=None):
+    """Families of equivalent contacts from the kinematic coefficients (P, C) of a lattice.
+
+    Contact c belongs to the family of the first contact r whose coefficients equal its own
+    for every parameter set, (a1, a3)_c = (a1, a3)_r and (b1, b3)_c = s (b1, b3)_r with s = ±1
+    (s = −1: the contact seen from its other side).  Under any history of the axisymmetric
+    strain such contacts get the same α and s times the same δ, so they carry the same N and s
+    times the same T: the symmetry of the lattice and of the load (module docstring of
+    ``_path_kernels``).  Returns (rep, sgn, crep): the family representative and s per contact,
+    and the first contact with the same coefficients and the same s (the one the law steps).
+    ``candidate``: families found before (``Lattice.families``, at unit radius), only checked.
+    """
+    a1, a3, b1, b3 = (np.atleast_2d(np.asarray(c, float)) for c in (a1, a3, b1, b3))
+    C = a1.shape[-1]
+    if candidate is not None:
+        return _checked_families(a1, a3, b1, b3, *candidate)
+    rep = np.arange(C, dtype=np.int64)
+    crep = np.arange(C, dtype=np.int64)
+    sgn = np.ones(C)
+    first = [row[0].tolist() for row in (a1, a3, b1, b3)]  # candidates from the first set
+    for c in range(C):
+        for r in range(c):
+            if rep[r] != r or first[0][c] != first[0][r] or first[1][c] != first[1][r]:
+                continue
+            if first[2][c] == first[2][r] and first[3][c] == first[3][r]:
+                rep[c] = r
+                break
+            if first[2][c] == -first[2][r] and first[3][c] == -first[3][r]:
+                rep[c] = r
+                sgn[c] = -1.0
+                break
+        for r in range(c):
+            if rep[r] == rep[c] and sgn[r] == sgn[c]:
+                crep[c] = r
+                break
+    return _checked_families(a1, a3, b1, b3, rep, sgn, crep)
+
+
+def _checked_families(a1, a3, b1, b3, rep, sgn, crep):
+    """The families if every set's coefficients agree with them bit for bit (they scale with
+    each set's radius), else every contact its own family."""
+    same = (np.array_equal(a1, a1[:, rep]) and np.array_equal(a3, a3[:, rep])
+            and np.array_equal(b1, sgn * b1[:, rep]) and np.array_equal(b3, sgn * b3[:, rep]))
+    if not same:
+        C = a1.shape[-1]
+        return np.arange(C, dtype=np.int64), np.ones(C), np.arange(C, dtype=np.int64)
+    return rep, sgn, crep
