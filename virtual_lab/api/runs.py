@@ -41,7 +41,9 @@ def run_protocol(protocol, rig=DEFAULT_RIG, out=None, *, seed: int = 0, fidelity
     seed      : integer >= 0 seeding every noise source [-]
     fidelity  : ``"auto"`` (model only what each cycle needs) or ``"full"``
     report    : a folder for the report (tables, plots), or None for none
-    resume    : continue an interrupted run file;  overwrite : replace an existing ``out``
+    resume    : continue an interrupted run file;  overwrite : replace an existing ``out`` (once the
+                new run has finished; until then the old file stays and the new one is written to
+                ``<stem>.partial.h5``)
     quiet     : no progress bar;  progress : None or ``callable(repetitions, simulated_time [s])``
 
     Relative rig and protocol paths are looked for in the working directory, then in the
@@ -57,10 +59,8 @@ def run_protocol(protocol, rig=DEFAULT_RIG, out=None, *, seed: int = 0, fidelity
         out = Path(out) if out is not None else Path("out") / f"{proto.name}.h5"
         if overwrite and resume:
             raise InputError("overwrite", True, "not together with resume=True")
-        if overwrite and out.exists():
-            out.unlink()
-        summary = engine_run(proto, spec, out, seed=seed, fidelity=fidelity, resume=resume, quiet=quiet,
-                             progress=progress)
+        summary = engine_run(proto, spec, out, seed=seed, fidelity=fidelity, resume=resume, overwrite=overwrite,
+                             quiet=quiet, progress=progress)
     if report is not None:
         from ..report import write_report
 

@@ -25,22 +25,20 @@ from __future__ import annotations
 import argparse
 import csv
 import io
-import os
 import sys
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
 from .. import units
-from ..errors import InputError
+from ..fileio import atomic_path, check_output_folder, write_bytes
 
 _PSI = units.factor("stress", "us")  # [Pa per psi]
 _IN = units.factor("length", "us")  # [m per in]
 FORMULATIONS = ("published", "consistent")
 DEFAULT_OUT = "out/demo"
+FILES = ("curves.png", "curves.csv")  # what --out receives
 
 
 #: the commands' descriptions (argparse reflows them)
@@ -171,44 +169,28 @@ def plot(results: list[tuple[Family, dict]]):
     return fig
 
 
-def write_atomic(path: Path, write: Callable) -> None:
-    """Write ``path`` through a temporary file in the same directory and ``os.replace``."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def run_demo(out_dir, out=None) -> list[Path]:
+def run_demo(out_dir, out=None, overwrite: bool = False) -> list[Path]:
     """Compute, print and write the main job's curves; returns the files written."""
     out = out or sys.stdout
-    out_dir = Path(out_dir)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError("--out", str(out_dir), f"a directory that can be created and written ({exc.strerror})") from None
+    out_dir = check_output_folder(out_dir, "--out", names=FILES, overwrite=overwrite)
+    out_dir.mkdir(parents=True, exist_ok=True)
     results = []
     for family in FAMILIES:
         curves = compute(family)
         write_table(out, family, curves)
         results.append((family, curves))
     fig = plot(results)
-    written = [out_dir / "curves.png", out_dir / "curves.csv"]
-    write_atomic(written[0], lambda fh: fig.savefig(fh, format="png", dpi=120))
-    text = csv_text(results).encode()
-    write_atomic(written[1], lambda fh: fh.write(text))
+    written = [out_dir / name for name in FILES]
+    with atomic_path(written[0]) as tmp:
+        fig.savefig(tmp, format="png", dpi=120)
+    write_bytes(written[1], csv_text(results).encode())
     for path in written:
         out.write(f"wrote {path}\n")
     return written
 
 
 def _handler(args) -> int:
-    run_demo(args.out)
+    run_demo(args.out, overwrite=args.overwrite)
     return 0
 
 
@@ -218,5 +200,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         description=DEMO_DESCRIPTION)
     p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
                    help=f"directory for curves.png and curves.csv (default {DEFAULT_OUT})")
+    p.add_argument("--overwrite", action="store_true", help="replace existing curves.png and curves.csv instead of "
+                   "refusing")
     p.set_defaults(handler=_handler)
     return p

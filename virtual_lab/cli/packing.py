@@ -14,6 +14,7 @@ import sys
 
 from .. import units as U
 from ..errors import InputError
+from ..fileio import check_output_file
 from .common import _Options, write_json
 
 KINDS = ("lattice", "random")
@@ -50,6 +51,7 @@ def add_parser(subparsers) -> None:
     make.add_argument("--sigma3", required=True, metavar="S",
                       help="confining pressure the packing is made for, > 0 (psi, or Pa)")
     make.add_argument("--out", required=True, metavar="FILE", help="packing file to write (.npz)")
+    make.add_argument("--overwrite", action="store_true", help="replace an existing --out file instead of refusing")
     _output_options(make)
     make.set_defaults(handler=run_make)
 
@@ -90,6 +92,7 @@ def _output_options(parser) -> None:
 def run_make(args) -> int:
     from ..specimen.dem import packing as pk
 
+    check_output_file(args.out, "--out", overwrite=args.overwrite)  # before the packing is made
     opts = _Options(args.units)
     E = opts.quantity("modulus", args.modulus, "modulus")
     nu = opts.quantity("poisson", args.poisson, "dimensionless")

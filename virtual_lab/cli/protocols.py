@@ -30,8 +30,10 @@ def add_parser(subparsers):
     p.add_argument("--seed", type=int, default=0, help="seed of every noise source (integer >= 0)")
     p.add_argument("--fidelity", default="auto", choices=("auto", "full"),
                    help="auto: model only what each cycle needs; full: every cycle through the hydraulic pulse, no jumps")
-    p.add_argument("--resume", action="store_true", help="continue an interrupted run file")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing run file (and its report) instead of refusing")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted run file (and rebuild its report)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an existing run file and report instead of refusing; the old file stays until the "
+                        "new run has finished (meanwhile it is written to <stem>.partial.h5)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--units", choices=("us", "si"), default="us",
                    help="units of the summary and the report: us = psi, ksi, in, in/in, %% (default); si = kPa, MPa, mm")
@@ -73,20 +75,46 @@ RUN_OPTIONS = {"protocol": "PROTOCOL", "rig": "--rig", "out": "--out", "seed": "
                "resume": "--resume", "overwrite": "--overwrite"}
 
 
+def run_outputs(args) -> tuple[Path, Path]:
+    """The run file and the report folder, checked before any work (virtual_lab.fileio): a run
+    that could not write its report is refused before it starts, not after it has run."""
+    from ..fileio import check_output_file, check_output_folder
+
+    out = Path(args.out) if args.out else Path("out") / f"{Path(args.protocol).stem}.h5"
+    report = Path(args.report) if args.report else out.with_name(out.stem + "-report")
+    if args.overwrite and args.resume:
+        raise InputError("--overwrite", True, "not together with --resume")
+    if not (args.resume and out.is_file()):  # --resume of a missing file: the engine says so
+        check_output_file(out, "--out", overwrite=args.overwrite)
+    # --resume continues the run and rebuilds its report; --overwrite replaces both
+    check_output_folder(report, "--report", names=("index.html",), overwrite=args.overwrite or args.resume)
+    return out, report
+
+
 def run_cmd(args) -> int:
     from ..api.runs import run_protocol
+    from ..fileio import partial_path
     from ..report import write_report
     from ..report.units import display_units
 
     units = display_units(args.units)
     if args.seed < 0:
         raise InputError("--seed", args.seed, "an integer >= 0")
-    out = Path(args.out) if args.out else None
-    with option_names(RUN_OPTIONS):
-        summary = run_protocol(args.protocol, rig=args.rig, out=out, seed=args.seed, fidelity=args.fidelity,
-                               resume=args.resume, overwrite=args.overwrite, quiet=args.quiet)
+    out, report = run_outputs(args)
+    try:
+        with option_names(RUN_OPTIONS):
+            summary = run_protocol(args.protocol, rig=args.rig, out=out, seed=args.seed, fidelity=args.fidelity,
+                                   resume=args.resume, overwrite=args.overwrite, quiet=args.quiet)
+    except KeyboardInterrupt:
+        partial = partial_path(out)
+        if partial.exists():
+            sys.stderr.write(f"interrupted: {out} is unchanged; the new run so far is in {partial} (every completed "
+                             f"cycle; continue it with --resume, which replaces {out} when it finishes)\n")
+        else:
+            sys.stderr.write(f"interrupted: {out} holds every completed cycle, exit status aborted "
+                             "(continue it with --resume)\n")
+        return 130
     out = Path(summary.path)
-    report = Path(args.report) if args.report else out.with_suffix("").with_name(out.stem + "-report")
     written = write_report(out, report, units=units.system)  # after the run has closed the run file
     print(f"run file: {out}  ({summary.exit_status}{': ' + summary.reason if summary.reason else ''})")
     print(f"{summary.repetitions} repetitions, {summary.simulated_time / 86400:.3f} simulated days, "

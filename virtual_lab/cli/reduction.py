@@ -65,6 +65,8 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--units", choices=UNIT_SYSTEMS, default="us",
                    help="display units of table/csv: us (psi, ksi) or si (kPa, MPa); JSON and --out files are SI")
     p.add_argument("--out", metavar="DIR", help="also write the report to DIR: index.html, tables in the --units system, and the SI machine tables with reduction.json under DIR/reduction/ (the page run writes)")
+    p.add_argument("--overwrite", action="store_true", help="replace the report in an existing --out DIR (one "
+                   "holding index.html) instead of refusing")
     p.add_argument("--against-truth", action="store_true",
                    help="add the truth and the relative error of every reduced quantity (synthetic records only)")
     p.add_argument("--compliance", metavar="FILE",
@@ -197,6 +199,10 @@ def csv_text(red: Reduction, system: str) -> str:
 def run(args, out=None) -> int:
     """The ``reduce`` handler; returns the exit status."""
     out = out or sys.stdout
+    if args.out:
+        from ..fileio import check_output_folder
+
+        check_output_folder(args.out, "--out", names=("index.html",), overwrite=args.overwrite)
     record = load_record(args.file)
     if args.against_truth and (record.truth is None or not record.is_synthetic):
         raise InputError("--against-truth", record.start.source, "a synthetic record with a truth block")

@@ -24,14 +24,19 @@ def add_parser(subparsers):
     p.add_argument("--out", metavar="DIR", help="report folder (default: <RUN without .h5>-report next to it)")
     p.add_argument("--units", choices=UNIT_SYSTEMS, default="us", help="units of the page, its plots and the human "
                    "tables: us = psi, ksi, in (default); si = kPa, MPa, mm")
+    p.add_argument("--overwrite", action="store_true", help="replace the report in a folder that already holds one "
+                   "(index.html) instead of refusing")
     p.set_defaults(handler=report_cmd)
     return p
 
 
 def report_cmd(args) -> int:
-    from ..report import write_report
+    from ..fileio import check_output_folder
+    from ..report import default_folder, write_report
 
-    report = write_report(args.file, args.out, units=args.units)
+    folder = args.out if args.out is not None else default_folder(args.file)
+    check_output_folder(folder, "--out", names=("index.html",), overwrite=args.overwrite)
+    report = write_report(args.file, folder, units=args.units)
     text = report.summary_text()
     if text:
         sys.stdout.write(text)

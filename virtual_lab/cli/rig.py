@@ -39,6 +39,7 @@ from .common import (
     add_output_options, write_csv, write_json,
 )
 from ..errors import InputError
+from ..fileio import check_output_file, check_output_folder, partial_path
 from ..specimen.arrays import ARRAY_NAMES
 
 #: most cycles one ``record`` run may ask for (every cycle republishes the whole file)
@@ -123,9 +124,13 @@ def record_run(rig, deviator: float, cycles: int, out: str | Path, *, start_meta
                   metadata=dict(start_metadata or {}), specimen=rig.specimen_block())
     truth_md = dict(truth_metadata or {})
     run = RecordRun(record=None, path=Path(out))
+    if run.path.exists() and not overwrite:
+        raise InputError("out", os.fspath(out), "a file that does not exist yet (or overwrite=True)")
+    # an existing record is replaced only by a complete one: until then the new one is the partial file
+    work = partial_path(run.path) if run.path.exists() else run.path
     cycles_done, truths, readings, events = [], {}, [], []
     stop = None
-    with RecordWriter(out, start, rig.channels, truth_metadata=truth_md, overwrite=overwrite,
+    with RecordWriter(work, start, rig.channels, truth_metadata=truth_md, overwrite=True,
                       fsync=fsync) as writer:
         for _ in range(cycles):
             res = rig.record_cycle(deviator)
@@ -152,6 +157,8 @@ def record_run(rig, deviator: float, cycles: int, out: str | Path, *, start_meta
         if stop is None:
             stop = Stop("success", f"{len(cycles_done)} cycles recorded")
             writer.close(stop.exit_status, stop.reason)
+    if work != run.path:
+        os.replace(work, run.path)
     run.record = Record(start, rig.channels, cycles_done, readings, events, stop,
                         Truth(truths, truth_md))
     return run
@@ -189,7 +196,9 @@ def add_record_parser(subparsers) -> argparse.ArgumentParser:
                    help="seed of every noise source, 0 <= K < 2**63 (default 0); the same seed "
                         "gives a bit-identical record")
     p.add_argument("--out", required=True, metavar="FILE.h5", help="record file to write")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an existing --out file (once the new record is complete; meanwhile it is written "
+                        "to <stem>.partial.h5)")
     add_output_options(p)
     p.set_defaults(handler=run_record)
     return p
@@ -260,15 +269,7 @@ def record_setup(args):
         raise InputError("--cycles", args.cycles, f"an integer 1 <= N <= {MAX_CYCLES}")
     if not 0 <= args.seed < SEED_LIMIT:
         raise InputError("--seed", args.seed, "an integer 0 <= K < 2**63")
-    out = Path(args.out)
-    if out.exists() and not args.overwrite:
-        raise InputError("--out", args.out, "a file that does not exist yet (or --overwrite)")
-    if out.exists() and not out.is_file():
-        raise InputError("--out", args.out, "a file path (this is a directory)")
-    if not out.parent.is_dir():
-        raise InputError("--out", args.out, "a path in an existing directory")
-    if not os.access(out.parent, os.W_OK):
-        raise InputError("--out", args.out, "a path in a directory you may write to")
+    check_output_file(args.out, "--out", overwrite=args.overwrite)
     spec = _load_rig(args.rig)
     with opts.blame():
         radius = args.radius if args.radius is not None else DEFAULT_RADIUS
@@ -340,7 +341,12 @@ def run_record(args, out=None) -> int:
         run = record_run(rig, deviator, args.cycles, args.out, start_metadata=metadata,
                          truth_metadata=truth_metadata, overwrite=args.overwrite, on_cycle=on_cycle)
     except KeyboardInterrupt:
-        sys.stderr.write(f"interrupted: {args.out} holds the {len(rows)} cycles recorded, exit status aborted\n")
+        partial = partial_path(args.out)
+        if partial.exists():
+            sys.stderr.write(f"interrupted: {args.out} is unchanged; {partial} holds the {len(rows)} new cycles "
+                             "recorded, exit status aborted\n")
+        else:
+            sys.stderr.write(f"interrupted: {args.out} holds the {len(rows)} cycles recorded, exit status aborted\n")
         return 130
     stop = run.record.stop
     n = len(run.record.cycles)
@@ -369,6 +375,7 @@ def add_plot_parser(subparsers) -> argparse.ArgumentParser:
                    help="which recorded cycle: 1-based position in the record's cycles (1 = the first "
                         "cycle recorded, whatever its repetition number)")
     p.add_argument("--out", required=True, metavar="DIR", help="directory for cycle-NNN.png (created if missing)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing cycle-NNN.png instead of refusing")
     p.add_argument("--units", choices=U.UNIT_SYSTEMS, default="us",
                    help="units of the labels: us = in, lb, psi (default); si = mm, N, kPa")
     p.set_defaults(handler=run_plot)
@@ -380,22 +387,16 @@ def run_plot(args, out=None) -> int:
     from ..rig.plot import plot_cycle
 
     out = out or sys.stdout
+    name = f"cycle-{args.cycle:03d}.png"
+    directory = check_output_folder(args.out, "--out", names=(name,), overwrite=args.overwrite)
     record = read_record(args.file)  # RecordError (missing, damaged, not a record) -> exit 2
     n = len(record.cycles)
     if n == 0:
         raise InputError("--cycle", args.cycle, f"a recorded cycle, but {args.file} holds no cycles")
     if not 1 <= args.cycle <= n:
         raise InputError("--cycle", args.cycle, f"1 <= N <= {n} (1-based position in the {n} recorded cycles)")
-    directory = Path(args.out)
-    if directory.exists() and not directory.is_dir():
-        raise InputError("--out", args.out, "a directory (this is a file)")
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError("--out", args.out, f"a directory that can be created ({exc.strerror})") from None
-    if not os.access(directory, os.W_OK):
-        raise InputError("--out", args.out, "a directory you may write to")
-    path = directory / f"cycle-{args.cycle:03d}.png"
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / name
     plot_cycle(record, args.cycle - 1, path, units=args.units, title=Path(args.file).name)
     out.write(f"wrote {path}\n")
     return 0

@@ -6,6 +6,7 @@ import importlib
 import time
 
 from ..errors import InputError
+from ..fileio import check_output_folder
 from ..studies.executors import EXECUTORS
 
 #: study name -> module with ``run(out_dir, executor, scheduler, workers, quiet, **options)``
@@ -30,6 +31,8 @@ def add_parser(subparsers):
     p.add_argument("--samples", type=int, default=None, help="Monte Carlo samples (instrument-error)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sampling (integer >= 0)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--overwrite", action="store_true", help="write into an --out folder that already holds files "
+                   "(each file the study writes is replaced) instead of refusing")
     p.set_defaults(handler=study_cmd)
     return p
 
@@ -53,6 +56,7 @@ def study_cmd(args) -> int:
     if args.name == "instrument-error":
         opts["seed"] = args.seed
     out = args.out or f"out/study-{args.name}"
+    check_output_folder(out, "--out", any_file=True, overwrite=args.overwrite)  # before the study runs
     t0 = time.perf_counter()
     files = mod.run(out, executor=args.executor, scheduler=args.scheduler, workers=args.workers, quiet=args.quiet, **opts)
     print(f"study {args.name}: {len(files)} files in {out} ({time.perf_counter() - t0:.1f} s, executor {args.executor})")

@@ -25,6 +25,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..events import Event
+from ..fileio import partial_path, write_lock
 from ..records import Calibration, Channel, RecordWriter, Start, read_record
 from ..rig.rig import Rig
 from ..rig.rigfile import RigSpec
@@ -89,7 +90,7 @@ class _Sink:
 
 
 def run_protocol(protocol: Protocol, rig: RigSpec, out: str | os.PathLike, *, seed: int = 0, fidelity: str = "auto",
-                 resume: bool = False, quiet: bool = True, progress=None) -> RunSummary:
+                 resume: bool = False, overwrite: bool = False, quiet: bool = True, progress=None) -> RunSummary:
     """Replay ``protocol`` on the rig described by ``rig``; write the run file ``out``.
 
     Parameters
@@ -102,8 +103,11 @@ def run_protocol(protocol: Protocol, rig: RigSpec, out: str | os.PathLike, *, se
     fidelity : ``"auto"`` (model only what each cycle needs: unrecorded cycles through the
                specimen only, shaken-down cycles jumped) or ``"full"`` (every cycle through the
                hydraulic pulse, no jumps), see :mod:`virtual_lab.protocols.scene`
-    resume   : continue the interrupted run file ``out``, which must have been made with the
-               same protocol text, rig, seed and scene fidelity
+    resume   : continue the interrupted run file ``out`` (or its unfinished replacement
+               ``<stem>.partial<suffix>``, :func:`virtual_lab.fileio.partial_path`), which must have
+               been made with the same protocol text, rig, seed and scene fidelity
+    overwrite: replace an existing ``out``: the new run is written to the partial file and renamed
+               over ``out`` only when it has finished (an interrupted one leaves ``out`` as it was)
     quiet    : no progress bar
     progress : optional callable ``progress(repetitions, simulated_time [s])`` after every cycle
 
@@ -112,33 +116,49 @@ def run_protocol(protocol: Protocol, rig: RigSpec, out: str | os.PathLike, *, se
     A specimen failure is a result (``exit_status="failed"``), not an exception.
 
     Raises :class:`~virtual_lab.errors.InputError` for a bad seed or fidelity, an existing
-    ``out`` without ``resume``, or a resume that does not match; Ctrl-C closes the file as
-    ``"aborted"`` and propagates KeyboardInterrupt.
+    ``out`` without ``resume`` or ``overwrite``, a resume that does not match, or a run file
+    another process is writing (:func:`virtual_lab.fileio.write_lock`); Ctrl-C closes the file
+    as ``"aborted"`` and propagates KeyboardInterrupt.
     """
     spec = rig
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InputError("--seed", seed, "an integer >= 0")
+    if overwrite and resume:
+        raise InputError("--overwrite", True, "not together with --resume")
     scene = SceneFidelity.for_policy(fidelity, spec.fidelity)
     out = Path(out)
-    old = None
+    with write_lock(out):  # one writer per run file (and its partial file)
+        return _run_locked(protocol, spec, out, int(seed), scene, resume, overwrite, quiet, progress)
+
+
+def _run_locked(protocol, spec, out: Path, seed: int, scene, resume, overwrite, quiet, progress) -> RunSummary:
+    partial = partial_path(out)
+    work, old = out, None  # work: the file written (the partial file while replacing ``out``)
     if resume:
-        old = _resumable(out, protocol, spec, int(seed), scene)
+        work = partial if partial.exists() else out
+        old = _resumable(work, protocol, spec, seed, scene)
         if old.stop is not None and old.stop.exit_status in ("success", "failed"):
+            if work != out:
+                os.replace(work, out)
             return RunSummary(str(out), old.stop.exit_status, "already finished: " + old.stop.reason, 0, 0.0,
                               len(old.cycles), len(old.readings), scene=scene)
     elif out.exists():
-        raise InputError("--out", str(out), "a new file (use --resume to continue this one)")
+        if not overwrite:
+            raise InputError("--out", str(out), "a new file (use --resume to continue this one, --overwrite to "
+                             "replace it)")
+        work = partial
+        partial.unlink(missing_ok=True)  # an earlier unfinished replacement: replaced in its turn
     out.parent.mkdir(parents=True, exist_ok=True)
 
     program = compile_protocol(protocol)
-    the_rig = (Rig(spec, make_specimen(**protocol.specimen().factory_options()), program.initial_sigma3, seed=int(seed))
+    the_rig = (Rig(spec, make_specimen(**protocol.specimen().factory_options()), program.initial_sigma3, seed=seed)
                if program.needs_rig else None)
-    start = start_block(program, spec, the_rig, int(seed), scene)
+    start = start_block(program, spec, the_rig, seed, scene)
     if old is not None:
-        writer, sink = _reopen(out, old)
+        writer, sink = _reopen(work, old)
     else:
         channels = the_rig.channels if the_rig else {"load": Channel("load", "force", Calibration(1.0))}
-        writer = RecordWriter(out, start, channels)
+        writer = RecordWriter(work, start, channels)
         sink = _Sink(writer)
     dispatcher = Dispatcher(program, the_rig, sink, scene, quiet, progress)
     try:
@@ -155,6 +175,8 @@ def run_protocol(protocol: Protocol, rig: RigSpec, out: str | os.PathLike, *, se
         dispatcher.close_progress()
     writer.add_events(dispatcher.pending_events())
     writer.close(dispatcher.status, dispatcher.reason)
+    if work != out:  # the replacement is complete: only now does it take the old file's place
+        os.replace(work, out)
     return RunSummary(str(out), dispatcher.status, dispatcher.reason, dispatcher.repetitions, dispatcher.time,
                       sink.n_cycles, sink.n_readings, dispatcher.rows, dispatcher.factorial_rows, dispatcher.all_events,
                       scene)

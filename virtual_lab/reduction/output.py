@@ -16,6 +16,7 @@ import tempfile
 from pathlib import Path
 
 from virtual_lab.errors import InputError, VirtualLabError
+from virtual_lab.fileio import usual_mode
 from virtual_lab.records import import_digitised, read_record
 
 from .config import ReductionConfig
@@ -99,7 +100,7 @@ def write_all(directory: str | os.PathLike, files: dict[str, bytes]) -> list[Pat
                 fh.write(data)
                 fh.flush()
                 os.fsync(fh.fileno())
-            os.chmod(tmp, 0o644)
+            os.chmod(tmp, usual_mode())  # mkstemp's 0600 would follow the file: the umask decides
         written = []
         for name, tmp in temps:
             os.replace(tmp, d / name)

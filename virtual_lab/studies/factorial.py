@@ -168,4 +168,5 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True)
                    "## M_z against sigma3 (Figure 5.18)", "", markdown_table(mz_tab), "",
                    "## Table V.3", "", markdown_table(t3tab)]
         out.write_text("summary.md", "\n".join(summary) + "\n")
+        out.write_timings(executor)
     return out.files

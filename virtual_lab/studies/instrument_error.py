@@ -81,7 +81,7 @@ import numpy as np
 
 from ..errors import InputError
 from .executors import run_tasks
-from .output import StudyOutput
+from .output import TIMINGS, StudyOutput
 
 from ..constants import INCH, PSI
 from ..constants import POUND_FORCE as LBF
@@ -840,9 +840,11 @@ def _write(out_dir, params, base, oat_rows, oat_out, X, seeds, mc, R, seed, t_ba
             "paper (the 0.01-s timing lines at the nominal 1 in/s). Paper-speed error itself is not modelled by "
             "`hardware.visicorder` (time is read from the timing lines).", "",
             "## Run", "",
-            f"base response {t_base:.1f} s; {X.shape[0] + (len(oat_rows) * R)} samples in "
-            f"{t_tasks:.1f} s on executor {executor} (instrument chain at 1/{decimate} of the internal rate); "
-            f"total {time.perf_counter() - t_start:.1f} s.",
+            f"{X.shape[0] + (len(oat_rows) * R)} samples, instrument chain at 1/{decimate} of the internal rate. "
+            f"Timings, date, host and executor: {TIMINGS}.",
         ]
         out.write_text("summary.md", "\n".join(lines) + "\n")
+        out.write_timings(executor, [f"* base response: {t_base:.1f} s",
+                                     f"* {X.shape[0] + (len(oat_rows) * R)} samples: {t_tasks:.1f} s",
+                                     f"* total: {time.perf_counter() - t_start:.1f} s"])
     return out.files

@@ -1,13 +1,26 @@
 """Study output folders: everything is written to a temporary sibling folder and moved
 into place only when the whole study has succeeded — a failed study leaves no partial
-result files behind."""
+result files behind.
+
+What in a study's output is not determined by its inputs (timings, the date, the host, the
+executor) goes to one file, :data:`TIMINGS` (``timings.md``), and nowhere else: two runs of a
+study with the same inputs and seed give byte-identical files except that one (and the files a
+study declares as timing results, listed in it: speed-error measures time), so they compare with
+``diff -r -x timings.md A B``.
+"""
 
 from __future__ import annotations
 
 import os
+import platform
 import shutil
+import socket
 import tempfile
+import time
 from pathlib import Path
+
+#: the one file of a study folder that is not determined by the study's inputs
+TIMINGS = "timings.md"
 
 
 class StudyOutput:
@@ -40,8 +53,23 @@ class StudyOutput:
 
     def savefig(self, name: str, fig) -> Path:
         p = self.path(name)
-        fig.savefig(p, format="png", dpi=110)
+        fig.savefig(p, format="png", dpi=110)  # matplotlib's PNG metadata holds no date
         return p
+
+    def write_timings(self, executor: str, lines=(), varies=()) -> Path:
+        """Write :data:`TIMINGS`: the date, host, Python, executor and the study's ``lines``
+        (timings); ``varies`` names the other files that depend on timings (none but
+        speed-error's)."""
+        others = ", ".join(varies) if varies else "none"
+        head = ["# When, where and how fast this study ran (not determined by its inputs)", "",
+                f"This is the one file of the folder that changes between two runs with the same inputs and seed; "
+                f"other files that depend on timings: {others}. Compare two runs with "
+                f"`diff -r -x {TIMINGS} A B`.", "",
+                f"* date: {time.strftime('%Y-%m-%d %H:%M:%S UTC', time.gmtime())}",
+                f"* host: {socket.gethostname()} ({platform.platform()}, {os.cpu_count()} cores)",
+                f"* python: {platform.python_version()}",
+                f"* executor: {executor}", ""]
+        return self.write_text(TIMINGS, "\n".join(head + list(lines)) + "\n")
 
     def __exit__(self, exc_type, exc, tb):
         try:

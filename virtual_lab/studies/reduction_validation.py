@@ -49,7 +49,7 @@ import numpy as np
 
 from ..errors import InputError
 from .executors import run_tasks
-from .output import StudyOutput
+from .output import TIMINGS, StudyOutput
 
 ROOT = Path(__file__).resolve().parents[2]
 RIG_FILE = ROOT / "rigs" / "tti-1966.toml"
@@ -61,7 +61,7 @@ PROTOCOLS = {
 MAX_CYCLES = 2500
 COLUMNS = ["component", "level", "resilient modulus", "deviator peak", "deviator cyclic", "resilient strain",
            "permanent strain", "permanent strain increment abs [-]", "curve error", "cycles", "reduced", "flagged",
-           "exit", "run time [s]", "note"]
+           "exit", "note"]  # each run's time: timings.md (not determined by the inputs)
 #: relative errors taken from compare_with_truth's summary (json keys)
 SUMMARY_KEYS = {"resilient modulus": "resilient_modulus", "deviator peak": "deviator_peak",
                 "deviator cyclic": "deviator_cyclic", "resilient strain": "resilient_strain",
@@ -227,7 +227,8 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
                    "~0); curve error = largest |ε_red − ε_true| at the same time along the loading branch over the "
                    "true peak strain; flagged = cycles with any reduction flag. '–': no meaningful value "
                    "(a truth of ~0, or no reduced cycle).", "",
-                   f"Seed {seed}; engine fidelity 'auto'; {len(tasks)} runs in {elapsed:.1f} s (executor {executor}).", ""]
+                   f"Seed {seed}; engine fidelity 'auto'; {len(tasks)} runs (timings, date, host and executor: "
+                   f"{TIMINGS}).", ""]
         for n in names:
             df = pd.DataFrame(tables[n], columns=COLUMNS)
             out.write_csv(f"validation_{n}.csv", df)
@@ -245,4 +246,7 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
             if notes:
                 summary += ["Notes: " + "; ".join(notes), ""]
         out.write_text("summary.md", "\n".join(summary) + "\n")
+        out.write_timings(executor, [f"* {len(tasks)} runs: {elapsed:.1f} s", ""] + [
+            f"* {n}, {row['component']}/{row['level']}: run {row.get('run time [s]', math.nan):.2f} s"
+            for n in names for row in tables[n]])
     return out.files

@@ -66,7 +66,7 @@ import numpy as np
 
 from ..errors import InputError
 from .executors import run_tasks
-from .output import StudyOutput
+from .output import TIMINGS, StudyOutput
 
 ROOT = Path(__file__).resolve().parents[2]
 RIG_FILE = ROOT / "rigs" / "tti-1966.toml"
@@ -369,9 +369,12 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
                   "with hydraulic_solver = radau). The trapezoid solver's step is the internal rate's (the "
                   "internal_rate series). Not reached: the ODE's atol (1e-12 m), the specimen's Newton tolerance "
                   "(1e-12) and the engine's shakedown tolerance (1e-13).", "",
-                  f"{len(tasks)} configurations in {elapsed:.1f} s (executor {executor}; with two tasks at a time "
-                  "the wall times include their contention; executor serial gives the cleanest timing)."]
+                  f"{len(tasks)} configurations (the executor and the study's own time: {TIMINGS}; with two tasks "
+                  "at a time the wall times include their contention; executor serial gives the cleanest timing)."]
         out.write_text("summary.md", "\n".join(lines) + "\n")
+        # this study measures time: its table, figure and summary are timing results too
+        out.write_timings(executor, [f"* {len(tasks)} configurations: {elapsed:.1f} s"],
+                          varies=("speed_error.csv", "speed_error.png", "summary.md"))
     return out.files
 
 

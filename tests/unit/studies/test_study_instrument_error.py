@@ -105,7 +105,7 @@ def test_bedding_lag_is_the_cells(base):
 def test_run_writes_its_files(serial_run):
     out, files = serial_run
     assert set(files) == {"parameters.csv", "parameters.md", "oat.csv", "error_budget.csv", "error_budget.md",
-                          "mc_samples.csv", "tornado.png", "mc_histogram.png", "summary.md"}
+                          "mc_samples.csv", "tornado.png", "mc_histogram.png", "summary.md", "timings.md"}
     assert all((out / f).stat().st_size > 0 for f in files)
     mc = pd.read_csv(out / "mc_samples.csv")
     assert len(mc) == 6 and mc["modulus error [-]"].notna().all()
@@ -114,10 +114,19 @@ def test_run_writes_its_files(serial_run):
 
 
 def test_monte_carlo_bit_identical_serial_and_processes(serial_run, tmp_path):
+    """Two runs with the same inputs and seed (on two executors): every file but timings.md, the
+    one declared not determined by the inputs, is byte for byte the same (issue 13 item 16:
+    summary.md used to carry the timings and the executor)."""
     out = tmp_path / "processes"
-    IE.run(out, executor="processes", workers=2, **TINY)
-    for f in ("mc_samples.csv", "oat.csv", "error_budget.csv"):
-        assert (out / f).read_bytes() == (serial_run[0] / f).read_bytes(), f
+    files = IE.run(out, executor="processes", workers=2, **TINY)
+    assert files == serial_run[1] and "timings.md" in files
+    for f in files:
+        if f != "timings.md":
+            assert (out / f).read_bytes() == (serial_run[0] / f).read_bytes(), f
+    timings = (out / "timings.md").read_text(encoding="utf-8")
+    assert "not determined by its inputs" in timings and "executor: processes" in timings
+    assert "executor" not in (out / "summary.md").read_text(encoding="utf-8").split("## Run")[1].replace(
+        "executor: timings.md", "")
 
 
 @pytest.mark.slow

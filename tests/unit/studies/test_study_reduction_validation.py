@@ -20,7 +20,7 @@ def tiny(tmp_path_factory):
 
 def test_tiny_run_writes_its_tables(tiny):
     out, files = tiny
-    assert files == ["validation_tti_1966_stepdown.csv", "validation_tti_1966_stepdown.md", "summary.md"]
+    assert files == ["validation_tti_1966_stepdown.csv", "validation_tti_1966_stepdown.md", "summary.md", "timings.md"]
     assert all((out / f).is_file() for f in files)
     df = pd.read_csv(out / "validation_tti_1966_stepdown.csv")
     assert list(df["component"]) == ["every component", "galvanometer", "galvanometer", "reader",

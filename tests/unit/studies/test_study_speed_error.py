@@ -25,7 +25,7 @@ def tiny(tmp_path_factory):
 
 def test_tiny_run_writes_the_diagram(tiny):
     out, files = tiny
-    assert files == ["speed_error.csv", "speed_error.png", "summary.md"]
+    assert files == ["speed_error.csv", "speed_error.png", "summary.md", "timings.md"]
     df = pd.read_csv(out / "speed_error.csv")
     # one point per setting that differs from the default
     rates = {f"internal_rate={r}" for r in KNOBS["internal_rate"] if r != SE.DEFAULTS["internal_rate"]}

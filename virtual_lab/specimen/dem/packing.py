@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...errors import InputError
+from ...fileio import atomic_path
 
 FORMAT = "virtual_lab.dem.packing"
 VERSION = 1
@@ -297,12 +298,8 @@ def save_packing(packing: Packing, path) -> str:
               "metadata": np.frombuffer(json.dumps(meta, allow_nan=False).encode(), dtype=np.uint8)}
     if packing.restart is not None:
         arrays["restart"] = np.frombuffer(packing.restart, dtype=np.uint8)
-    tmp = f"{path}.part{os.getpid()}"
-    with open(tmp, "wb") as fh:
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         np.savez(fh, **arrays)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
     return path
 
 
