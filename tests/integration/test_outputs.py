@@ -237,6 +237,13 @@ def test_run_overwrite_keeps_the_old_file_until_the_new_run_is_complete(protocol
     assert new.start.seed == 5 and new.stop.exit_status == "success" and not partial_path(out).exists()
 
 
+def test_missing_output_folders_are_made(tmp_path, capsys):
+    assert main(record_argv(tmp_path / "new" / "deeper" / "r.h5")) == 0
+    assert main(["packing", "make", *PACKING, "--out", str(tmp_path / "new" / "p" / "p.npz")]) == 0
+    assert read_record(tmp_path / "new" / "deeper" / "r.h5").stop.exit_status == "success"
+    assert (tmp_path / "new" / "p" / "p.npz").is_file()
+
+
 # ----------------------------------------------------------------------------- item 15: the lock
 def cycles_in(path):
     try:
@@ -299,3 +306,13 @@ def test_written_files_get_the_usual_permissions(recorded, tmp_path, umask_027):
     wrong = {str(p.relative_to(tmp_path)): oct(p.stat().st_mode & 0o777) for p in files
              if p.stat().st_mode & 0o777 != mode}
     assert not wrong, wrong
+
+
+def test_study_files_get_the_usual_permissions(tmp_path, umask_027):
+    from virtual_lab.studies.output import StudyOutput
+
+    with StudyOutput(tmp_path / "study") as out:
+        out.write_text("summary.md", "text\n")
+        out.write_timings("serial", ["* nothing timed"])
+    modes = {p.name: p.stat().st_mode & 0o777 for p in (tmp_path / "study").iterdir()}
+    assert modes == {"summary.md": umask_027, "timings.md": umask_027}

@@ -11,6 +11,7 @@ specimen's stress-strain curve on a packing file, on ``--ranks`` MPI ranks
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 from .. import units as U
 from ..errors import InputError
@@ -113,6 +114,7 @@ def run_make(args) -> int:
             packing.metadata["description"] = pk.describe(packing)
         else:
             packing = _random(args, opts, E, nu, f, s3)
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         pk.save_packing(packing, args.out)
     _print(packing, args, sys.stdout, written=args.out)
     return 0

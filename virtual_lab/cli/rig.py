@@ -128,6 +128,7 @@ def record_run(rig, deviator: float, cycles: int, out: str | Path, *, start_meta
         raise InputError("out", os.fspath(out), "a file that does not exist yet (or overwrite=True)")
     # an existing record is replaced only by a complete one: until then the new one is the partial file
     work = partial_path(run.path) if run.path.exists() else run.path
+    run.path.parent.mkdir(parents=True, exist_ok=True)
     cycles_done, truths, readings, events = [], {}, [], []
     stop = None
     with RecordWriter(work, start, rig.channels, truth_metadata=truth_md, overwrite=True,
