@@ -98,7 +98,7 @@ def run_protocol(protocol: Protocol, rig: RigSpec, out: str | os.PathLike, *, se
     protocol : a parsed protocol (:func:`virtual_lab.protocols.parser.load_protocol`)
     rig      : a rig description (:func:`virtual_lab.rig.rigfile.load_rig`); the rig itself is
                built around the protocol's specimen
-    out      : run file to write (HDF5 record; must not exist unless ``resume``)
+    out      : run file to write (HDF5 record; must not exist unless ``resume`` or ``overwrite``)
     seed     : integer >= 0 seeding every noise source; the same seed gives a bit-identical file
     fidelity : ``"auto"`` (model only what each cycle needs: unrecorded cycles through the
                specimen only, shaken-down cycles jumped) or ``"full"`` (every cycle through the
