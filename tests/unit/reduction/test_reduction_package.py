@@ -13,7 +13,7 @@ import virtual_lab.reduction as reduction
 PACKAGE = Path(reduction.__file__).parent
 DOCS = Path(__file__).resolve().parents[3] / "docs" / "reduction.md"
 ALLOWED_TOP = {"numpy", "scipy", "pandas"}
-ALLOWED_VL = ("virtual_lab.records", "virtual_lab.errors", "virtual_lab.events")
+ALLOWED_VL = ("virtual_lab.records", "virtual_lab.errors", "virtual_lab.events", "virtual_lab.fileio")
 FORBIDDEN = ("virtual_lab.rig", "virtual_lab.hardware", "virtual_lab.specimen")
 
 
