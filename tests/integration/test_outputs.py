@@ -237,6 +237,26 @@ def test_run_overwrite_keeps_the_old_file_until_the_new_run_is_complete(protocol
     assert new.start.seed == 5 and new.stop.exit_status == "success" and not partial_path(out).exists()
 
 
+def test_record_overwrite_interrupted_keeps_the_old_record(recorded, tmp_path, monkeypatch, capsys):
+    import virtual_lab.cli.rig as rig_cli
+
+    out = tmp_path / "r.h5"
+    out.write_bytes(recorded.read_bytes())
+    real = rig_cli.record_run
+
+    def interrupted(*args, on_cycle=None, **kwargs):
+        def stop(res):
+            on_cycle(res)
+            raise KeyboardInterrupt
+        return real(*args, on_cycle=stop, **kwargs)
+
+    monkeypatch.setattr(rig_cli, "record_run", interrupted)
+    assert main(record_argv(out, "--overwrite")) == 130
+    assert out.read_bytes() == recorded.read_bytes()
+    assert read_record(partial_path(out)).stop.exit_status == "aborted"
+    assert "is unchanged" in capsys.readouterr().err
+
+
 def test_missing_output_folders_are_made(tmp_path, capsys):
     assert main(record_argv(tmp_path / "new" / "deeper" / "r.h5")) == 0
     assert main(["packing", "make", *PACKING, "--out", str(tmp_path / "new" / "p" / "p.npz")]) == 0
