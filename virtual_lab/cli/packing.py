@@ -11,9 +11,11 @@ specimen's stress-strain curve on a packing file, on ``--ranks`` MPI ranks
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 from .. import units as U
 from ..errors import InputError
+from ..fileio import check_output_file
 from .common import _Options, write_json
 
 KINDS = ("lattice", "random")
@@ -50,6 +52,7 @@ def add_parser(subparsers) -> None:
     make.add_argument("--sigma3", required=True, metavar="S",
                       help="confining pressure the packing is made for, > 0 (psi, or Pa)")
     make.add_argument("--out", required=True, metavar="FILE", help="packing file to write (.npz)")
+    make.add_argument("--overwrite", action="store_true", help="replace an existing --out file instead of refusing")
     _output_options(make)
     make.set_defaults(handler=run_make)
 
@@ -90,6 +93,7 @@ def _output_options(parser) -> None:
 def run_make(args) -> int:
     from ..specimen.dem import packing as pk
 
+    check_output_file(args.out, "--out", overwrite=args.overwrite)  # before the packing is made
     opts = _Options(args.units)
     E = opts.quantity("modulus", args.modulus, "modulus")
     nu = opts.quantity("poisson", args.poisson, "dimensionless")
@@ -110,6 +114,7 @@ def run_make(args) -> int:
             packing.metadata["description"] = pk.describe(packing)
         else:
             packing = _random(args, opts, E, nu, f, s3)
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         pk.save_packing(packing, args.out)
     _print(packing, args, sys.stdout, written=args.out)
     return 0
