@@ -70,7 +70,7 @@ def _channel_fields(quantity: str) -> dict[str, tuple[str, ...]]:
     """Numeric fields of a channel table -> unit dimension (a 2-tuple for a ratio unit)."""
     qdim = _QUANTITY_DIMENSION[quantity]
     return {"sensitivity": ("length", qdim), "zero_offset": ("length",), "shunt_value": (qdim,),
-            "shunt_step": ("length",), "excitation": ("voltage",),
+            "shunt_step": ("length",), "excitation": ("voltage",), "reading_resolution": ("length",),
             "galvanometer_natural_frequency": ("frequency",), "galvanometer_damping": ("dimensionless",)}
 
 
@@ -128,10 +128,12 @@ def read_calibration_sheet(path: str | os.PathLike) -> CalibrationSheet:
     """
     path = Path(path)
     try:
-        with open(path, "rb") as fh:
-            doc = tomllib.load(fh)
+        # utf-8-sig: a byte-order mark (Notepad, Excel's "UTF-8") is not part of the text
+        doc = tomllib.loads(path.read_bytes().decode("utf-8-sig"))
     except OSError as exc:
         raise InputError(f"{path}", "unreadable", f"a readable file ({exc})") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}", "not UTF-8", f"a UTF-8 TOML calibration sheet ({exc})") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}", "not TOML", f"a TOML calibration sheet ({exc})") from None
     sheet = path.name
@@ -163,7 +165,8 @@ def read_calibration_sheet(path: str | os.PathLike) -> CalibrationSheet:
         try:
             calibration = Calibration(sensitivity=numbers["sensitivity"], zero_offset=numbers.get("zero_offset", 0.0),
                                       shunt_value=numbers.get("shunt_value"), shunt_step=numbers.get("shunt_step"),
-                                      excitation=numbers.get("excitation"), note=texts.get("note", ""))
+                                      excitation=numbers.get("excitation"), note=texts.get("note", ""),
+                                      reading_resolution=numbers.get("reading_resolution"))
             galvanometer = Galvanometer(model=texts.get("galvanometer", ""),
                                         natural_frequency=numbers.get("galvanometer_natural_frequency"),
                                         damping=numbers.get("galvanometer_damping"))
@@ -267,6 +270,7 @@ def calibration_sheet_text(sheet: CalibrationSheet, *, units: Mapping[str, str] 
         number("shunt value", cal.shunt_value, qu, qf)
         number("shunt step", cal.shunt_step, lu, lf)
         number("excitation", cal.excitation, u["voltage"], _units.factor(u["voltage"], "voltage", "units.voltage"))
+        number("reading resolution", cal.reading_resolution, lu, lf)
         lines.append(f"note = {_toml_string(cal.note)}")
         lines.append(f"galvanometer = {_toml_string(galv.model)}")
         number("galvanometer natural frequency", galv.natural_frequency, u["frequency"],
@@ -289,7 +293,8 @@ def write_calibration_sheet(sheet: CalibrationSheet, path: str | os.PathLike, *,
 def _read_csv(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
     """Header and ``(line number, cells)`` of every non-empty row."""
     try:
-        with open(path, newline="", encoding="utf-8") as fh:
+        # utf-8-sig: Excel's "CSV UTF-8" starts the file with a byte-order mark, not a character
+        with open(path, newline="", encoding="utf-8-sig") as fh:
             rows = [(i + 1, row) for i, row in enumerate(csv.reader(fh))]
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise InputError(f"{path}", "unreadable", f"a readable UTF-8 CSV file ({exc})") from None
@@ -353,70 +358,134 @@ def _write_csv(path: Path, header: list[str], rows: Iterable[list[str]]) -> None
 
 # =========================================================================== traces
 
-def _read_traces(paths: Sequence[Path], channels: Mapping[str, Channel]) -> tuple[list[CycleRecord], list[int]]:
-    """The cycles of the traces file(s) and the ``cycle`` id of each."""
-    cycles: list[tuple[int, CycleRecord]] = []
+@dataclass
+class _Block:
+    """The rows of one cycle in a traces file, before it becomes a CycleRecord."""
+
+    cid: int
+    repetition: int
+    time: np.ndarray
+    traces: dict[str, np.ndarray | None]
+    label: str
+    sigma3: float | None
+    where: str  # "<file> line <n>"
+
+
+_SIGMA3_NAMES = ("confining_pressure", "sigma3")
+
+
+def _constant(cells: Sequence[str], f: str, cid: int, col: str) -> str:
+    """The one value of a per-cycle column within a cycle's rows (InputError if it changes)."""
+    values = sorted(set(cells))
+    if len(values) != 1:
+        raise InputError(f"{f}: cycle {cid}, column {col!r}", values, "one value per cycle (the same on every row)")
+    return values[0]
+
+
+def _read_blocks(path: Path, channels: Mapping[str, Channel]) -> list[_Block]:
+    header, rows = _read_csv(path)
+    f = path.name
+    time_cols = [c for c in header if (s := _split_unit(c, "time")) and s[0] == "time"]
+    if len(time_cols) != 1 or "cycle" not in header:
+        raise InputError(f"{f}: header", header, "a 'cycle' column and one time column 'time_s' (or 'time_ms')")
+    sigma3_cols = [c for c in header if (s := _split_unit(c, "pressure")) and s[0] in _SIGMA3_NAMES]
+    if len(sigma3_cols) > 1:
+        raise InputError(f"{f}: header", sigma3_cols, "at most one confining-pressure column")
+    trace_cols: dict[str, str] = {}
+    for col in header:
+        if col in ("cycle", "repetition", "label") or col in time_cols or col in sigma3_cols:
+            continue
+        split = _split_unit(col, "length")
+        if split is None or split[0] not in channels:
+            raise InputError(f"{f}: column {col!r}", col,
+                             f"cycle, repetition, label, time_s, confining_pressure_<psi|kPa|...>, or "
+                             f"'<channel>_in' for a channel of the sheet {list(channels)} (units in, mm, cm, m, ft)")
+        if split[0] in trace_cols:
+            raise InputError(f"{f}: column {col!r}", col, f"one column for channel {split[0]!r}")
+        trace_cols[split[0]] = col
+    index = {c: i for i, c in enumerate(header)}
+    columns = {c: [row[index[c]] for _, row in rows] for c in header}
+    ids = _ints(columns["cycle"], f"{f}: column 'cycle'")
+    reps = _ints(columns["repetition"], f"{f}: column 'repetition'") if "repetition" in columns else ids
+    tcol = time_cols[0]
+    time_all = _units.to_si(_floats(columns[tcol], f"{f}: column {tcol!r}", blank_ok=False),
+                            _units.factor(tcol.rsplit("_", 1)[1], "time", f"{f}: column {tcol!r}"))
+    traces_all = {ch: _units.to_si(_floats(columns[col], f"{f}: column {col!r}", blank_ok=True),
+                                   _units.factor(col.rsplit("_", 1)[1], "length", f"{f}: column {col!r}"))
+                  for ch, col in trace_cols.items()}
+    blocks = []
+    # contiguous runs of one cycle id
+    bounds = [0] + [i for i in range(1, len(ids)) if ids[i] != ids[i - 1]] + [len(ids)]
+    for lo, hi in zip(bounds[:-1], bounds[1:]):
+        cid = ids[lo]
+        if len(set(reps[lo:hi])) != 1:
+            raise InputError(f"{f}: cycle {cid}, column 'repetition'", sorted(set(reps[lo:hi])),
+                             "one repetition number per cycle")
+        time = time_all[lo:hi]
+        if np.any(np.diff(time) <= 0):
+            raise InputError(f"{f}: cycle {cid}, column {tcol!r}", "not strictly increasing",
+                             "strictly increasing times within a cycle")
+        label = _constant(columns["label"][lo:hi], f, cid, "label") if "label" in columns else ""
+        sigma3 = None
+        if sigma3_cols:
+            col = sigma3_cols[0]
+            text = _constant(columns[col][lo:hi], f, cid, col)
+            value = _floats([text], f"{f}: cycle {cid}, column {col!r}", blank_ok=True)[0]
+            if value < 0:
+                raise InputError(f"{f}: cycle {cid}, column {col!r}", text, "a confining pressure >= 0")
+            if math.isfinite(value):
+                sigma3 = _units.to_si(value, _units.factor(col.rsplit("_", 1)[1], "pressure", f"{f}: column {col!r}"))
+        blocks.append(_Block(cid, reps[lo], time, {ch: (traces_all[ch][lo:hi] if ch in traces_all else None)
+                                                   for ch in channels}, label, sigma3, f"{f} line {rows[lo][0]}"))
+    return blocks
+
+
+def _cycle_record(index: int, b: _Block, extra: Sequence[str] = ()) -> CycleRecord:
+    """The cycle of a block, with the flags of its blank cells (named by the record's cycle index,
+    as the reduction names it, and by the file's cycle id)."""
+    prefix = f"cycle {index} (cycle id {b.cid} in the traces file, repetition {b.repetition})"
+    flags, traces = [], {}
+    for ch, values in b.traces.items():
+        if values is None:
+            flags.append(make_flag(FLAG_MISSING_CHANNEL, ch, f"{prefix}: no {ch} column in the digitised traces"))
+        elif np.all(np.isnan(values)):
+            flags.append(make_flag(FLAG_MISSING_CHANNEL, ch, f"{prefix}: every {ch} cell blank in the digitised traces"))
+        else:
+            blank = int(np.sum(np.isnan(values)))
+            if blank:
+                flags.append(make_flag(FLAG_BAD_DATA, ch, f"{prefix}: {blank} blank {ch} cells (not readable on the "
+                                                          f"paper), kept as NaN"))
+            traces[ch] = values
+    return CycleRecord(repetition=b.repetition, time=b.time, traces=traces, flags=flags + list(extra), label=b.label)
+
+
+def _read_traces(paths: Sequence[Path], channels: Mapping[str, Channel]) -> tuple[list[CycleRecord], list[int],
+                                                                                 list[float | None]]:
+    """The cycles of the traces file(s) in the order of their ``cycle`` ids, the id and the
+    confining pressure (None: not given) of each.
+
+    Cycles are ordered by id, whatever the order of the files or of the blocks in a file (a
+    folder listed by name gives cycle_10.csv before cycle_8.csv); a cycle that moved gets an
+    ``import_order:cycle`` flag saying so."""
+    blocks: list[_Block] = []
     seen: dict[int, str] = {}
     for path in paths:
-        header, rows = _read_csv(path)
-        f = path.name
-        time_cols = [c for c in header if (s := _split_unit(c, "time")) and s[0] == "time"]
-        if len(time_cols) != 1 or "cycle" not in header:
-            raise InputError(f"{f}: header", header, "a 'cycle' column and one time column 'time_s' (or 'time_ms')")
-        trace_cols: dict[str, str] = {}
-        for col in header:
-            if col in ("cycle", "repetition") or col in time_cols:
-                continue
-            split = _split_unit(col, "length")
-            if split is None or split[0] not in channels:
-                raise InputError(f"{f}: column {col!r}", col,
-                                 f"cycle, repetition, time_s, or '<channel>_in' for a channel of the sheet "
-                                 f"{list(channels)} (units in, mm, cm, m, ft)")
-            if split[0] in trace_cols:
-                raise InputError(f"{f}: column {col!r}", col, f"one column for channel {split[0]!r}")
-            trace_cols[split[0]] = col
-        index = {c: i for i, c in enumerate(header)}
-        columns = {c: [row[index[c]] for _, row in rows] for c in header}
-        ids = _ints(columns["cycle"], f"{f}: column 'cycle'")
-        reps = _ints(columns["repetition"], f"{f}: column 'repetition'") if "repetition" in columns else ids
-        tcol = time_cols[0]
-        time_all = _units.to_si(_floats(columns[tcol], f"{f}: column {tcol!r}", blank_ok=False),
-                                _units.factor(tcol.rsplit("_", 1)[1], "time", f"{f}: column {tcol!r}"))
-        traces_all = {ch: _units.to_si(_floats(columns[col], f"{f}: column {col!r}", blank_ok=True),
-                                       _units.factor(col.rsplit("_", 1)[1], "length", f"{f}: column {col!r}"))
-                      for ch, col in trace_cols.items()}
-        # contiguous runs of one cycle id
-        bounds = [0] + [i for i in range(1, len(ids)) if ids[i] != ids[i - 1]] + [len(ids)]
-        for lo, hi in zip(bounds[:-1], bounds[1:]):
-            cid, line = ids[lo], rows[lo][0]
-            if cid in seen:
-                raise InputError(f"{f}: line {line}", cid,
-                                 f"the rows of one cycle together (cycle {cid} also in {seen[cid]})")
-            seen[cid] = f"{f} line {rows[lo][0]}"
-            if len(set(reps[lo:hi])) != 1:
-                raise InputError(f"{f}: cycle {cid}, column 'repetition'", sorted(set(reps[lo:hi])),
-                                 "one repetition number per cycle")
-            time = time_all[lo:hi]
-            if np.any(np.diff(time) <= 0):
-                raise InputError(f"{f}: cycle {cid}, column {tcol!r}", "not strictly increasing",
-                                 "strictly increasing times within a cycle")
-            prefix = f"cycle {cid} (repetition {reps[lo]})"
-            flags, traces = [], {}
-            for ch in channels:
-                values = traces_all[ch][lo:hi] if ch in traces_all else None
-                if values is None:
-                    flags.append(make_flag(FLAG_MISSING_CHANNEL, ch, f"{prefix}: no {ch} column in the digitised traces"))
-                elif np.all(np.isnan(values)):
-                    flags.append(make_flag(FLAG_MISSING_CHANNEL, ch, f"{prefix}: every {ch} cell blank in the "
-                                                                     f"digitised traces"))
-                else:
-                    blank = int(np.sum(np.isnan(values)))
-                    if blank:
-                        flags.append(make_flag(FLAG_BAD_DATA, ch, f"{prefix}: {blank} blank {ch} cells (not readable "
-                                                                  f"on the paper), kept as NaN"))
-                    traces[ch] = values
-            cycles.append((cid, CycleRecord(repetition=reps[lo], time=time, traces=traces, flags=flags)))
-    return [c for _, c in cycles], [cid for cid, _ in cycles]
+        for b in _read_blocks(path, channels):
+            if b.cid in seen:
+                raise InputError(f"{b.where.replace(' line ', ': line ')}", b.cid,
+                                 f"the rows of one cycle together (cycle {b.cid} also in {seen[b.cid]})")
+            seen[b.cid] = b.where
+            blocks.append(b)
+    order = sorted(range(len(blocks)), key=lambda i: blocks[i].cid)
+    cycles = []
+    for index, i in enumerate(order):
+        b, moved = blocks[i], []
+        if i != index:
+            moved = [make_flag("import_order", "cycle",
+                               f"cycle {index} (cycle id {b.cid} in the traces file, repetition {b.repetition}): "
+                               f"given as cycle {i} ({b.where}); the cycles are taken in the order of their ids")]
+        cycles.append(_cycle_record(index, b, moved))
+    return cycles, [blocks[i].cid for i in order], [blocks[i].sigma3 for i in order]
 
 
 def _read_timing_lines(path: Path, ids: list[int]) -> dict[int, np.ndarray]:
@@ -498,16 +567,37 @@ def import_digitised(traces: str | os.PathLike | Sequence[str | os.PathLike], sh
     Anything else wrong raises InputError naming the file, the line or column and the problem.
     """
     cal = read_calibration_sheet(sheet)
-    cycles, ids = _read_traces(_paths(traces), cal.channels)
+    cycles, ids, sigma3 = _read_traces(_paths(traces), cal.channels)
     if timing_lines is not None:
         lines = _read_timing_lines(Path(timing_lines), ids)
         cycles = [CycleRecord(repetition=c.repetition, time=c.time, traces=c.traces,
                               timing_lines=lines.get(cid, np.zeros(0)), flags=c.flags, label=c.label)
                   for c, cid in zip(cycles, ids)]
+    merged = {**cal.metadata, **(metadata or {})}
+    if any(v is not None for v in sigma3):
+        merged = _with_sigma3(merged, sigma3, ids)
     start = Start(source="digitised", specimen=specimen if specimen is not None else cal.specimen,
-                  metadata={**cal.metadata, **(metadata or {})})
+                  metadata=merged)
     return Record(start=start, channels=cal.channels, cycles=cycles,
                   readings=_read_readings(Path(readings)) if readings is not None else [], stop=Stop("success"))
+
+
+#: the metadata key of a per-cycle σ3 read from the traces' confining-pressure column (SI)
+SIGMA3_KEY = "confining pressure [Pa]"
+
+
+def _with_sigma3(metadata: dict[str, Any], sigma3: list[float | None], ids: list[int]) -> dict[str, Any]:
+    """The metadata with the traces' per-cycle σ3 as a list (one per cycle, in record order)."""
+    missing = [cid for cid, v in zip(ids, sigma3) if v is None]
+    if missing:
+        raise InputError(f"traces: cycle {missing[0]}, confining-pressure column", "blank",
+                         "a confining pressure on every cycle (or no confining-pressure column)")
+    for key in metadata:
+        name = key.split("[")[0].strip().lower().replace("_", " ")
+        if name in ("confining pressure", "sigma3"):
+            raise InputError(f"sheet [record].{key}", metadata[key],
+                             "no confining pressure in the sheet when the traces give one per cycle (one source)")
+    return {**metadata, SIGMA3_KEY: [float(v) for v in sigma3]}
 
 
 @dataclass(frozen=True)
@@ -531,11 +621,13 @@ def export_digitised(record: Record, directory: str | os.PathLike, *, stem: str 
 
     Files: ``<stem>_traces.csv`` (or ``<stem>_traces/cycle_<000001>.csv`` with ``per_cycle``),
     ``<stem>_calibration.toml``, and ``<stem>_timing_lines.csv`` / ``<stem>_readings.csv`` when
-    the record has timing lines / readings. Cycles are numbered 1, 2, ... in the ``cycle`` column.
+    the record has timing lines / readings. Cycles are numbered 1, 2, ... in the ``cycle`` column;
+    a ``label`` column is written when a cycle has a label, a ``confining_pressure_<unit>`` column
+    when the metadata holds one σ3 per cycle (``"confining pressure [Pa]"`` as a list).
     Numbers are in ``units`` (dimension -> unit, default :data:`US_CUSTOMARY`), written with the
     fewest digits that read back to the same SI float. The format does not carry events, truth,
-    cycle labels and flags (other than blank cells), or the start block beyond specimen and flat
-    metadata: use HDF5 for those.
+    flags (other than blank cells), or the start block beyond specimen and flat metadata: use
+    HDF5 for those.
     """
     u = _check_units(units)
     directory = Path(directory)
@@ -543,14 +635,22 @@ def export_digitised(record: Record, directory: str | os.PathLike, *, stem: str 
     channels = normalise_channels(record.channels)
     lu, tu = u["length"], u["time"]
     lf, tf = _units.factor(lu, "length", "units.length"), _units.factor(tu, "time", "units.time")
-    header = ["cycle", "repetition", f"time_{tu}"] + [f"{name}_{lu}" for name in channels]
     fmt = _units.format_inverse
+    labels = any(c.label for c in record.cycles)
+    sigma3 = record.start.metadata.get(SIGMA3_KEY)
+    per_cycle_sigma3 = isinstance(sigma3, list) and len(sigma3) == len(record.cycles) and bool(sigma3)
+    pu = u["pressure"]
+    pf = _units.factor(pu, "pressure", "units.pressure")
+    header = (["cycle", "repetition"] + (["label"] if labels else [])
+              + ([f"confining_pressure_{pu}"] if per_cycle_sigma3 else [])
+              + [f"time_{tu}"] + [f"{name}_{lu}" for name in channels])
 
     def rows(i: int, cycle: CycleRecord) -> list[list[str]]:
         cols = [[fmt(x, lf) for x in cycle.traces[name]] if name in cycle.traces else [""] * cycle.time.size
                 for name in channels]
-        return [[str(i + 1), str(cycle.repetition), fmt(t, tf), *(c[j] for c in cols)]
-                for j, t in enumerate(cycle.time.tolist())]
+        head = [str(i + 1), str(cycle.repetition)] + ([cycle.label] if labels else []) + (
+            [fmt(float(sigma3[i]), pf)] if per_cycle_sigma3 else [])
+        return [[*head, fmt(t, tf), *(c[j] for c in cols)] for j, t in enumerate(cycle.time.tolist())]
 
     if per_cycle:
         folder = directory / f"{stem}_traces"

@@ -218,6 +218,7 @@ def _create_layout(f: h5py.File, start: Start, channels: Mapping[str, Channel],
         _attr(cal.attrs, "shunt_step", ch.calibration.shunt_step, "m")
         _attr(cal.attrs, "excitation", ch.calibration.excitation, "V")
         cal.attrs["note"] = ch.calibration.note
+        _attr(cal.attrs, "reading_resolution", ch.calibration.reading_resolution, "m")  # None: not written
         gal = g.create_group("galvanometer")
         gal.attrs["model"] = ch.galvanometer.model
         for name, units in Galvanometer.UNITS.items():
@@ -591,7 +592,8 @@ class _Reader:
                 shunt_value=self.attr(cal, "shunt_value", float, units=q, optional=True),
                 shunt_step=self.attr(cal, "shunt_step", float, units="m", optional=True),
                 excitation=self.attr(cal, "excitation", float, units="V", optional=True),
-                note=self.attr(cal, "note", str, optional=True, default=""))
+                note=self.attr(cal, "note", str, optional=True, default=""),
+                reading_resolution=self.attr(cal, "reading_resolution", float, units="m", optional=True))
             self.where = f"{where}/galvanometer"
             galvanometer = Galvanometer(
                 model=self.attr(gal, "model", str, optional=True, default=""),

@@ -260,6 +260,9 @@ class Calibration:
     shunt_step  : trace step height the shunt cal produced [m], None if no shunt cal
     excitation  : bridge excitation [V], None if unknown
     note        : free text (who calibrated, when, how)
+    reading_resolution : the step the trace was read to off the paper [m of paper] (0.01 in for a
+                  hand reading of 1966), 0.0 for readings taken as exact, None if not declared
+                  (the reduction then finds it from the readings)
 
     ``quantity = (trace - zero_offset) / sensitivity``.
     """
@@ -270,11 +273,12 @@ class Calibration:
     shunt_step: float | None = None
     excitation: float | None = None
     note: str = ""
+    reading_resolution: float | None = None
 
     RANGES = {"sensitivity": (0.0, None), "zero_offset": (None, None), "shunt_value": (0.0, None),
-              "shunt_step": (0.0, None), "excitation": (0.0, None)}
+              "shunt_step": (0.0, None), "excitation": (0.0, None), "reading_resolution": (0.0, 0.1)}
     OPEN_LOW = {"sensitivity", "shunt_value", "shunt_step", "excitation"}
-    OPTIONAL = {"shunt_value", "shunt_step", "excitation"}
+    OPTIONAL = {"shunt_value", "shunt_step", "excitation", "reading_resolution"}
 
     def __post_init__(self):
         _check_fields(self, "calibration.")

@@ -45,6 +45,7 @@ MAD_SCALE = 1.4826  # MAD -> standard deviation for normal scatter
 SHUNT_MATCH = 0.25  # plateau within 25 % of the expected shunt step: a shunt-cal step
 SHUNT_FLAT = 0.05  # 10-90 % spread of the plateau below 5 % of its height: flat
 STEP_ACCEPT = 0.5  # detect_step accepts a step within 50 % of the expected height
+UNIFORM_SAMPLING = 0.01  # intervals within 1 % of their median: uniform sampling, samples weigh the same
 
 
 class PulseNotFound(Exception):
@@ -106,16 +107,73 @@ def median(a: np.ndarray) -> float:
     return float(s[m]) if s.size % 2 else float((s[m - 1] + s[m]) / 2)
 
 
-def rest_level(a: np.ndarray, trim: float = 0.25) -> float:
+def sample_weights(t: np.ndarray, uniform: float = UNIFORM_SAMPLING) -> np.ndarray | None:
+    """The time each sample stands for [s] — half the intervals on either side (the trapezoid
+    rule) — or None when the sampling is uniform (every interval within ``uniform`` of the
+    median interval: then every sample counts the same and the plain statistics are used).
+
+    A digitiser reads densely where the trace changes (every 1 ms on the pulse) and sparsely at
+    rest (every 20 ms): a statistic over samples then counts the pulse twenty times over, a
+    statistic over time does not."""
+    t = np.asarray(t, dtype=float)
+    if t.size < 3:
+        return None
+    dt = np.diff(t)
+    m = median(dt)
+    if not m > 0 or np.all(np.abs(dt - m) <= uniform * m):
+        return None
+    w = np.empty(t.size)
+    w[0], w[-1] = dt[0] / 2.0, dt[-1] / 2.0
+    w[1:-1] = (dt[:-1] + dt[1:]) / 2.0
+    return w
+
+
+def weighted_median(a: np.ndarray, weights: np.ndarray | None = None) -> float:
+    """Median of ``a`` with each value counting its weight (the time it stands for); the plain
+    :func:`median` when ``weights`` is None."""
+    if weights is None:
+        return median(a)
+    order = np.argsort(a, kind="stable")
+    s, c = np.asarray(a, float)[order], np.cumsum(np.asarray(weights, float)[order])
+    half = c[-1] / 2.0
+    i = int(np.searchsorted(c, half))
+    if i + 1 < s.size and c[i] == half:  # the half falls between two values
+        return float((s[i] + s[i + 1]) / 2)
+    return float(s[min(i, s.size - 1)])
+
+
+def rest_level(a: np.ndarray, trim: float = 0.25, weights: np.ndarray | None = None) -> float:
     """Level of a trace at rest: the mean of the samples between its ``trim`` and 1 − ``trim``
     quantiles (a trimmed mean; the default is Tukey's midmean, the interquartile mean).  Unlike the median it is not stuck on the reading grid of
     a hand-read trace (readings scattered over two neighbouring steps average to between them),
     and unlike the mean it ignores isolated blips and most of a slow settling tail (the quartile
-    trim keeps an exponential recovery at the start of the rest window out of the level)."""
+    trim keeps an exponential recovery at the start of the rest window out of the level).
+
+    ``weights`` (the time each sample stands for, :func:`sample_weights`): the quantiles and the
+    mean are taken over time, not over samples, so that densely read stretches (the foot of the
+    pulse) do not outweigh the sparsely read rest; None: every sample counts the same."""
+    if weights is not None:
+        return _weighted_trimmed_mean(np.asarray(a, dtype=float), np.asarray(weights, dtype=float), trim)
     s = np.sort(np.asarray(a, dtype=float))
     k = int(trim * s.size)
     core = s[k:s.size - k] if s.size - 2 * k > 0 else s
     return float(np.mean(core))
+
+
+def _weighted_trimmed_mean(a: np.ndarray, w: np.ndarray, trim: float) -> float:
+    """Mean over the part of the total weight between the ``trim`` and 1 − ``trim`` quantiles
+    (values straddling a cut count with the part of their weight inside it)."""
+    order = np.argsort(a, kind="stable")
+    s, w = a[order], w[order]
+    total = float(np.sum(w))
+    if not total > 0:
+        return float(np.mean(s))
+    hi = np.cumsum(w)
+    lo = hi - w
+    inside = np.clip(np.minimum(hi, (1.0 - trim) * total) - np.maximum(lo, trim * total), 0.0, None)
+    if not np.sum(inside) > 0:
+        return weighted_median(s, w)
+    return float(np.sum(s * inside) / np.sum(inside))
 
 
 def _quantiles(a: np.ndarray, ps) -> list[float]:
@@ -140,46 +198,127 @@ def robust_noise(x: np.ndarray) -> float:
     return float(MAD_SCALE * median(np.abs(d - median(d))) / np.sqrt(2.0))
 
 
-def reading_step(traces, tol: float = 1e-6, max_levels: int = 100_000, on_grid: float = 0.99) -> float:
-    """The reading resolution a trace (or several traces of one channel) was read to [units of
-    x], or 0.0 if it is not on a grid.
+@dataclass(frozen=True)
+class ReadingGrid:
+    """The lattice a trace (or several traces of one channel) was read on: every reading is
+    ``offset + k step`` (k integer), each trace with its own offset (its zero line).
 
-    A hand-read or reader-quantised trace takes values ``z + k q`` (k integer).  The step q is
-    the smallest gap between neighbouring distinct values that occurs at least twice among the
-    gaps of all the traces (pool a record's traces of one channel: one short pulse may skip every
-    other level, many will not; a lone mistyped reading makes a gap that does not repeat).  It is
-    accepted when at least ``on_grid`` of the samples lie on the grid through their trace's most
-    common value (each trace may have its own zero line) within ``tol`` of a step.  A continuous
-    trace (an ideal reading, or a digitiser with more than ``max_levels`` levels) gives 0.0: its
-    readings are taken as exact.
+    step      : the pitch [units of x]; 0.0 when the readings are on no lattice (continuous)
+    levels    : distinct readings on the lattice
+    off       : readings off it (mistyped values), as a count of samples
+    span      : the lattice steps between the lowest and highest reading of each trace, summed
     """
+
+    step: float
+    levels: int = 0
+    off: int = 0
+    span: int = 0
+
+
+NO_GRID = ReadingGrid(0.0)
+
+
+def _levels(traces) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(distinct finite values, their counts) of each trace (a 1-D array or a list of them)."""
     if isinstance(traces, np.ndarray) and traces.ndim == 1:
         traces = [traces]
-    levels = []
+    out = []
     for x in traces:
         x = np.asarray(x, dtype=float)
         u, counts = np.unique(x[np.isfinite(x)], return_counts=True)
-        if u.size > max_levels:
-            return 0.0
-        if u.size >= 2:
-            levels.append((u, counts))
-    if not levels:
-        return 0.0
-    gaps = np.sort(np.concatenate([np.diff(u) for u, _ in levels]))
-    same = np.abs(np.diff(gaps)) <= tol * gaps[1:]
-    if not np.any(same):
-        return 0.0
-    q = float(gaps[int(np.argmax(same))])
-    if not q > 0:
-        return 0.0
-    on = total = 0
+        if u.size:
+            out.append((u, counts))
+    return out
+
+
+def _on_lattice(levels, q: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:
+    """For candidate pitches ``q`` (1-D): samples on, samples off, distinct levels off, and per
+    trace the lattice index of each level (offset: the trace's most common reading)."""
+    on = np.zeros(q.size)
+    off = np.zeros(q.size)
+    off_levels = np.zeros(q.size)
+    ks = []
     for u, counts in levels:
-        k = (u - u[int(np.argmax(counts))]) / q
-        if np.max(np.abs(k)) > 1e9:
-            return 0.0
-        on += int(counts[np.abs(k - np.rint(k)) <= tol].sum())
-        total += int(counts.sum())
-    return q if on >= on_grid * total else 0.0
+        r = (u[None, :] - u[int(np.argmax(counts))]) / q[:, None]
+        k = np.rint(r)
+        hit = np.abs(r - k) <= tol
+        on += (hit * counts).sum(axis=1)
+        off += (~hit * counts).sum(axis=1)
+        off_levels += (~hit).sum(axis=1)
+        ks.append((k, hit))
+    return on, off, off_levels, ks
+
+
+def reading_grid(traces, *, pitch: float | None = None, tol: float = 1e-6, max_levels: int = 100_000,
+                 off_share: float = 0.01, max_divisor: int = 12, gaps_tried: int = 8) -> ReadingGrid:
+    """The reading grid of a trace, or of several traces of one channel (each on its own zero
+    line), found by testing the hypothesis itself (docs/reduction.md "Digitised records").
+
+    H1: every reading lies on one lattice ``z + k q`` (z the trace's most common reading, k an
+    integer) to within ``tol`` q (the rounding of a decimal converted to SI);
+    H0: no lattice — the fractional lattice coordinates of the readings are uniform on
+    [−1/2, 1/2), so each distinct reading lands within ``tol`` q of a lattice point by chance
+    with probability 2 ``tol``.
+
+    Candidate pitches are the smallest ``gaps_tried`` gaps between neighbouring distinct
+    readings divided by 1 … ``max_divisor`` (a read pulse skips levels; a mistyped reading makes
+    a small gap that is not a step).  A candidate is accepted when the readings off its lattice
+    are at most ``off_share`` of the samples and at most max(1, ``off_share`` of the distinct
+    readings) — mistyped values — and either at least four distinct readings are on it (two
+    beyond the two that fix z and q: H0 would put them there with probability (2 tol)^2 per
+    candidate, ~1e-10 over all candidates) or the traces hold at most three distinct readings
+    at all, each read twice on average (a trace stepping over two or three levels is visibly
+    quantised: no continuous trace repeats its values).  The largest accepted pitch wins (every divisor of the true
+    pitch is a lattice too), refined over the readings on it: q = (highest − lowest)/(their
+    steps), per trace, summed.  A lattice of more than ``max_levels`` steps across the
+    readings is a continuous trace (an ideal reading, a fine digitiser): 0.0.
+
+    ``pitch``: test this pitch only (the channel's grid found on other cycles): the grid of
+    these traces on it, refined, or :data:`NO_GRID` if they are not on it.
+    """
+    levels = _levels(traces)
+    n_levels = sum(u.size for u, _ in levels)
+    samples = sum(int(c.sum()) for _, c in levels)
+    if not levels or n_levels - len(levels) < 1:
+        return NO_GRID
+    if pitch is not None:
+        if not pitch > 0:
+            return NO_GRID
+        cands = np.array([float(pitch)])
+    else:
+        gaps = np.sort(np.concatenate([np.diff(u) for u, _ in levels if u.size > 1]))
+        gaps = gaps[gaps > 0]
+        distinct = gaps[np.r_[True, np.diff(gaps) > tol * gaps[1:]]][:gaps_tried]
+        cands = np.unique((distinct[:, None] / np.arange(1, max_divisor + 1)[None, :]).ravel())[::-1]
+    widest = max(float(u[-1] - u[0]) for u, _ in levels)
+    cands = cands[widest / cands <= max_levels]
+    if not cands.size:
+        return NO_GRID
+    on, off, off_levels, ks = _on_lattice(levels, cands, tol)
+    on_levels = n_levels - off_levels
+    allowed = (off <= off_share * samples) & (off_levels <= max(1.0, off_share * n_levels))
+    enough = (on_levels >= 4) | ((n_levels - len(levels) <= 2) & (samples >= 2 * n_levels))
+    ok = np.flatnonzero(allowed & enough)
+    if not ok.size:
+        return NO_GRID
+    j = int(ok[0])  # candidates are in decreasing order: the largest pitch accepted
+    rise = steps = 0.0
+    for (u, _), (k, hit) in zip(levels, ks):
+        kk, uu = k[j][hit[j]], u[hit[j]]
+        if kk.size > 1:
+            lo, hi = int(np.argmin(kk)), int(np.argmax(kk))
+            rise += float(uu[hi] - uu[lo])
+            steps += float(kk[hi] - kk[lo])
+    q = rise / steps if steps > 0 else float(cands[j])
+    return ReadingGrid(q, int(on_levels[j]), int(off[j]), int(steps))
+
+
+def reading_step(traces, tol: float = 1e-6, max_levels: int = 100_000) -> float:
+    """The reading resolution a trace (or several traces of one channel) was read to [units of
+    x], or 0.0 if it is not on a grid: ``reading_grid(traces).step`` (see :func:`reading_grid`).
+    Pool a record's traces of one channel: one short pulse may skip every other level, many will
+    not.  A continuous trace gives 0.0: its readings are taken as exact."""
+    return reading_grid(traces, tol=tol, max_levels=max_levels).step
 
 
 def runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

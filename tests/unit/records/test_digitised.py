@@ -108,10 +108,12 @@ def test_blank_cells_are_flagged(files):
     rec = files.load()
     c1, c2 = rec.cycles[1], rec.cycles[2]
     [flag] = c1.flags_for("load")
-    assert flag.startswith(f"{FLAG_BAD_DATA}:load: cycle 2 (repetition 650): 1 blank load cells")
+    # named as the reduction names the cycle (its index in the record), with the file's id beside it
+    assert flag.startswith(f"{FLAG_BAD_DATA}:load: cycle 1 (cycle id 2 in the traces file, repetition 650): "
+                           f"1 blank load cells")
     assert np.isnan(c1.traces["load"][1])
     assert "deflection" not in c2.traces
-    assert c2.flags_for("deflection")[0].startswith(f"{FLAG_MISSING_CHANNEL}:deflection: cycle 3")
+    assert c2.flags_for("deflection")[0].startswith(f"{FLAG_MISSING_CHANNEL}:deflection: cycle 2 (cycle id 3 ")
 
 
 def test_import_export_import_round_trip(files, tmp_path):
@@ -239,7 +241,7 @@ def test_missing_column_flags_every_cycle(files, tmp_path):
     [cycle] = rec.cycles
     assert cycle.repetition == 7 and cycle.time.tolist() == [0.0, 0.005]
     assert cycle.traces["load"].tolist() == [2.54e-3, 5.08e-3]
-    assert cycle.flags_for("deflection")[0].startswith("missing_channel:deflection: cycle 7 (repetition 7)")
+    assert cycle.flags_for("deflection")[0].startswith("missing_channel:deflection: cycle 0 (cycle id 7 in the traces file, repetition 7)")
 
 
 def test_bad_readings_and_timing_lines(files, tmp_path):
