@@ -36,7 +36,7 @@ def read_compliance_file(path: str | Path, **record_options) -> CellCompliance:
         return read_compliance_table(p)
     if suffix in (".toml", ".json"):
         try:
-            text = p.read_text(encoding="utf-8")
+            text = p.read_text(encoding="utf-8-sig")
             doc = tomllib.loads(text) if suffix == ".toml" else json.loads(text)
         except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
             raise InputError("--compliance", str(p), f"a readable {suffix[1:].upper()} file ({exc})") from None

@@ -85,7 +85,7 @@ def read_compliance_table(path: str | Path) -> CellCompliance:
     in), one pair a row; interpolated as a table."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        text = p.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError("--compliance", str(p), f"a readable UTF-8 CSV file ({exc})") from None
     rows = [r for r in csv.reader(text.splitlines()) if any(c.strip() for c in r)]

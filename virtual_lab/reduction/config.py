@@ -279,7 +279,7 @@ class ReductionConfig:
         ``[material]``, ``[options]``)."""
         p = Path(path)
         try:
-            doc = tomllib.loads(p.read_text(encoding="utf-8"))
+            doc = tomllib.loads(p.read_text(encoding="utf-8-sig"))
         except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
             raise InputError("--config", str(p), f"a readable TOML file ({exc})") from None
         return cls.from_mapping(doc, p.name)

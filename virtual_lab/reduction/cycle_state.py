@@ -32,8 +32,10 @@ FATAL_KINDS = ("not_reduced", "missing_channel", "bad_data", "trace_off_paper", 
 @dataclass(frozen=True)
 class ChannelCal:
     """What the reduction uses of a channel: name, sensitivity [m per unit], zero offset [m],
-    shunt step [m] (or None), galvanometer delay [s], reading step [m] (None: found from the
-    cycle's trace; the pipeline finds it from all the channel's traces of the record)."""
+    shunt step [m] (or None), galvanometer delay [s], reading step [m] (declared, used as it is;
+    None: found from each cycle's trace), and ``grid``: the pitch of the reading grid found over
+    the record's healthy cycles of the channel [m] (None: none), the hypothesis each cycle's
+    trace is tested against before its own grid is sought (:func:`.resolution.channel_resolution`)."""
 
     name: str
     sensitivity: float
@@ -41,6 +43,7 @@ class ChannelCal:
     shunt_step: float | None
     delay: float = 0.0
     resolution: float | None = None
+    grid: float | None = None
 
 
 @dataclass(frozen=True)
@@ -94,6 +97,7 @@ class CycleState:
     n: int = 0
     dt: float = 0.0
     settle: int = 0  # samples
+    weights: np.ndarray | None = None  # time each sample stands for [s]; None: uniform sampling
     # find_pulse
     pulse: Pulse | None = None
     # measure_shunt

@@ -47,12 +47,14 @@ def find_channel(record: Record, role: str, quantity: str, cfg: ReductionConfig)
 
 
 def channel_cal(ch) -> ChannelCal:
-    """What the reduction uses of a channel descriptor (sensitivity, zero, shunt, delay)."""
+    """What the reduction uses of a channel descriptor (sensitivity, zero, shunt, delay, the
+    declared reading resolution)."""
     cal = ch.calibration
     if not (cal.sensitivity > 0 and math.isfinite(cal.sensitivity)):
         raise InputError(f"channels.{ch.name}.calibration.sensitivity", cal.sensitivity, "a finite number > 0")
     delay = calibration.galvanometer_delay(ch.galvanometer.natural_frequency, ch.galvanometer.damping)
-    return ChannelCal(ch.name, float(cal.sensitivity), float(cal.zero_offset), cal.shunt_step, delay)
+    return ChannelCal(ch.name, float(cal.sensitivity), float(cal.zero_offset), cal.shunt_step, delay,
+                      getattr(cal, "reading_resolution", None))
 
 
 def resolve_cell(sheet: OperatorSheet, cfg: ReductionConfig) -> CellCalibration:
@@ -145,13 +147,27 @@ def resolve_sigma3(record: Record, sheet: OperatorSheet, cfg: ReductionConfig, n
 
 
 def record_channels(record: Record, cfg: ReductionConfig) -> tuple[ChannelCal, ChannelCal]:
-    """The load and deflection channels, each with its reading step found from all its traces
-    of the record (one cycle's pulse may skip levels) unless the config declares it."""
+    """The load and deflection channels, each with the reading step its calibration sheet
+    declares (None: not declared; the grid is then found from the traces, :func:`pool_grids`)."""
     channels = []
     for role, quantity in (("load", "force"), ("deflection", "displacement")):
-        ch = channel_cal(find_channel(record, role, quantity, cfg))
-        if configured_resolution(cfg, ch.name) is None:
-            traces = [c.traces[ch.name] for c in record.cycles if c.traces.get(ch.name) is not None]
-            ch = dataclasses.replace(ch, resolution=signals.reading_step(traces))
-        channels.append(ch)
+        channels.append(channel_cal(find_channel(record, role, quantity, cfg)))
     return channels[0], channels[1]
+
+
+def pool_grids(record: Record, cfg: ReductionConfig, channels: tuple[ChannelCal, ...],
+               healthy: list[int]) -> tuple[ChannelCal, ...]:
+    """Each channel whose step is neither configured nor declared, with the pitch of the reading
+    grid of its traces in the ``healthy`` cycles (those that pass the checks of step 1): one
+    cycle's pulse may skip levels, many will not; a damaged cycle (a 1e300, a trace in the wrong
+    units) is left out, so it moves nothing elsewhere.  Each cycle's own step is then found on
+    this grid and refined over its own readings (:func:`.resolution.channel_resolution`)."""
+    out = []
+    for ch in channels:
+        if configured_resolution(cfg, ch.name) is None and ch.resolution is None:
+            traces = [record.cycles[i].traces[ch.name] for i in healthy
+                      if record.cycles[i].traces.get(ch.name) is not None]
+            step = signals.reading_grid(traces).step if traces else 0.0
+            ch = dataclasses.replace(ch, grid=step if step > 0 else None)
+        out.append(ch)
+    return tuple(out)

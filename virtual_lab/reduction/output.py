@@ -12,6 +12,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import re
 import tempfile
 from pathlib import Path
 
@@ -21,6 +22,11 @@ from virtual_lab.records import import_digitised, read_record
 from .config import ReductionConfig
 from .pipeline import reduce_record
 from .result import Reduction
+
+
+def _natural_key(path: Path) -> list:
+    """Sort key of a file name with its runs of digits compared as numbers."""
+    return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", path.name)]
 
 
 def load_record(path: str):
@@ -35,7 +41,9 @@ def load_record(path: str):
         if long.exists():
             traces = long
         elif folder.is_dir():
-            traces = sorted(folder.glob("*.csv"))
+            # natural order (cycle_8.csv before cycle_10.csv); the import orders the cycles by
+            # their ids anyway and flags a cycle whose file came out of order
+            traces = sorted(folder.glob("*.csv"), key=_natural_key)
         else:
             raise InputError("FILE", str(p), f"a calibration sheet with {long.name} or {folder.name}/ next to it")
         timing = p.parent / f"{stem}_timing_lines.csv"

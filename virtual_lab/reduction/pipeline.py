@@ -27,9 +27,10 @@ from . import fits, state
 from .compliance import fit_compliance
 from .config import ReductionConfig
 from .cycle import run_stages
-from .cycle_state import CycleSetup, CycleState
-from .inputs import record_channels, resolve_basis, resolve_cell, resolve_compliance, resolve_sigma3
+from .cycle_state import CycleNotReduced, CycleSetup, CycleState
+from .inputs import pool_grids, record_channels, resolve_basis, resolve_cell, resolve_compliance, resolve_sigma3
 from .result import CURVE_COLUMNS, CYCLE_COLUMNS, Reduction
+from .stages import check_record_flags, check_traces
 
 _CONFIG_FIELDS = frozenset(f.name for f in dataclasses.fields(ReductionConfig))
 
@@ -50,6 +51,22 @@ def _empty_cycle_row(i, cycle) -> dict:
     row.update({"cycle": i, "repetition": cycle.repetition, "label": cycle.label, "reduced": False,
                 "state from": "", "samples": int(cycle.time.size)})
     return row
+
+
+def _healthy_cycles(record: Record, setup: CycleSetup) -> list[int]:
+    """The cycles whose traces pass the checks of step 1 (record flags, sample count, units, the
+    paper): the ones the channels' reading grids are pooled over."""
+    out = []
+    for i, c in enumerate(record.cycles):
+        probe = CycleState(c.time, c.traces.get(setup.load.name), c.traces.get(setup.deflection.name), 0.0, 1.0, 1.0,
+                           record_flags=tuple(c.flags))
+        try:
+            check_record_flags(probe, setup)
+            check_traces(probe, setup)
+        except CycleNotReduced:
+            continue
+        out.append(i)
+    return out
 
 
 def _curve_block(i, cycle, sigma3: float, curve: dict) -> dict:
@@ -103,6 +120,8 @@ def reduce_record(record: Record, config: ReductionConfig | None = None, *, sour
                      f"deflection {deflection.delay * 1e3:.3f} ms")
     if record.stop is None:
         notes.append("the record has no stop block: the run did not finish (or is still running)")
+    setup = CycleSetup(load, deflection, cell, compliance, cfg)
+    load, deflection = pool_grids(record, cfg, (load, deflection), _healthy_cycles(record, setup))
     setup = CycleSetup(load, deflection, cell, compliance, cfg)
     rows, curves = [], []
     no_dial = table.reps_h.size == 1

@@ -16,7 +16,8 @@ outside the shunt steps):
     M_z         σ1_peak / ε_peak, the modulus in the σ1/ε form of Table V.2            [Pa]
     θ, τ_oct    σ1_peak + 2σ3, (√2/3) q_peak at the peak                               [Pa]
 
-Rest levels are midmeans (:func:`.signals.rest_level`).
+Rest levels are midmeans (:func:`.signals.rest_level`), over time when the cycle is not sampled
+uniformly (``Windows.weights``).
 
 References
 ----------
@@ -44,16 +45,23 @@ class Windows:
     settle: int
     rest_before: np.ndarray
     rest_after: np.ndarray
+    weights: np.ndarray | None = None  # time each sample stands for [s]; None: uniform sampling
+
+    def rest(self, x: np.ndarray, part: str = "rest_before") -> float:
+        """The rest level of ``x`` over the samples of ``part`` (over time if weighted)."""
+        mask = getattr(self, part)
+        return signals.rest_level(x[mask], weights=None if self.weights is None else self.weights[mask])
 
 
-def pulse_windows(n: int, pulse: signals.Pulse, settle: int, exclude=()) -> Windows:
-    """Rest masks around a detected pulse, the other excursions and ``exclude`` ranges left out."""
+def pulse_windows(n: int, pulse: signals.Pulse, settle: int, exclude=(), weights=None) -> Windows:
+    """Rest masks around a detected pulse, the other excursions and ``exclude`` ranges left out;
+    ``weights`` (:func:`.signals.sample_weights`) kept for the rest levels."""
     quiet = signals.quiet_mask(n, list(pulse.others) + list(exclude), settle)
     quiet[pulse.foot + 1:min(pulse.end + settle, n)] = False
     idx = np.arange(n)
     before = quiet & (idx <= pulse.foot)
     after = quiet & (idx >= pulse.end)
-    return Windows(pulse.foot, pulse.end, settle, before, after)
+    return Windows(pulse.foot, pulse.end, settle, before, after, weights)
 
 
 @dataclass(frozen=True)
@@ -78,12 +86,12 @@ def branch_quantities(q: np.ndarray, eps: np.ndarray, sigma3: float, wq: Windows
     ``we`` those of ε (default ``wq``); both share the pulse (foot, end, settle)."""
     we = wq if we is None else we
     n = q.size
-    e = eps - signals.rest_level(eps[we.rest_before])
+    e = eps - we.rest(eps)
     i_pk = wq.foot + int(np.argmax(q[wq.foot:wq.end + 1]))
     q_peak = float(q[i_pk])
-    q_rest = signals.rest_level(q[wq.rest_before])
+    q_rest = wq.rest(q)
     e_peak = float(np.max(e[we.foot:min(we.end + we.settle, n)]))
-    e_after = signals.rest_level(e[we.rest_after])
+    e_after = we.rest(e, "rest_after")
     e_r = e_peak - e_after
     q_cyc = q_peak - q_rest
     s1 = sigma3 + q_peak

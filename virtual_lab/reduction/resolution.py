@@ -31,13 +31,23 @@ def configured_resolution(cfg: ReductionConfig, channel: str) -> float | None:
     return rr
 
 
-def channel_resolution(cfg: ReductionConfig, channel: str, known: float | None, trace) -> float:
-    """The reading step of a channel's trace [m of paper]: configured, ``known`` (the channel's,
-    found from all its traces), or found from this trace alone."""
-    r = configured_resolution(cfg, channel)
+def channel_resolution(cfg: ReductionConfig, channel, trace) -> float:
+    """The reading step of one cycle's trace of ``channel`` (a ``ChannelCal``) [m of paper]:
+    the config's, else the one the calibration sheet declares, else found from this trace —
+    first on the channel's grid found over the record's healthy cycles (``channel.grid``: a
+    pulse that skips levels still reads on it), else on its own (:func:`.signals.reading_grid`).
+    The step found is refined over this trace's own readings, so a damaged cycle elsewhere
+    (left out of the pool) cannot move it."""
+    r = configured_resolution(cfg, channel.name)
     if r is None:
-        r = known
-    return signals.reading_step(trace) if r is None else r
+        r = channel.resolution
+    if r is not None:
+        return r
+    if channel.grid:
+        on_pool = signals.reading_grid(trace, pitch=channel.grid)
+        if on_pool.step > 0:
+            return on_pool.step
+    return signals.reading_grid(trace).step
 
 
 @dataclass(frozen=True)

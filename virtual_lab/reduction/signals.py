@@ -297,7 +297,10 @@ def reading_grid(traces, *, pitch: float | None = None, tol: float = 1e-6, max_l
     on, off, off_levels, ks = _on_lattice(levels, cands, tol)
     on_levels = n_levels - off_levels
     allowed = (off <= off_share * samples) & (off_levels <= max(1.0, off_share * n_levels))
-    enough = (on_levels >= 4) | ((n_levels - len(levels) <= 2) & (samples >= 2 * n_levels))
+    if pitch is None:
+        enough = (on_levels >= 4) | ((n_levels - len(levels) <= 2) & (samples >= 2 * n_levels))
+    else:  # the pitch is the hypothesis of the channel's other cycles: these need only agree
+        enough = np.ones(cands.size, bool)
     ok = np.flatnonzero(allowed & enough)
     if not ok.size:
         return NO_GRID
@@ -345,12 +348,15 @@ def _plateau(seg: np.ndarray) -> tuple[float, float]:
 
 
 def detect_pulse(x: np.ndarray, *, expected_step: float | None = None, search: np.ndarray | None = None,
-                 min_fraction: float = 0.05, noise_factor: float = 6.0, merge_gap: int = 2) -> Pulse:
+                 min_fraction: float = 0.05, noise_factor: float = 6.0, merge_gap: int = 2,
+                 weights: np.ndarray | None = None) -> Pulse:
     """Find the load pulse (a rise above the rest level) in a trace; see the module docstring.
 
     x             : trace [any unit], NaN = unreadable sample
     expected_step : the calibration's shunt step [same unit], None if no shunt cal
     search        : boolean mask of the samples to search (None: all)
+    weights       : the time each sample stands for (:func:`sample_weights`; None: uniform
+                    sampling): b0 is then the median over time, not over samples
     Raises :class:`PulseNotFound` with the reason.
     """
     x = np.asarray(x, dtype=float)
@@ -361,7 +367,7 @@ def detect_pulse(x: np.ndarray, *, expected_step: float | None = None, search: n
     if int(valid.sum()) < 5:
         raise PulseNotFound(f"only {int(valid.sum())} readable samples (need at least 5)")
     xv = x[valid]
-    b0 = median(xv)
+    b0 = weighted_median(xv, None if weights is None else np.asarray(weights, float)[valid])
     noise = robust_noise(xv)
     dev = np.where(valid, x - b0, -np.inf)
     A = float(np.max(dev))

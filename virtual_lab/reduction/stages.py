@@ -68,9 +68,11 @@ def check_traces(cycle: CycleState, setup: CycleSetup) -> None:
 
 
 def sampling(cycle: CycleState, setup: CycleSetup) -> None:
-    """The sample interval and the settling time in samples."""
+    """The sample interval, the settling time in samples, and — for a trace not sampled
+    uniformly (a digitiser reading densely on the pulse) — the time each sample stands for."""
     cycle.dt = signals.median(np.diff(cycle.t))
     cycle.settle = int(math.ceil(setup.config.settle / cycle.dt)) if cycle.dt > 0 else 0
+    cycle.weights = signals.sample_weights(cycle.t)
 
 
 def correct_delay(cycle: CycleState, setup: CycleSetup) -> None:
@@ -93,10 +95,14 @@ def find_pulse(cycle: CycleState, setup: CycleSetup) -> None:
         search = (cycle.t >= cfg.pulse_window[0]) & (cycle.t <= cfg.pulse_window[1])
     try:
         pulse = signals.detect_pulse(cycle.x_load, expected_step=load.shunt_step, search=search,
-                                     min_fraction=cfg.min_pulse_fraction, noise_factor=cfg.noise_factor)
+                                     min_fraction=cfg.min_pulse_fraction, noise_factor=cfg.noise_factor,
+                                     weights=cycle.weights)
     except signals.PulseNotFound as exc:
         raise CycleNotReduced("no_pulse", load.name, f"{exc}; cycle not reduced") from None
     cycle.pulse = pulse
+    if cycle.weights is not None:
+        # the settling time counted in the samples that follow this pulse, not in the median interval
+        cycle.settle = int(np.searchsorted(cycle.t, cycle.t[pulse.end] + cfg.settle, side="left")) - pulse.end
     if pulse.ambiguous:
         cycle.warn("ambiguous_pulse", load.name, "every excursion looks like the shunt step; the largest "
                                                  "was taken for the pulse (set pulse_window)")
@@ -137,10 +143,10 @@ def find_rest(cycle: CycleState, setup: CycleSetup) -> None:
     deflection's shunt step left out of its rest)."""
     n, pulse, settle = cycle.n, cycle.pulse, cycle.settle
     deflection = setup.deflection.name
-    win = pulse_windows(n, pulse, settle)
+    win = pulse_windows(n, pulse, settle, weights=cycle.weights)
     extra = [(cycle.shunt_steps[deflection].start, cycle.shunt_steps[deflection].stop)] \
         if deflection in cycle.shunt_steps else []
-    win_d = pulse_windows(n, pulse, settle, extra)
+    win_d = pulse_windows(n, pulse, settle, extra, weights=cycle.weights)
     load_readable = np.isfinite(cycle.x_load)
     both = load_readable & np.isfinite(cycle.x_deflection)  # ε needs both traces (the compliance uses the force)
     for ch, w, readable in ((setup.load, win, load_readable), (setup.deflection, win_d, both)):
@@ -149,9 +155,9 @@ def find_rest(cycle: CycleState, setup: CycleSetup) -> None:
                 raise CycleNotReduced("no_rest", ch.name, f"no readable rest samples {part.split('_')[1]} the pulse; "
                                                           f"cycle not reduced")
     cycle.load_windows = Windows(pulse.foot, pulse.end, settle, win.rest_before & load_readable,
-                                 win.rest_after & load_readable)
+                                 win.rest_after & load_readable, cycle.weights)
     cycle.deflection_windows = Windows(pulse.foot, pulse.end, settle, win_d.rest_before & both,
-                                       win_d.rest_after & both)
+                                       win_d.rest_after & both, cycle.weights)
 
 
 def scale_traces(cycle: CycleState, setup: CycleSetup) -> None:
@@ -164,8 +170,8 @@ def scale_traces(cycle: CycleState, setup: CycleSetup) -> None:
             s_load *= cycle.shunt_ratios[load.name]
         if math.isfinite(cycle.shunt_ratios[deflection.name]):
             s_deflection *= cycle.shunt_ratios[deflection.name]
-    rest_load = signals.rest_level(cycle.x_load[cycle.load_windows.rest_before])
-    rest_deflection = signals.rest_level(cycle.x_deflection[cycle.deflection_windows.rest_before])
+    rest_load = cycle.load_windows.rest(cycle.x_load)
+    rest_deflection = cycle.deflection_windows.rest(cycle.x_deflection)
     if cfg.load_zero == "calibration":
         cycle.ram_force = calibration.trace_to_quantity(cycle.x_load, s_load, load.zero)
     else:
@@ -189,7 +195,7 @@ def correct_piston(cycle: CycleState, setup: CycleSetup) -> None:
         code[cycle.pulse.peak + 1:cycle.pulse.end] = -1.0
         friction = stresses.friction_force(cell, sigma3, branch=code)
     cycle.deviator_force = stresses.deviator_force(cycle.ram_force, sigma3, cell, friction)
-    cycle.deviator_force_rest = signals.rest_level(cycle.deviator_force[cycle.load_windows.rest_before])
+    cycle.deviator_force_rest = cycle.load_windows.rest(cycle.deviator_force)
 
 
 def correct_compliance(cycle: CycleState, setup: CycleSetup) -> None:
@@ -222,8 +228,8 @@ def resolution(cycle: CycleState, setup: CycleSetup) -> None:
     i_pk = cycle.branch.peak
     velocity_friction = cfg.friction_model == "velocity"
     bound = resolution_bound(
-        load_step=channel_resolution(cfg, load.name, load.resolution, cycle.load_trace),
-        deflection_step=channel_resolution(cfg, deflection.name, deflection.resolution, cycle.deflection_trace),
+        load_step=channel_resolution(cfg, load, cycle.load_trace),
+        deflection_step=channel_resolution(cfg, deflection, cycle.deflection_trace),
         load_sensitivity=cycle.load_sensitivity, deflection_sensitivity=cycle.deflection_sensitivity,
         force_peak=float(cycle.deviator_force[i_pk]), force_rest=cycle.deviator_force_rest,
         compliance=setup.compliance, strain_height=cycle.strain_height, resilient_strain=cycle.branch.resilient_strain,
@@ -244,13 +250,13 @@ def resolution(cycle: CycleState, setup: CycleSetup) -> None:
 def collect(cycle: CycleState, setup: CycleSetup) -> None:
     """Step 12: the cycle's columns and its loading branch (foot to peak of q)."""
     t, pulse, i_pk = cycle.t, cycle.pulse, cycle.branch.peak
-    head0 = cycle.head_movement - signals.rest_level(cycle.head_movement[cycle.deflection_windows.rest_before])
+    head0 = cycle.head_movement - cycle.deflection_windows.rest(cycle.head_movement)
     values = dict(cycle.branch.values)
     values.update(cycle.bound_values)
     values.update({
         "deviator force peak [N]": float(cycle.deviator_force[i_pk]),
         "deviator force rest [N]": cycle.deviator_force_rest,
-        "ram force rest [N]": signals.rest_level(cycle.ram_force[cycle.load_windows.rest_before]),
+        "ram force rest [N]": cycle.load_windows.rest(cycle.ram_force),
         "head movement peak [m]": float(np.max(head0[_pulse_span(cycle)])),
         "load shunt ratio [-]": cycle.shunt_ratios[setup.load.name],
         "deflection shunt ratio [-]": cycle.shunt_ratios[setup.deflection.name],

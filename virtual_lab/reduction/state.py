@@ -66,22 +66,45 @@ class StateTable:
     dvolumes: np.ndarray
     exact: dict[tuple[int, str], tuple[float, float]]  # (repetition, label) -> (H, ΔV) of a complete reading
     exact_rep: dict[int, tuple[float, float]]
+    read_reps: frozenset = frozenset()  # repetitions with a reading, complete or not
 
     def at(self, repetition: int, label: str = "") -> tuple[float, float, str]:
-        """(H [m], ΔV [m^3], how) at a repetition: how = "reading", "interpolated", "held" or "initial"."""
+        """(H [m], ΔV [m^3], how) at a repetition: how = "reading", "interpolated", "held" or
+        "initial"; where the reading at this repetition lacks the dial or the burettes (NaN: not
+        read), how says where the height and the volume came from instead, e.g. "reading at
+        repetition 650 without a dial value: height interpolated between the dial readings at
+        repetitions 325 and 1300, volume from the reading"."""
         hit = self.exact.get((repetition, label)) or self.exact_rep.get(repetition)
         if hit is not None:
             return hit[0], hit[1], "reading"
         H = float(np.interp(repetition, self.reps_h, self.heights))
         dV = float(np.interp(repetition, self.reps_v, self.dvolumes))
         last = max(self.reps_h[-1], self.reps_v[-1])
-        if self.reps_h.size == 1 and self.reps_v.size == 1:
+        if repetition in self.read_reps:
+            how = (f"reading at repetition {repetition} without a "
+                   + ("dial value" if repetition not in self.reps_h else "burette value")
+                   + f": height {_source(self.reps_h, repetition, 'dial')}, "
+                   f"volume {_source(self.reps_v, repetition, 'burette')}")
+        elif self.reps_h.size == 1 and self.reps_v.size == 1:
             how = "initial"
         elif repetition > last:
             how = "held"
         else:
             how = "interpolated"
         return H, dV, how
+
+
+def _source(reps: np.ndarray, repetition: int, kind: str) -> str:
+    """Where a quantity known at the repetitions ``reps`` (0: the initial state) comes from at
+    ``repetition``: its reading, held from the last one, or interpolated between two."""
+    if repetition in reps:
+        return "from the reading" if repetition else "initial"
+    if repetition > reps[-1]:
+        return f"held from the {kind} reading at repetition {int(reps[-1])}"
+    i = int(np.searchsorted(reps, repetition))
+    lo, hi = int(reps[i - 1]), int(reps[i])
+    low = "the initial state" if lo == 0 else f"the {kind} reading at repetition {lo}"
+    return f"interpolated between {low} and the {kind} reading at repetition {hi}"
 
 
 def _col(readings, name) -> np.ndarray:
@@ -132,7 +155,7 @@ def history(readings, basis: SpecimenBasis) -> tuple[pd.DataFrame, StateTable]:
             exact[(r.repetition, r.label)] = (float(dial[i]), float(dV[i]))
             exact_rep[r.repetition] = (float(dial[i]), float(dV[i]))
     table = StateTable(rh, np.array([hs[int(k)] for k in rh]), rv, np.array([vs[int(k)] for k in rv]),
-                       exact, exact_rep)
+                       exact, exact_rep, frozenset(int(x) for x in rep.tolist()))
     # the frame: heights / volumes filled in by interpolation where one of them was not read
     H = np.array([dial[i] if np.isfinite(dial[i]) else table.at(int(rep[i]))[0] for i in range(n)])
     dVf = np.array([dV[i] if np.isfinite(dV[i]) else table.at(int(rep[i]))[1] for i in range(n)])
