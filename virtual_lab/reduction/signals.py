@@ -7,8 +7,16 @@ Noise.  ``robust_noise`` estimates the sample-to-sample scatter of a trace as
 1.4826 MAD(Δx)/√2 (the median absolute deviation of the first differences; pulse edges are few
 and do not move the median).
 
-Excursions.  With b0 the median of the trace (a rest level: the trace is at rest most of a
-cycle, 1.8 s of 2 s in report 99-1) and A the largest rise above it, the samples with
+Time, not samples.  A digitiser reads densely where the trace changes (every 1 ms on the pulse)
+and sparsely at rest (every 20 ms); the record model allows any increasing times.  When the
+intervals are not uniform (beyond 1 % of their median) every statistic of a rest level is taken
+over time — each sample weighing the time it stands for (:func:`sample_weights`) — so that the
+densely read pulse does not outvote the rest.  Uniformly sampled traces (every synthetic record,
+a reading at the timing lines) use the plain statistics.
+
+Excursions.  With b0 the median of the trace over time (a rest level: the trace is at rest most
+of the time of a cycle, 1.8 s of 2 s in report 99-1 — of the time, whatever the number of
+samples) and A the largest rise above it, the samples with
 x − b0 > max(k σ_n, f A) form runs ("excursions"; k = ``noise_factor``, f =
 ``min_pulse_fraction``); runs closer than ``merge_gap`` samples are merged, single-sample runs
 (glitches) are dropped when longer ones exist.  When shunt steps are found (below) and other
@@ -59,7 +67,7 @@ class Pulse:
     foot      : last rest sample before the rise
     peak      : sample of the largest value between foot and end
     end       : first rest sample after the fall
-    baseline  : median of the trace (b0) [trace units]
+    baseline  : median of the trace (b0), over time when weighted [trace units]
     height    : x[peak] − b0 [trace units]
     threshold : excursion threshold used [trace units]
     noise     : robust sample-to-sample noise σ_n [trace units]
