@@ -5,6 +5,9 @@ A real 1966 record is a strip of oscillograph paper. Once digitised it becomes:
 - a traces CSV (one long file with a ``cycle`` column, or one file per cycle with the same columns):
   ``cycle,repetition,time_s,load_in,deflection_in`` -- units in the headers, paper positions in
   inches (``_mm``, ``_cm``, ``_m`` also accepted), blank cell = not readable on the paper;
+  optionally a ``label`` and a ``confining_pressure_psi`` column (constant within a cycle);
+  cycles are taken in the order of their ids (a cycle given out of order is flagged
+  ``import_order``); a UTF-8 byte-order mark is ignored in every file;
 - a calibration sheet (TOML) with each channel's sensitivity, zero offset, shunt-cal value and step,
   bridge excitation and galvanometer, every number keyed with its units: ``"sensitivity [in/lb]"``;
 - optionally a timing-lines CSV (``cycle,timing_line_s``) and a readings CSV
@@ -555,7 +558,8 @@ def import_digitised(traces: str | os.PathLike | Sequence[str | os.PathLike], sh
                      specimen: Specimen | None = None, metadata: Mapping[str, Any] | None = None) -> Record:
     """Import a digitised oscillograph record into a :class:`Record` (``source="digitised"``, SI).
 
-    traces       : the long traces CSV, or a list of per-cycle CSVs (same columns), in recording order
+    traces       : the long traces CSV, or a list of per-cycle CSVs (same columns), in any order:
+                   the cycles are taken in the order of their ``cycle`` ids
     sheet        : the TOML calibration sheet (channels; optionally [specimen] and [record])
     timing_lines : optional CSV ``cycle,timing_line_s``
     readings     : optional CSV ``repetition,label,burette_water_cm3,burette_air_cm3,dial_height_in``
@@ -563,7 +567,9 @@ def import_digitised(traces: str | os.PathLike | Sequence[str | os.PathLike], sh
     metadata     : merged over the sheet's [record] table into ``start.metadata``
 
     A sheet channel without a column, or whose cells of a cycle are all blank, gives that cycle a
-    ``missing_channel`` flag; blank cells among readable ones stay NaN under a ``bad_data`` flag.
+    ``missing_channel`` flag; blank cells among readable ones stay NaN under a ``bad_data`` flag
+    (flags name the cycle by its index in the record and by its id in the file).  A
+    ``confining_pressure_<unit>`` column becomes the metadata list ``"confining pressure [Pa]"``.
     Anything else wrong raises InputError naming the file, the line or column and the problem.
     """
     cal = read_calibration_sheet(sheet)
