@@ -239,15 +239,15 @@ def _levels(traces) -> list[tuple[np.ndarray, np.ndarray]]:
     return out
 
 
-def _on_lattice(levels, q: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:
+def _on_lattice(levels, q: np.ndarray, tol: float, offsets) -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:
     """For candidate pitches ``q`` (1-D): samples on, samples off, distinct levels off, and per
-    trace the lattice index of each level (offset: the trace's most common reading)."""
+    trace the lattice index of each level (the lattice through the trace's ``offsets`` value)."""
     on = np.zeros(q.size)
     off = np.zeros(q.size)
     off_levels = np.zeros(q.size)
     ks = []
-    for u, counts in levels:
-        r = (u[None, :] - u[int(np.argmax(counts))]) / q[:, None]
+    for (u, counts), z in zip(levels, offsets):
+        r = (u[None, :] - z) / q[:, None]
         k = np.rint(r)
         hit = np.abs(r - k) <= tol
         on += (hit * counts).sum(axis=1)
@@ -296,15 +296,22 @@ def reading_grid(traces, *, pitch: float | None = None, tol: float = 1e-6, max_l
     else:
         gaps = np.sort(np.concatenate([np.diff(u) for u, _ in levels if u.size > 1]))
         gaps = gaps[gaps > 0]
-        distinct = gaps[np.r_[True, np.diff(gaps) > tol * gaps[1:]]][:gaps_tried]
+        distinct = gaps[np.concatenate(([True], np.diff(gaps) > tol * gaps[1:]))][:gaps_tried]
         cands = np.unique((distinct[:, None] / np.arange(1, max_divisor + 1)[None, :]).ravel())[::-1]
     widest = max(float(u[-1] - u[0]) for u, _ in levels)
     cands = cands[widest / cands <= max_levels]
+    offsets = [float(u[int(np.argmax(c))]) for u, c in levels]  # each trace's most common reading
+    budget = max(1.0, off_share * n_levels)
+    if cands.size > 1 and n_levels > 64:
+        # prune on every k-th level first: a candidate with more levels off among them than the
+        # whole may have off cannot pass (the cheap test that makes a continuous trace cheap)
+        sub = [(u[::max(1, u.size // 16)], c[::max(1, u.size // 16)]) for u, c in levels]
+        cands = cands[_on_lattice(sub, cands, tol, offsets)[2] <= budget]
     if not cands.size:
         return NO_GRID
-    on, off, off_levels, ks = _on_lattice(levels, cands, tol)
+    on, off, off_levels, ks = _on_lattice(levels, cands, tol, offsets)
     on_levels = n_levels - off_levels
-    allowed = (off <= off_share * samples) & (off_levels <= max(1.0, off_share * n_levels))
+    allowed = (off <= off_share * samples) & (off_levels <= budget)
     if pitch is None:
         enough = (on_levels >= 4) | ((n_levels - len(levels) <= 2) & (samples >= 2 * n_levels))
     else:  # the pitch is the hypothesis of the channel's other cycles: these need only agree
