@@ -73,11 +73,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import lfilter
 
 from virtual_lab.errors import InputError
 from virtual_lab.events import Event
 from virtual_lab.hardware.bridge import Bridge
+from .recurrence import lfilter
 from .validation import as_generator, check_choice, check_finite, check_ranges, finite_result, parameters_of
 from .validation import scalar_or_array
 
@@ -236,7 +236,7 @@ class BridgeBalanceUnit:
         phi = np.exp(-dt / p.drift_time_constant)
         if np.allclose(dt, dt[0], rtol=1e-9, atol=0.0):
             # uniform sampling: Eq. (2) is the first-order recursive filter x_k = phi x_{k-1} + drive_k
-            return lfilter([1.0], [1.0, -phi[0]], drive)
+            return lfilter([1.0], [1.0, -phi[0]], drive, np.zeros(1))[0]
         x = np.empty(t.size)
         x[0] = drive[0]
         for k in range(1, t.size):

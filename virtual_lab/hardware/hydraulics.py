@@ -576,9 +576,105 @@ def _rate_on_path(x, s, prm, xb, c, spl):
 
 
 @nb.njit(cache=True)
+def _piece(x, xb, j):
+    """The index j of :func:`_spline`'s piece at x (np.searchsorted(xb, x) - 1, clamped to the
+    pieces) found from the piece ``j`` of the previous call: x in (xb[j], xb[j+1]] keeps it."""
+    last = xb.size - 2
+    if j < 0 or j > last or not (xb[j] < x <= xb[j + 1]):
+        j = np.searchsorted(xb, x) - 1
+    if j < 0:
+        j = 0
+    if j > last:
+        j = last
+    return j
+
+
+@nb.njit(cache=True)
+def _rate_hoisted(x, q_supply, q_exhaust, prm, xb, c, spl, j):
+    """:func:`_rate_on_path` with the factors that stay fixed over a step passed in:
+    q_supply, q_exhaust = C_d √(2/ρ) × the series area of the supply and exhaust paths at the
+    step's valve opening.  Every operation of ram_velocity in its order (the same doubles);
+    returns (dx/dt, the spline piece used)."""
+    # the load path (_spline), its piece found from the last one
+    x_end, F_end, k_end, k_0 = spl[0], spl[1], spl[2], spl[3]
+    if x > x_end:
+        F, k = F_end + k_end * (x - x_end), k_end
+    elif x < 0.0:
+        F, k = k_0 * x, k_0
+    else:
+        j = _piece(x, xb, j)
+        h = x - xb[j]
+        F = ((c[0, j] * h + c[1, j]) * h + c[2, j]) * h + c[3, j]
+        k = max((3.0 * c[0, j] * h + 2.0 * c[1, j]) * h + c[2, j], 0.0)
+    A, V0 = prm[0], prm[1]
+    K_oil, air, n, dpt, patm, preg = prm[6], prm[7], prm[8], prm[9], prm[10], prm[11]
+    x0, stroke, linear = prm[12], prm[13], prm[14] != 0.0
+    p = F / A
+    # a shut path (q = +0) passes 0 × g = a zero of g's sign, which is its argument's
+    Qs = q_supply * _g(preg - p, dpt, linear) if q_supply != 0.0 else math.copysign(0.0, preg - p)
+    Qe = q_exhaust * _g(p, dpt, linear) if q_exhaust != 0.0 else math.copysign(0.0, p)
+    V = max(V0 + A * (x - x0) * stroke, 1e-3 * V0)
+    # _k_eff; pow(r, 1.0) is r exactly (a correctly rounded result within 0.52 ulp of an exact one)
+    p_abs = max(p + patm, _MIN_ABS_PRESSURE)
+    if air == 0.0:
+        K = K_oil
+    else:
+        r = patm / p_abs
+        if n != 1.0:
+            r = r ** (1.0 / n)
+        a = air * r / ((1.0 - air) + air * r)
+        K = 1.0 / ((1.0 - a) / K_oil + a / (n * p_abs))
+    return (Qs - Qe) / (A + V * k / (K * A)), j
+
+
+@nb.njit(cache=True)
 def _trapezoid(t, s_vals, prm, xb, c, spl):
     """Ram displacement at the sample times t (from x = 0), valve opening s_vals at t: the
-    implicit trapezoidal rule, one Newton iteration per step with an explicit predictor."""
+    implicit trapezoidal rule, one Newton iteration per step with an explicit predictor.
+    (The right-hand side is :func:`_rate_on_path`, its per-step factors computed once a step:
+    ``_trapezoid_reference`` evaluates it whole, to the same doubles.)"""
+    n_t = t.size
+    x = np.zeros(n_t)
+    root = prm[4] * math.sqrt(2.0 / prm[5])
+    port, restr = prm[2], prm[3]
+    xn = 0.0
+    s_prev = s_vals[0]
+    qs = root * _series_area(s_prev, port, restr)
+    qe = root * _series_area(1.0 - s_prev, port, restr)
+    j = -1
+    f_n, j = _rate_hoisted(xn, qs, qe, prm, xb, c, spl, j)
+    for i in range(1, n_t):
+        dt = t[i] - t[i - 1]
+        s1 = s_vals[i]
+        if s1 != s_prev:
+            qs = root * _series_area(s1, port, restr)
+            qe = root * _series_area(1.0 - s1, port, restr)
+            s_prev = s1
+        # Newton on g(y) = y − x_n − dt/2 (f_n + f(y))
+        y = xn + dt * f_n
+        for _ in range(30):
+            fy, j = _rate_hoisted(y, qs, qe, prm, xb, c, spl, j)
+            h = 1e-9 * max(abs(y), 1e-9)
+            fh, j = _rate_hoisted(y + h, qs, qe, prm, xb, c, spl, j)
+            dfy = (fh - fy) / h
+            gy = y - xn - 0.5 * dt * (f_n + fy)
+            dg = 1.0 - 0.5 * dt * dfy
+            if dg <= 0.0:
+                dg = 1.0
+            step = gy / dg
+            y -= step
+            if abs(step) <= 1e-13 * max(abs(y), 1e-12):
+                break
+        xn = y
+        f_n, j = _rate_hoisted(xn, qs, qe, prm, xb, c, spl, j)
+        x[i] = xn
+    return x
+
+
+@nb.njit(cache=True)
+def _trapezoid_reference(t, s_vals, prm, xb, c, spl):
+    """:func:`_trapezoid` evaluating :func:`_rate_on_path` whole at every call (the form before
+    the per-step factors were hoisted; tests compare the two bit for bit)."""
     n_t = t.size
     x = np.zeros(n_t)
     xn = 0.0
@@ -586,7 +682,6 @@ def _trapezoid(t, s_vals, prm, xb, c, spl):
     for i in range(1, n_t):
         dt = t[i] - t[i - 1]
         s1 = s_vals[i]
-        # Newton on g(y) = y − x_n − dt/2 (f_n + f(y))
         y = xn + dt * f_n
         for _ in range(30):
             fy = _rate_on_path(y, s1, prm, xb, c, spl)

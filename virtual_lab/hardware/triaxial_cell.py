@@ -90,6 +90,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import InputError
+from .recurrence import lfilter
 from .validation import check_choice, check_finite, check_ranges
 
 FRICTION_MODELS = ("regularised", "sign")
@@ -308,9 +309,7 @@ class TriaxialCell:
         u = Cb * (F[1:] - r * tau) - decay * Cb * (F[:-1] - r * tau)
         if h.size and np.allclose(h, h[0], rtol=1e-9, atol=0.0):
             # uniform sampling: a first-order recursive filter (same recurrence, vectorised)
-            from scipy.signal import lfilter
-
-            y, _ = lfilter([1.0], [1.0, -decay[0]], u, zi=[decay[0] * db[0]])
+            y, _ = lfilter([1.0], [1.0, -decay[0]], u, [decay[0] * db[0]])
             db[1:] = y
         else:
             for j in range(h.size):

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["check_range", "check_ranges", "check_finite", "check_choice", "check_bool", "finite_result",
+__all__ = ["check_range", "check_ranges", "check_finite", "all_finite", "check_choice", "check_bool", "finite_result",
            "scalar_or_array", "as_generator", "parameters_of"]
 
 
@@ -59,17 +59,27 @@ def check_finite(field: str, x, *, positive: bool = False) -> np.ndarray:
         arr = np.asarray(x, dtype=float)
     except (TypeError, ValueError):
         raise InputError(field, x, "a real number or array of real numbers") from None
-    if not np.all(np.isfinite(arr)):
+    if not all_finite(arr):
         raise InputError(field, x, "finite values (no NaN or inf)")
-    if positive and not np.all(arr > 0.0):
+    if positive and arr.size and not _MIN(arr, None) > 0.0:
         raise InputError(field, x, "values > 0")
     return arr
+
+
+_SUM, _MIN = np.add.reduce, np.minimum.reduce
+
+
+def all_finite(arr: np.ndarray) -> bool:
+    """Whether every element of the float array is finite: a finite sum has no NaN or inf among
+    its terms (one reduction, cheaper than a mask); an overflowing sum of finite terms falls
+    back to the element-wise test."""
+    return math.isfinite(_SUM(arr, None)) or bool(np.isfinite(arr).all())
 
 
 def finite_result(field: str, value, x: np.ndarray) -> np.ndarray:
     """``x`` if every element is finite; InputError naming the input ``field`` that made an
     overflowing result otherwise."""
-    if not np.all(np.isfinite(x)):
+    if not all_finite(np.asarray(x, dtype=float)):
         raise InputError(field, value, "values small enough for a finite result")
     return x
 
