@@ -74,6 +74,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
+import numba as nb
 import numpy as np
 
 from virtual_lab.errors import InputError
@@ -294,7 +295,26 @@ class Bridge:
 
     def ratio(self, strains, temperature_change=0.0):
         """Exact output per volt of excitation at the unit, e_out / V_ex, Eq. (5) [V/V]."""
+        if type(self)._y is Bridge._y and type(self)._ratio_y is Bridge._ratio_y:
+            fast = self._ratio_compiled(strains, temperature_change)
+            if fast is not None:
+                return fast
         return scalar_or_array(self._ratio_y(self._y(strains, temperature_change)))
+
+    def _ratio_compiled(self, strains, temperature_change):
+        """:meth:`ratio` of a 2-D array of arm strains at one temperature change in one compiled
+        pass (:func:`_bridge_ratio`: the operations of ``_y`` and ``_ratio_y`` in their order, the
+        same doubles); None for other shapes (the array path then answers)."""
+        eps = _strain_array(strains)
+        if eps.ndim != 2 or np.ndim(temperature_change) != 0:
+            return None
+        eps_app = float(np.asarray(self.apparent_strain(temperature_change), dtype=float))
+        out, biggest = _bridge_ratio(np.ascontiguousarray(eps), eps_app, float(self.params.gauge_factor),
+                                     self._r0 / self._rref, self.params.lead_resistance / self._rref)
+        if biggest > MAX_GAUGE_STRAIN:
+            raise InputError("strains", strains,
+                             f"|strain + apparent strain| <= {MAX_GAUGE_STRAIN} (beyond any foil gauge's range)")
+        return out
 
     def ratio_from_resistances(self, resistances):
         """Eq. (5) for given arm resistances (..., 4) [ohm] -> e_out / V_ex [V/V]."""
@@ -380,6 +400,30 @@ class IdealBridge(Bridge):
     def excitation_attenuation(self, strains=(0.0, 0.0, 0.0, 0.0), temperature_change=0.0):
         shape = _strain_array(strains).shape[:-1]
         return scalar_or_array(np.ones(shape))
+
+
+@nb.njit(cache=True)
+def _bridge_ratio(eps, eps_app, gauge_factor, scale, rho):
+    """Eq. (5) for the arm strains eps (n, 4) at one apparent strain: Bridge._y then
+    Bridge._ratio_y, element by element in their order of operations; and max |total strain|
+    (NaN if any is NaN)."""
+    n = eps.shape[0]
+    out = np.empty(n)
+    biggest = 0.0
+    y = np.empty(4)
+    for i in range(n):
+        for k in range(4):
+            total = eps[i, k] + eps_app
+            a = abs(total)
+            if not a <= biggest:
+                biggest = a
+            y[k] = (scale[k] - 1.0) + scale[k] * (gauge_factor * total)
+        y1, y2, y3, y4 = y[0], y[1], y[2], y[3]
+        num = y1 - y2 + y3 - y4 + y1 * y3 - y2 * y4
+        d = (2.0 + y1 + y2) * (2.0 + y3 + y4)
+        s = 4.0 + y1 + y2 + y3 + y4
+        out[i] = num / (d + 2.0 * rho * s)
+    return out, biggest
 
 
 VERSIONS = {"full": Bridge, "ideal": IdealBridge}

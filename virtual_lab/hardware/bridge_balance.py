@@ -69,6 +69,7 @@ References
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -78,8 +79,8 @@ from virtual_lab.errors import InputError
 from virtual_lab.events import Event
 from virtual_lab.hardware.bridge import Bridge
 from .recurrence import lfilter
-from .validation import as_generator, check_choice, check_finite, check_ranges, finite_result, parameters_of
-from .validation import scalar_or_array
+from .validation import as_generator, check_choice, check_finite, check_ranges, finite_result, memo_on_array
+from .validation import parameters_of, scalar_or_array
 
 __all__ = [
     "ATTENUATION_STEPS",
@@ -181,12 +182,33 @@ class BridgeBalanceParams:
 
 
 def _times(times) -> np.ndarray:
+    t = np.asarray(times, dtype=float) if isinstance(times, np.ndarray) else times
+    return memo_on_array(t, "balance.times", _checked_times)
+
+
+def _checked_times(times) -> np.ndarray:
     t = check_finite("times", times)
     if t.ndim != 1:
         raise InputError("times", np.shape(times), "a 1-D array of times [s]")
     if t.size > 1 and np.any(np.diff(t) < 0.0):
         raise InputError("times", "decreasing values", "non-decreasing times [s]")
     return t
+
+
+@functools.lru_cache(maxsize=16)
+def _drift_grid(j0: int, j1: int, h: float) -> np.ndarray:
+    """The drift's grid j h, j = j0 … j1 [s] (read-only, one array per grid)."""
+    grid = np.arange(j0, j1 + 1) * h
+    grid.flags.writeable = False
+    return grid
+
+
+def _drift_steps(t: np.ndarray, tau: float):
+    """What Eq. (2) derives from the times t: the shock factors sqrt(1 − phi_k²) (as
+    sqrt(−expm1(−2 dt/tau))), phi_k = exp(−dt/tau), and whether the steps are uniform (to 1e-9)."""
+    dt = np.diff(t)
+    return (np.sqrt(-np.expm1(-2.0 * dt / tau)), np.exp(-dt / tau),
+            bool(np.allclose(dt, dt[0], rtol=1e-9, atol=0.0)))
 
 
 class BridgeBalanceUnit:
@@ -221,7 +243,7 @@ class BridgeBalanceUnit:
         j1 = max(math.ceil(t[-1] / h - 1e-9), j0 + 1)
         if j1 - j0 > 100_000_000:
             raise InputError("grid_step", h, f"a grid of at most 1e8 steps over the {t[-1] - t[0]:g}-s record")
-        grid = np.arange(j0, j1 + 1) * h
+        grid = _drift_grid(j0, j1, h)
         return v * (1.0 + np.interp(t, grid, self._ou(grid, gen)))
 
     def _ou(self, t, gen) -> np.ndarray:
@@ -231,10 +253,10 @@ class BridgeBalanceUnit:
         drive = p.drift_rms * noise
         if t.size == 1:
             return drive
-        dt = np.diff(t)
-        drive[1:] *= np.sqrt(-np.expm1(-2.0 * dt / p.drift_time_constant))
-        phi = np.exp(-dt / p.drift_time_constant)
-        if np.allclose(dt, dt[0], rtol=1e-9, atol=0.0):
+        tau = p.drift_time_constant
+        shock, phi, uniform = memo_on_array(t, ("drift steps", tau), lambda tt: _drift_steps(tt, tau))
+        drive[1:] *= shock
+        if uniform:
             # uniform sampling: Eq. (2) is the first-order recursive filter x_k = phi x_{k-1} + drive_k
             return lfilter([1.0], [1.0, -phi[0]], drive, np.zeros(1))[0]
         x = np.empty(t.size)
@@ -295,6 +317,14 @@ class BridgeBalanceUnit:
         unshunted ones)."""
         if not isinstance(bridge, Bridge):
             raise InputError("bridge", bridge, "a virtual_lab.hardware.bridge.Bridge")
+        known = getattr(self, "_calibration_ratio", None)
+        if known is not None and known[0] is bridge:  # the chain asks for its one bridge every cycle
+            return known[1]
+        value = self._calibration_ratio_of(bridge)
+        self._calibration_ratio = (bridge, value)
+        return value
+
+    def _calibration_ratio_of(self, bridge: Bridge) -> float:
         k = int(self.params.calibration_arm) - 1
         r0 = bridge.nominal_resistances
         rs = r0.copy()

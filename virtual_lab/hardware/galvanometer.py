@@ -123,7 +123,7 @@ import scipy.linalg
 
 from virtual_lab.errors import InputError
 from virtual_lab.hardware.recurrence import lfilter
-from virtual_lab.hardware.validation import check_choice, check_ranges
+from virtual_lab.hardware.validation import all_finite, check_choice, check_ranges, memo_on_array
 
 __all__ = [
     "MODES",
@@ -155,6 +155,10 @@ def check_uniform_time(t: Any, name: str = "t") -> tuple[np.ndarray, float]:
     (``h = 0``).
     """
     t = np.asarray(t, dtype=float)
+    return memo_on_array(t, ("uniform time", name), lambda tt: _checked_uniform_time(tt, name))
+
+
+def _checked_uniform_time(t: np.ndarray, name: str) -> tuple[np.ndarray, float]:
     if t.ndim != 1 or t.size < 1:
         raise InputError(name, f"array of shape {t.shape}", "a 1-D array of at least one time [s]")
     if not np.all(np.isfinite(t)):
@@ -408,7 +412,7 @@ def _check_input(t: Any, u: Any) -> tuple[np.ndarray, np.ndarray, float]:
     u = np.asarray(u, dtype=float)
     if u.shape != t.shape:
         raise InputError("u", f"array of shape {u.shape}", f"an array of the shape of t {t.shape} [V]")
-    if not np.all(np.isfinite(u)):
+    if not all_finite(u):
         raise InputError("u", "array with NaN or inf", "finite voltages [V]")
     return t, u, h
 

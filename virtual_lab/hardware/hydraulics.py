@@ -119,7 +119,7 @@ from scipy.optimize import brentq
 
 from ..errors import InputError, VirtualLabError
 from ..events import Event
-from .validation import check_choice, check_finite, check_ranges
+from .validation import check_choice, check_finite, check_ranges, memo_on_array
 
 ORIFICE_MODELS = ("turbulent", "linear")
 SOLVERS = ("trapezoid", "radau")
@@ -514,6 +514,10 @@ class _Command:
 
 def _check_time(t) -> np.ndarray:
     t = np.asarray(t, dtype=float)
+    return memo_on_array(t, "hydraulics.time", _checked_time)
+
+
+def _checked_time(t: np.ndarray) -> np.ndarray:
     if t.ndim != 1 or t.size < 2:
         raise InputError("t", t.shape, "a 1-D array of at least two times [s]")
     if not (np.all(np.isfinite(t)) and np.all(np.diff(t) > 0)):

@@ -91,7 +91,7 @@ import numpy as np
 
 from ..errors import InputError
 from .recurrence import lfilter
-from .validation import check_choice, check_finite, check_ranges
+from .validation import check_choice, check_finite, check_ranges, memo_on_array
 
 FRICTION_MODELS = ("regularised", "sign")
 _IN = 0.0254  # [m]
@@ -294,20 +294,17 @@ class TriaxialCell:
         F = check_finite("force", force)
         if t.ndim != 1 or F.shape != t.shape or t.size < 1:
             raise InputError("force", F.shape, f"a 1-D array of the shape of t {t.shape}")
-        if np.any(np.diff(t) <= 0):
-            raise InputError("t", "unsorted", "strictly increasing times [s]")
-        if self.ideal:
-            return np.zeros_like(F)
         P = self.params
         Cb, tau = P.bedding_compliance, P.bedding_time
+        h, decay, uniform = memo_on_array(t, ("bedding", tau), lambda tt: _bedding_steps(tt, tau))
+        if self.ideal:
+            return np.zeros_like(F)
         db = np.empty_like(F)
         db[0] = Cb * F[0]
-        h = np.diff(t)
         r = np.diff(F) / h
-        decay = np.exp(-h / tau)
         # db[j+1] = decay_j db[j] + u_j with u_j = C_b(F[j+1] − r_j τ) − decay_j C_b(F[j] − r_j τ)
         u = Cb * (F[1:] - r * tau) - decay * Cb * (F[:-1] - r * tau)
-        if h.size and np.allclose(h, h[0], rtol=1e-9, atol=0.0):
+        if uniform:
             # uniform sampling: a first-order recursive filter (same recurrence, vectorised)
             y, _ = lfilter([1.0], [1.0, -decay[0]], u, [decay[0] * db[0]])
             db[1:] = y
@@ -315,6 +312,15 @@ class TriaxialCell:
             for j in range(h.size):
                 db[j + 1] = decay[j] * db[j] + u[j]
         return self.static_deflection(F) - Cb * F + db
+
+
+def _bedding_steps(t: np.ndarray, tau: float):
+    """The steps h of the times t (strictly increasing, else InputError), exp(−h/τ) and whether
+    the steps are uniform (to 1e-9): what :meth:`TriaxialCell.compliance_history` derives from t."""
+    h = np.diff(t)
+    if np.any(h <= 0):
+        raise InputError("t", "unsorted", "strictly increasing times [s]")
+    return h, np.exp(-h / tau), bool(h.size and np.allclose(h, h[0], rtol=1e-9, atol=0.0))
 
 
 class IdealTriaxialCell(TriaxialCell):

@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import InputError
 
 __all__ = ["check_range", "check_ranges", "check_finite", "all_finite", "check_choice", "check_bool", "finite_result",
-           "scalar_or_array", "as_generator", "parameters_of"]
+           "scalar_or_array", "as_generator", "parameters_of", "memo_on_array"]
 
 
 def _allowed(lo, hi, unit: str) -> str:
@@ -121,3 +121,27 @@ def parameters_of(cls: type, params):
     if not isinstance(params, cls):
         raise InputError("params", params, f"a {cls.__name__} instance")
     return params
+
+
+_ARRAY_MEMO: dict = {}
+_ARRAY_MEMO_SIZE = 64
+
+
+def memo_on_array(t: np.ndarray, key, compute):
+    """``compute(t)``, remembered for the read-only array ``t`` itself (its identity) and ``key``.
+
+    The rig's time grid of a cycle is one read-only array shared by its cycles, so what the
+    hardware derives from it (steps, validity, filter constants) is derived once.  A writeable
+    array (or a view, whose base could) is never remembered; the memo holds ``t`` so its identity
+    cannot be reused while remembered, and keeps the last few entries."""
+    if not isinstance(t, np.ndarray) or t.flags.writeable or not t.flags.owndata:
+        return compute(t)
+    slot = (id(t), key)
+    hit = _ARRAY_MEMO.get(slot)
+    if hit is not None and hit[0] is t:
+        return hit[1]
+    value = compute(t)
+    if len(_ARRAY_MEMO) >= _ARRAY_MEMO_SIZE:
+        del _ARRAY_MEMO[next(iter(_ARRAY_MEMO))]
+    _ARRAY_MEMO[slot] = (t, value)
+    return value

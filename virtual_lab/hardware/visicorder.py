@@ -74,7 +74,7 @@ import numpy as np
 from virtual_lab.errors import InputError
 from virtual_lab.events import Event
 from virtual_lab.hardware.galvanometer import MODES, Galvanometer, IdealGalvanometer, check_uniform_time
-from virtual_lab.hardware.validation import check_ranges, parameters_of
+from virtual_lab.hardware.validation import all_finite, check_ranges, parameters_of
 
 __all__ = [
     "MAX_CHANNELS",
@@ -361,7 +361,7 @@ class Visicorder:
             u = np.asarray(u, dtype=float)
             if u.shape != t.shape:
                 raise InputError(key, f"array of shape {u.shape}", f"an array of the shape of t {t.shape} [V]")
-            if not np.all(np.isfinite(u)):
+            if not all_finite(u):
                 raise InputError(key, "array with NaN or inf", "finite voltages [V]")
             volts[int(number)] = u
 

@@ -27,6 +27,7 @@ from ..hardware.timer import CamTimer, SolenoidValve
 from ..hardware.triaxial_cell import TriaxialCell
 from ._pchip import pchip
 from .cell_specimen import CellSpecimen, specimen_failure
+from .grid import gradient, time_grid
 from .history import LoadHistory
 
 PULSE_START = 0.1  # [s] the cam closes 0.1 s into the recorded window (rest level before the pulse)
@@ -91,7 +92,7 @@ class LoadingChain:
             raise InputError("shape", shape, "square or haversine")
         rate = self.rate
         n_t = int(round(period * rate))
-        t = np.arange(n_t) / rate
+        t = time_grid(n_t, rate)  # read-only, shared by the cycles (its constants derived once)
         area0 = specimen.area0
         on, off = self.timer.pulse(PULSE_START, on_time, rng)
         if shape == "haversine":
@@ -121,7 +122,7 @@ class LoadingChain:
         # the seating (contact) load is applied through the ram, so the load cell sees it
         F_ram = np.maximum(drive.ram_force, 0.0) + contact_force
         x_ram = drive.displacement
-        v = np.gradient(x_ram, t)
+        v = gradient(x_ram, t)
         F_dev = np.maximum(self.cell.force_on_specimen(F_ram, specimen.sigma3, v), 0.0)
         # the specimen along the pulse: solves at deviator levels on the loading and unloading branches
         i_pk = int(np.argmax(F_dev))

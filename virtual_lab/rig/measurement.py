@@ -116,6 +116,11 @@ class MeasurementChain:
                                                     gp.damping_ratio), description=DESCRIPTIONS[c])
         return out
 
+    @functools.cached_property
+    def _unloaded_ratio(self) -> dict[str, float]:
+        """Each transducer's output ratio unloaded [V/V], what its unit is balanced against."""
+        return {c: float(np.asarray(tr.ratio(np.zeros(1)), float)[0]) for c, tr in self.transducers.items()}
+
     # ------------------------------------------------------------------ the chain
     def excitation(self, channel: str, seed: int, repetition: int, t) -> np.ndarray:
         """Bridge excitation [V] of a balance unit at the times t [s] of a cycle: regulation error
@@ -135,7 +140,7 @@ class MeasurementChain:
         for c, measurand in (("load", history.ram_force), ("deflection", history.head_movement)):
             tr, bal = self.transducers[c], self.balance[c]
             exc = self.excitation(c, seed, rep, t)
-            setting, evs = bal.balance(float(np.asarray(tr.ratio(np.zeros(1)), float)[0]))
+            setting, evs = bal.balance(self._unloaded_ratio[c])
             events.extend(evs)
             u = np.asarray(bal.output(np.asarray(tr.ratio(measurand), float), exc, setting), float)
             volts[c] = bal.add_calibration_step(t, u, sh0, sh1, tr.bridge, exc)
