@@ -467,6 +467,15 @@ class BridgeTransducer:
         """Output per volt of excitation e_out / V_ex [V/V] for the measurand x."""
         return self.bridge.ratio(self.arm_strains(x), temperature_change)
 
+    def _per_params(self, name: str, compute):
+        """``compute()`` once per parameter set (a frozen dataclass): the transducer's constants
+        (section, strain per unit of the measurand) that a recorded cycle asks for at every call."""
+        memo = self.__dict__.setdefault("_params_memo", {})
+        hit = memo.get(name)
+        if hit is None or hit[0] is not self.params:
+            hit = memo[name] = (self.params, compute())
+        return hit[1]
+
     def _excitation(self, excitation):
         v = self.params.excitation if excitation is None else excitation
         return check_finite("excitation", v, positive=True)

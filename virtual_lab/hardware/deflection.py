@@ -189,7 +189,8 @@ class DeflectionTransducer(BridgeTransducer):
 
     def _strain_per_tip_deflection(self) -> float:
         p = self.params
-        return float(cantilever_surface_strain(1.0, p.blade_length, p.blade_thickness, p.gauge_position))
+        return self._per_params("strain per tip deflection", lambda: float(
+            cantilever_surface_strain(1.0, p.blade_length, p.blade_thickness, p.gauge_position)))
 
     def surface_strain(self, head_movement):
         """Bending strain at the gauges, Eq. (2) [-]."""

@@ -140,7 +140,8 @@ class LoadCell(BridgeTransducer):
     @property
     def area(self) -> float:
         """Tube cross-section A [m^2], Eq. (1)."""
-        return float(tube_area(self.params.outer_diameter, self.params.inner_diameter))
+        p = self.params
+        return self._per_params("area", lambda: float(tube_area(p.outer_diameter, p.inner_diameter)))
 
     @property
     def axial_stiffness(self) -> float:
