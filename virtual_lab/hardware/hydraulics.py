@@ -120,7 +120,7 @@ from scipy.optimize import brentq
 
 from ..errors import InputError, VirtualLabError
 from ..events import Event
-from .validation import check_choice, check_finite, check_ranges, memo_on_array
+from .validation import check_choice, check_finite, check_range, check_ranges, memo_on_array
 
 ORIFICE_MODELS = ("turbulent", "linear")
 SOLVERS = ("trapezoid", "radau")
@@ -712,11 +712,11 @@ def _piece(x, xb, j):
 
 
 @nb.njit(cache=True)
-def _rate_hoisted(x, q_supply, q_exhaust, prm, xb, c, spl, j):
+def _rate_hoisted(x, q_supply, q_exhaust, k_atm, prm, xb, c, spl, j):
     """:func:`_rate_on_path` with the factors that stay fixed over a step passed in:
     q_supply, q_exhaust = C_d √(2/ρ) × the series area of the supply and exhaust paths at the
-    step's valve opening.  Every operation of ram_velocity in its order (the same doubles);
-    returns (dx/dt, the spline piece used)."""
+    step's valve opening, k_atm = K_eff at p_atm.  Every operation of ram_velocity in its order
+    (the same doubles); returns (dx/dt, the spline piece used)."""
     # the load path (_spline), its piece found from the last one
     x_end, F_end, k_end, k_0 = spl[0], spl[1], spl[2], spl[3]
     if x > x_end:
@@ -736,17 +736,23 @@ def _rate_hoisted(x, q_supply, q_exhaust, prm, xb, c, spl, j):
     Qs = q_supply * _g(preg - p, dpt, linear) if q_supply != 0.0 else math.copysign(0.0, preg - p)
     Qe = q_exhaust * _g(p, dpt, linear) if q_exhaust != 0.0 else math.copysign(0.0, p)
     V = max(V0 + A * (x - x0) * stroke, 1e-3 * V0)
-    # _k_eff; pow(r, 1.0) is r exactly (a correctly rounded result within 0.52 ulp of an exact one)
     p_abs = max(p + patm, _MIN_ABS_PRESSURE)
-    if air == 0.0:
-        K = K_oil
-    else:
-        r = patm / p_abs
-        if n != 1.0:
-            r = r ** (1.0 / n)
-        a = air * r / ((1.0 - air) + air * r)
-        K = 1.0 / ((1.0 - a) / K_oil + a / (n * p_abs))
+    # at rest the gauge pressure vanishes beside p_atm: K_eff(p_atm), computed once
+    K = k_atm if p_abs == patm else _k_abs(p_abs, K_oil, air, patm, n)
     return (Qs - Qe) / (A + V * k / (K * A)), j
+
+
+@nb.njit(cache=True)
+def _k_abs(p_abs, K_oil, air, patm, n):
+    """:func:`_k_eff` at the (floored) absolute pressure p_abs, its operations in order; pow(r, 1.0)
+    is r exactly (a result within 0.52 ulp of an exactly representable one), so n = 1 skips it."""
+    if air == 0.0:
+        return K_oil
+    r = patm / p_abs
+    if n != 1.0:
+        r = r ** (1.0 / n)
+    a = air * r / ((1.0 - air) + air * r)
+    return 1.0 / ((1.0 - a) / K_oil + a / (n * p_abs))
 
 
 @nb.njit(cache=True)
@@ -759,12 +765,13 @@ def _trapezoid(t, s_vals, prm, xb, c, spl):
     x = np.zeros(n_t)
     root = prm[4] * math.sqrt(2.0 / prm[5])
     port, restr = prm[2], prm[3]
+    k_atm = _k_abs(max(prm[10], _MIN_ABS_PRESSURE), prm[6], prm[7], prm[10], prm[8])
     xn = 0.0
     s_prev = s_vals[0]
     qs = root * _series_area(s_prev, port, restr)
     qe = root * _series_area(1.0 - s_prev, port, restr)
     j = -1
-    f_n, j = _rate_hoisted(xn, qs, qe, prm, xb, c, spl, j)
+    f_n, j = _rate_hoisted(xn, qs, qe, k_atm, prm, xb, c, spl, j)
     for i in range(1, n_t):
         dt = t[i] - t[i - 1]
         s1 = s_vals[i]
@@ -775,9 +782,9 @@ def _trapezoid(t, s_vals, prm, xb, c, spl):
         # Newton on g(y) = y − x_n − dt/2 (f_n + f(y))
         y = xn + dt * f_n
         for _ in range(30):
-            fy, j = _rate_hoisted(y, qs, qe, prm, xb, c, spl, j)
+            fy, j = _rate_hoisted(y, qs, qe, k_atm, prm, xb, c, spl, j)
             h = 1e-9 * max(abs(y), 1e-9)
-            fh, j = _rate_hoisted(y + h, qs, qe, prm, xb, c, spl, j)
+            fh, j = _rate_hoisted(y + h, qs, qe, k_atm, prm, xb, c, spl, j)
             dfy = (fh - fy) / h
             gy = y - xn - 0.5 * dt * (f_n + fy)
             dg = 1.0 - 0.5 * dt * dfy
@@ -788,7 +795,7 @@ def _trapezoid(t, s_vals, prm, xb, c, spl):
             if abs(step) <= 1e-13 * max(abs(y), 1e-12):
                 break
         xn = y
-        f_n, j = _rate_hoisted(xn, qs, qe, prm, xb, c, spl, j)
+        f_n, j = _rate_hoisted(xn, qs, qe, k_atm, prm, xb, c, spl, j)
         x[i] = xn
     return x
 
@@ -1019,8 +1026,10 @@ class RamHydraulics:
         unused by the ideal servo) and the regulator setting [Pa] (default: the parameters').
         The ideal servo's ram force follows the command, its motion is not modelled (0)."""
         t = _check_time(t)
-        p = self.params if regulator_pressure is None else replace(self.params, regulator_pressure=regulator_pressure)
         cmd = _Command(opening, t, "opening")
+        if self.fidelity != "ideal" and self.solver == "trapezoid" and isinstance(load_path, LoadPath):
+            return self._drive_trapezoid(t, cmd, load_path, regulator_pressure)
+        p = self.params if regulator_pressure is None else replace(self.params, regulator_pressure=regulator_pressure)
         if self.fidelity == "ideal":
             F = cmd.at(t) * p.regulator_pressure * p.ram_area
             return RamDrive(np.asarray(F, float), np.zeros_like(t))
@@ -1030,10 +1039,23 @@ class RamHydraulics:
             res = _integrate(t, cmd, _Load(load_path, "load_path"), p, self.orifice, 0.0, True, self.rtol, 1e-12,
                              "Radau")
             return RamDrive(np.asarray(res.ram_force, float), np.asarray(res.displacement, float), res.events)
+        return self._drive_trapezoid(t, cmd, load_path, regulator_pressure)
+
+    def _drive_trapezoid(self, t, cmd, load_path: LoadPath, regulator_pressure) -> RamDrive:
+        """:meth:`drive` by the compiled trapezoid: the station's parameter vector made once per
+        parameter set, the regulator setting (checked against its range) put in its place."""
+        memo = getattr(self, "_constants", None)
+        if memo is None or memo[0] is not self.params:
+            memo = self._constants = (self.params, ram_constants(self.params))
+        prm = memo[1]
+        if regulator_pressure is not None:
+            check_range("regulator_pressure", regulator_pressure, *HydraulicParams.RANGES["regulator_pressure"],
+                        HydraulicParams.UNITS["regulator_pressure"])
+            prm = prm.copy()
+            prm[_PRM.index("regulator_pressure")] = regulator_pressure
         spl = np.array([load_path.x_end, load_path.F_end, load_path.k_end, load_path.k_0], float)
         x = _trapezoid(np.ascontiguousarray(t, dtype=float), np.ascontiguousarray(cmd.at(t), dtype=float),
-                       ram_constants(p), load_path.knots, np.ascontiguousarray(load_path.coefficients, dtype=float),
-                       spl)
+                       prm, load_path.knots, np.ascontiguousarray(load_path.coefficients, dtype=float), spl)
         return RamDrive(np.asarray(load_path(x), float), x)
 
 

@@ -58,10 +58,11 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numba as nb
 import numpy as np
 
 from ..errors import InputError
-from .validation import as_generator, check_choice, check_ranges
+from .validation import all_finite, as_generator, check_choice, check_ranges
 
 def synchronous_speed(line_frequency: float = 60.0, poles: int = 2) -> float:
     """Speed of a synchronous motor, ω = 4 π f / poles [rad/s].
@@ -278,6 +279,8 @@ class ValveSchedule:
         """One-sided value of s at times ``t`` [s]: ``side="right"`` (the value) or ``"left"``."""
         t = np.asarray(t, dtype=float)
         kt, kv = self.times, self.values
+        if t.ndim == 1 and side in ("right", "left") and all_finite(t):
+            return _limit(kt, kv, np.ascontiguousarray(t), side == "right")
         if side == "right":
             i = np.searchsorted(kt, t, side="right") - 1  # last knot with time <= t
         elif side == "left":
@@ -301,6 +304,23 @@ class ValveSchedule:
     def __call__(self, t) -> np.ndarray:
         """Opening fraction s(t) [-] (right-continuous)."""
         return self.limit(t, side="right")
+
+
+@nb.njit(cache=True)
+def _limit(kt, kv, t, right):
+    """:meth:`ValveSchedule.limit` at the times t (1-D), sample by sample in its operations."""
+    out = np.empty(t.size)
+    last = kt.size - 1
+    for m in range(t.size):
+        tm = t[m]
+        i = (np.searchsorted(kt, tm, side="right") if right else np.searchsorted(kt, tm, side="left")) - 1
+        if i < 0:
+            out[m] = kv[0]
+        elif i >= last:
+            out[m] = kv[last]
+        else:
+            out[m] = kv[i] + (kv[i + 1] - kv[i]) * (tm - kt[i]) / (kt[i + 1] - kt[i])
+    return out
 
 
 @dataclass(frozen=True)

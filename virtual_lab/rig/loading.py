@@ -74,7 +74,7 @@ class LoadingChain:
         e1_rest = specimen.strain()[0]
         strains, k = specimen.solve_levels(F_dev[1:])
         specimen.restore(snap)
-        e1 = np.r_[e1_rest, strains[:, 0]]
+        e1 = np.concatenate(([e1_rest], strains[:, 0]))
         F_dev = F_dev[:k + 1]
         u_s = (e1 - e1[0]) * specimen.height0
         u_c = np.asarray(self.cell.static_deflection(F_dev)) - float(np.asarray(self.cell.static_deflection(F_dev[0])))
@@ -167,7 +167,7 @@ def _strains_along(F_dev, i_pk, F_pk, lev_up, lev_dn, e_up, dn):
     e_dn = np.vstack([e_up[-1:], dn])
     eps1 = np.empty(n_t)
     eps3 = np.empty(n_t)
-    for sl, lev, ee in ((slice(0, i_pk + 1), lev_up, e_up), (slice(i_pk, n_t), np.r_[F_pk, lev_dn], e_dn)):
+    for sl, lev, ee in ((slice(0, i_pk + 1), lev_up, e_up), (slice(i_pk, n_t), np.concatenate(([F_pk], lev_dn)), e_dn)):
         Fp = F_dev[sl]
         if sl.start == 0:
             Fq = np.maximum.accumulate(Fp)  # the loading branch is monotone by construction
