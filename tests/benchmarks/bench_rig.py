@@ -1,19 +1,27 @@
 """Benchmark: one recorded 2-s cycle of the virtual rig (rigs/tti-1966.toml, full fidelity).
 
-Run ``python tests/benchmarks/bench_rig.py``.  Prints figures, asserts nothing about time
-(docs/conventions.md "Tests").  What is measured:
+Run ``python tests/benchmarks/bench_rig.py`` (about a minute; ``--quick``: the per-cycle figures
+only).  ``--before DIR`` also times a checkout of the code before the speed work (``git archive
+90c874c | tar -x -C DIR``) in a subprocess, alternating with this tree so both see the same load
+on the shared machine.  Prints figures, asserts nothing about time (docs/conventions.md "Tests").
+Every time is given as CPU time of the process (``time.process_time``) and wall time; the
+machine is shared, so the load average is printed with them.  What is measured:
 
 1. ``Rig.record_cycle`` at full fidelity (the rig file's internal rate and specimen points,
    2 kHz and 96 since the speed-error study; for comparison also at the earlier 10 kHz and 48
    points): timer and valve, hydraulics
    coupled to the specimen, the specimen solves, cell compliance, both bridges and balance
    units with the shunt-calibration steps, galvanometers, paper, the reader, the burette —
-   best of 5 after a warm-up, each on a fresh rig (same seed, same work);
+   best of 5 after a warm-up, each on a fresh rig (same seed, same work); and the same cycle
+   as the 2nd … 21st of one rig (the steady state of a run: the rig's per-grid constants made);
 2. the same with the galvanometers at their static gain (``spec.with_fidelity(galvanometer=
    "static")``), and the difference in the peak of the deflection (head) trace during the load
    pulse between the two, read as recorded (0.01-in reader) and read at every sample (ideal
    reader, to see the galvanometer's own effect);
-3. where the time goes: cProfile cumulative times of the two chains (``LoadingChain.run``,
+3. how the cost grows: recorded cycles, unrecorded cycles (``record=False``: the loading chain
+   only) and ``Rig.advance`` cycles (the specimen only), each at three counts on one rig, the
+   exponent the slope of log time against log count; peak resident memory;
+4. where the time goes: cProfile cumulative times of the two chains (``LoadingChain.run``,
    ``MeasurementChain.measure``), the hydraulics (``RamHydraulics.drive``: the compiled trapezoid,
    or scipy's Radau with ``hydraulic_solver = "radau"``), the specimen solves
    (``solve_stress_path``), the visicorder (``Visicorder.record``, including the galvanometers),
@@ -23,14 +31,22 @@ Run ``python tests/benchmarks/bench_rig.py``.  Prints figures, asserts nothing a
 
 from __future__ import annotations
 
+import argparse
 import cProfile
+import json
+import math
+import os
 import pstats
+import resource
+import subprocess
 import sys
 import time
 from pathlib import Path
 
 
 ROOT = Path(__file__).resolve().parents[2]
+if "--worker" in sys.argv:  # timing another tree: its code first on the path
+    ROOT = Path(sys.argv[sys.argv.index("--worker") + 1]).resolve()
 sys.path.insert(0, str(ROOT))
 
 from virtual_lab.rig.rig import PULSE_START, Rig, shunt_window  # noqa: E402
@@ -79,6 +95,87 @@ def time_cycle(spec, static_paper: bool = False) -> tuple[float, object]:
     return best, result
 
 
+def cycle_costs(spec, repeat: int = 7) -> dict[str, float]:
+    """Best CPU and wall time [s] of one recorded cycle: on a fresh rig (its first cycle), and
+    as the 2nd … of one rig (what a run repeats); unrecorded and advance cycles of one rig."""
+    out = {}
+    fresh_rig(spec).record_cycle(DEVIATOR)  # warm-up
+    for label, make in (("fresh", None), ("steady", fresh_rig(spec))):
+        cpu = wall = float("inf")
+        for _ in range(repeat):
+            rig = make if make is not None else fresh_rig(spec)
+            w0, c0 = time.perf_counter(), time.process_time()
+            rig.record_cycle(DEVIATOR)
+            cpu, wall = min(cpu, time.process_time() - c0), min(wall, time.perf_counter() - w0)
+        out[f"{label} cpu"], out[f"{label} wall"] = cpu, wall
+    rig = fresh_rig(spec)
+    for label, run in (("unrecorded", lambda: rig.record_cycle(DEVIATOR, record=False)),
+                       ("advance", lambda: rig.advance(DEVIATOR, 1))):
+        cpu = wall = float("inf")
+        for _ in range(repeat):
+            w0, c0 = time.perf_counter(), time.process_time()
+            run()
+            cpu, wall = min(cpu, time.process_time() - c0), min(wall, time.perf_counter() - w0)
+        out[f"{label} cpu"], out[f"{label} wall"] = cpu, wall
+    return out
+
+
+def growth(spec, sizes=(5, 20, 80)) -> dict[str, list[float]]:
+    """CPU time [s] of n recorded, unrecorded and advance cycles on one rig, n in sizes."""
+    out = {"recorded": [], "unrecorded": [], "advance": []}
+    for n in sizes:
+        for kind, run in (("recorded", lambda r: r.record_cycle(DEVIATOR)),
+                          ("unrecorded", lambda r: r.record_cycle(DEVIATOR, record=False)),
+                          ("advance", lambda r: r.advance(DEVIATOR, 1))):
+            rig = fresh_rig(spec)
+            rig.record_cycle(DEVIATOR)
+            c0 = time.process_time()
+            for _ in range(n):
+                run(rig)
+            out[kind].append(time.process_time() - c0)
+    return out
+
+
+def exponent(sizes, times) -> float:
+    """Slope of log time against log size (least squares)."""
+    x, y = [math.log(v) for v in sizes], [math.log(v) for v in times]
+    mx, my = sum(x) / len(x), sum(y) / len(y)
+    return sum((a - mx) * (b - my) for a, b in zip(x, y)) / sum((a - mx) ** 2 for a in x)
+
+
+def peak_mib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def worker() -> int:
+    """``--worker TREE``: print this tree's cycle costs as JSON (for ``--before``)."""
+    spec = load_rig(ROOT / "rigs" / "tti-1966.toml")
+    print(json.dumps(cycle_costs(spec)))
+    return 0
+
+
+def compare(before: str, rounds: int = 3) -> None:
+    """Cycle costs of this tree and of the tree ``before``, alternating subprocesses; best of
+    the rounds."""
+    here = Path(__file__).resolve().parents[2]
+    best = {}
+    for _ in range(rounds):
+        for label, tree in (("after", here), ("before", Path(before).resolve())):
+            env = dict(os.environ, PYTHONPATH=str(tree))
+            res = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--worker", str(tree)], env=env,
+                                 capture_output=True, text=True, check=True)
+            for k, v in json.loads(res.stdout.strip().splitlines()[-1]).items():
+                best[(label, k)] = min(best.get((label, k), float("inf")), v)
+    print(f"before ({before}) and after (this tree), best of {rounds} alternating processes, load average "
+          f"{os.getloadavg()[0]:.1f}:")
+    print(f"  {'':28s} {'before CPU':>11s} {'after CPU':>10s} {'before wall':>12s} {'after wall':>11s}  ratio (CPU)")
+    for kind, text in (("fresh", "recorded cycle, fresh rig"), ("steady", "recorded cycle, 2nd … of a rig"),
+                       ("unrecorded", "unrecorded cycle"), ("advance", "advance (specimen only)")):
+        b, a = best[("before", f"{kind} cpu")], best[("after", f"{kind} cpu")]
+        print(f"  {text:28s} {b * 1e3:8.2f} ms {a * 1e3:7.2f} ms {best[('before', f'{kind} wall')] * 1e3:9.2f} ms "
+              f"{best[('after', f'{kind} wall')] * 1e3:8.2f} ms  {b / a:5.2f}x")
+
+
 def peak_deflection(result) -> float:
     """Peak of the deflection trace above its first reading during the load pulse [m of paper]."""
     t = result.cycle.time
@@ -108,8 +205,33 @@ def earlier_settings(spec):
     return out
 
 
-def main() -> int:
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="the per-cycle figures only")
+    ap.add_argument("--before", metavar="DIR", help="also time the checkout DIR (the code before), alternating")
+    ap.add_argument("--worker", metavar="TREE", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.worker:
+        return worker()
     spec = load_rig(ROOT / "rigs" / "tti-1966.toml")
+    costs = cycle_costs(spec)
+    print(f"one cycle at the rig defaults (rigs/tti-1966.toml, fcc consistent, seed {SEED}), best of 7, "
+          f"load average {os.getloadavg()[0]:.1f}:")
+    for kind, text in (("fresh", "recorded cycle, fresh rig"), ("steady", "recorded cycle, 2nd … of a rig"),
+                       ("unrecorded", "unrecorded cycle (record=False)"), ("advance", "advance (specimen only)")):
+        print(f"  {text:34s} CPU {costs[kind + ' cpu'] * 1e3:7.2f} ms   wall {costs[kind + ' wall'] * 1e3:7.2f} ms")
+    print(f"  peak resident memory {peak_mib():.0f} MiB")
+    if args.before:
+        compare(args.before)
+    if args.quick:
+        return 0
+    sizes = (5, 20, 80)
+    g = growth(spec, sizes)
+    print(f"how the cost grows (CPU time of n cycles on one rig, n = {', '.join(map(str, sizes))}):")
+    for kind, ts in g.items():
+        print(f"  {kind:11s} " + ", ".join(f"{t * 1e3:8.1f} ms" for t in ts)
+              + f"   per cycle {ts[-1] / sizes[-1] * 1e3:6.2f} ms, exponent {exponent(sizes, ts):.2f}")
+    print(f"  peak resident memory after {sum(sizes) * 3 + 3} more cycles: {peak_mib():.0f} MiB")
     rate = spec.params["rig"].internal_rate
     print(f"rig {spec.name}: internal rate {rate:g} Hz, {spec.params['rig'].specimen_points} specimen points, "
           f"{spec.params['timer'].period:g}-s cycle, "

@@ -418,12 +418,41 @@ def _bridge_ratio(eps, eps_app, gauge_factor, scale, rho):
             if not a <= biggest:
                 biggest = a
             y[k] = (scale[k] - 1.0) + scale[k] * (gauge_factor * total)
-        y1, y2, y3, y4 = y[0], y[1], y[2], y[3]
-        num = y1 - y2 + y3 - y4 + y1 * y3 - y2 * y4
-        d = (2.0 + y1 + y2) * (2.0 + y3 + y4)
-        s = 4.0 + y1 + y2 + y3 + y4
-        out[i] = num / (d + 2.0 * rho * s)
+        out[i] = _ratio_of_arms(y[0], y[1], y[2], y[3], rho)
     return out, biggest
+
+
+@nb.njit(cache=True)
+def _ratio_of_arms(y1, y2, y3, y4, rho):
+    """Bridge._ratio_y for one sample, its operations in order."""
+    num = y1 - y2 + y3 - y4 + y1 * y3 - y2 * y4
+    d = (2.0 + y1 + y2) * (2.0 + y3 + y4)
+    s = 4.0 + y1 + y2 + y3 + y4
+    return num / (d + 2.0 * rho * s)
+
+
+@nb.njit(cache=True)
+def _linear_bridge_ratio(x, mult, div, eps_app, gauge_factor, scale, rho):
+    """Eq. (5) for arm strains (x_i mult_k) / div made on the fly (a transducer's arm_strains,
+    in its operations) then :func:`_bridge_ratio`'s; with max |arm strain| and max |total|."""
+    n = x.size
+    out = np.empty(n)
+    big_eps = 0.0
+    big_total = 0.0
+    y = np.empty(4)
+    for i in range(n):
+        for k in range(4):
+            e = x[i] * mult[k] / div
+            a = abs(e)
+            if not a <= big_eps:
+                big_eps = a
+            total = e + eps_app
+            a = abs(total)
+            if not a <= big_total:
+                big_total = a
+            y[k] = (scale[k] - 1.0) + scale[k] * (gauge_factor * total)
+        out[i] = _ratio_of_arms(y[0], y[1], y[2], y[3], rho)
+    return out, big_eps, big_total
 
 
 VERSIONS = {"full": Bridge, "ideal": IdealBridge}
@@ -465,7 +494,24 @@ class BridgeTransducer:
 
     def ratio(self, x, temperature_change=0.0):
         """Output per volt of excitation e_out / V_ex [V/V] for the measurand x."""
-        return self.bridge.ratio(self.arm_strains(x), temperature_change)
+        bridge = self.bridge
+        if type(bridge) is Bridge and np.ndim(temperature_change) == 0:
+            form = self._linear_arm_strains(x)
+            if form is not None and form[0].ndim == 1:
+                values, mult, div = form
+                eps_app = float(np.asarray(bridge.apparent_strain(temperature_change), dtype=float))
+                out, big_eps, big_total = _linear_bridge_ratio(
+                    np.ascontiguousarray(values), mult, float(div), eps_app, float(bridge.params.gauge_factor),
+                    bridge._r0 / bridge._rref, bridge.params.lead_resistance / bridge._rref)
+                if big_eps <= MAX_GAUGE_STRAIN and big_total <= MAX_GAUGE_STRAIN:
+                    return out
+                # beyond a gauge's range: the array path raises its error (or answers, at NaN)
+        return bridge.ratio(self.arm_strains(x), temperature_change)
+
+    def _linear_arm_strains(self, x):
+        """The arm strains as (values, mult (4,), div) with arm_strains(x)[..., k] exactly
+        values × mult[k] / div (so one compiled pass makes them), or None."""
+        return None
 
     def _per_params(self, name: str, compute):
         """``compute()`` once per parameter set (a frozen dataclass): the transducer's constants

@@ -204,6 +204,12 @@ class DeflectionTransducer(BridgeTransducer):
                              f"movements for which the blade surface strain stays within +-{MAX_GAUGE_STRAIN}")
         return eps[..., None] * np.array([1.0, -1.0, 1.0, -1.0])
 
+    def _linear_arm_strains(self, head_movement):
+        """arm_strains(d) = surface strain × (1, −1, 1, −1) (÷ 1, exact)."""
+        if type(self).arm_strains is not DeflectionTransducer.arm_strains:
+            return None
+        return np.asarray(self.surface_strain(head_movement)), np.array([1.0, -1.0, 1.0, -1.0]), 1.0
+
     @property
     def blade_tip_stiffness(self) -> float:
         """3 E I / L^3 of one blade [N/m], Eq. (1)."""

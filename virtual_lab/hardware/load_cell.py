@@ -171,6 +171,13 @@ class LoadCell(BridgeTransducer):
     def _unit_arm_strains(self) -> np.ndarray:
         return np.array([self.params.poisson_ratio, -1.0, self.params.poisson_ratio, -1.0]) / self.axial_stiffness
 
+    def _linear_arm_strains(self, force):
+        """arm_strains(force) = force × (nu, −1, nu, −1) / (E A), the product first."""
+        if type(self).arm_strains is not LoadCell.arm_strains:
+            return None
+        f = check_finite("force", force)
+        return f, np.array([self.params.poisson_ratio, -1.0, self.params.poisson_ratio, -1.0]), self.axial_stiffness
+
 
 class IdealLoadCell(LoadCell):
     """Ideal (null) load cell: exactly linear, e_out = V GF (1 + nu) F / (2 E A); no leads,
