@@ -147,6 +147,8 @@ class Burette:
         check_choice("phase", phase, PHASES)
         v = check_finite("true_volume_change", true_volume_change)
         dT = check_finite("temperature_change", temperature_change)
+        if v.ndim == 0 and dT.ndim == 0:
+            return self._scalar_reading(v[()], dT[()], rng, phase, true_volume_change, temperature_change)
         try:
             v, dT = np.broadcast_arrays(v, dT)
         except ValueError:
@@ -158,6 +160,25 @@ class Burette:
             k = np.round(level / self.params.resolution)
         finite_result("true_volume_change", true_volume_change, k)
         return quantise(level, self.params.resolution)
+
+    def _scalar_reading(self, v, dT, rng, phase, given, given_dT):
+        """:meth:`reading` of one volume at one temperature change (float64 scalars v, dT): the
+        same operations on scalars, :func:`quantise`'s division shared with the range check."""
+        p = self.params
+        if phase == "water":
+            thermal = p.water_expansion * p.line_volume * dT
+        else:
+            if p.reference_temperature + dT <= 0.0:
+                raise InputError("temperature_change", given_dT, f"> -{p.reference_temperature} K")
+            thermal = v * dT / p.reference_temperature
+        q = float(p.resolution)
+        with np.errstate(over="ignore", invalid="ignore"):  # overflow is caught just below
+            level = v + thermal
+            level = level + self.reader_errors((), rng)
+            k = np.round(level / q)
+            finite_result("true_volume_change", given, k)
+            out = q * k
+        return scalar_or_array(np.asarray(finite_result("value", level, out), dtype=float))
 
     def readings(self, water, air, temperature_change=0.0, rng=None):
         """(water reading, air reading) [m^3]; the water errors are drawn before the air ones."""

@@ -45,6 +45,10 @@ def lfilter(b, a, x, zi) -> tuple[np.ndarray, np.ndarray]:
     """``scipy.signal.lfilter(b, a, x, zi=zi)`` for 1-D float arrays: (y, final conditions)."""
     b = np.asarray(b, dtype=float)
     a = np.asarray(a, dtype=float)
+    if b.shape == a.shape and a.ndim == 1 and a.size >= 2 and a[0] == 1.0:  # already of one length, a[0] = 1
+        z = np.array(zi, dtype=float).reshape(-1)
+        if z.size == a.size - 1:
+            return _filter(b, a, np.ascontiguousarray(x, dtype=float), z), z
     if b.ndim != 1 or a.ndim != 1 or not b.size or not a.size or a[0] == 0.0:
         raise InputError("a", a, "1-D coefficient arrays with a[0] != 0")
     n = max(a.size, b.size)

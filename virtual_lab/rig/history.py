@@ -17,6 +17,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..events import Event
+from ..hardware.validation import all_finite
 
 #: random stream of each noise source: numpy.random.default_rng([seed, repetition, stream]), so a
 #: cycle's noise does not depend on which other cycles were simulated; "hydraulics" is reserved
@@ -87,7 +88,7 @@ class LoadHistory:
             a = np.asarray(getattr(self, name), float)
             if a.shape != n:
                 raise InputError(f"history.{name}", a.shape, f"an array of the shape of t {n}")
-            if not np.all(np.isfinite(a)):
+            if not all_finite(a):
                 raise InputError(f"history.{name}", "non-finite values", "finite values")
             if a.flags.writeable:
                 a = a.view()
