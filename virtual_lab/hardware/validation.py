@@ -66,14 +66,15 @@ def check_finite(field: str, x, *, positive: bool = False) -> np.ndarray:
     return arr
 
 
-_SUM, _MIN = np.add.reduce, np.minimum.reduce
+_MAX, _MIN = np.maximum.reduce, np.minimum.reduce
 
 
 def all_finite(arr: np.ndarray) -> bool:
-    """Whether every element of the float array is finite: a finite sum has no NaN or inf among
-    its terms (one reduction, cheaper than a mask); an overflowing sum of finite terms falls
-    back to the element-wise test."""
-    return math.isfinite(_SUM(arr, None)) or bool(np.isfinite(arr).all())
+    """Whether every element of the float array is finite: its largest and smallest elements are
+    (a NaN propagates through both reductions; two reductions cost less than a mask)."""
+    if not arr.size:
+        return True
+    return math.isfinite(_MAX(arr, None)) and math.isfinite(_MIN(arr, None))
 
 
 def finite_result(field: str, value, x: np.ndarray) -> np.ndarray:
