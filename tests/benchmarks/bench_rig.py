@@ -1,7 +1,7 @@
 """Benchmark: one recorded 2-s cycle of the virtual rig (rigs/tti-1966.toml, full fidelity).
 
 Run ``python tests/benchmarks/bench_rig.py`` (about a minute; ``--quick``: the per-cycle figures
-only).  ``--before DIR`` also times a checkout of the code before the speed work (``git archive
+only; ``--contact-path``: the 1,000,000-step contact path of bench_specimen.py, wall against CPU).  ``--before DIR`` also times a checkout of the code before the speed work (``git archive
 90c874c | tar -x -C DIR``) in a subprocess, alternating with this tree so both see the same load
 on the shared machine.  Prints figures, asserts nothing about time (docs/conventions.md "Tests").
 Every time is given as CPU time of the process (``time.process_time``) and wall time; the
@@ -151,7 +151,9 @@ def peak_mib() -> float:
 def worker() -> int:
     """``--worker TREE``: print this tree's cycle costs as JSON (for ``--before``)."""
     spec = load_rig(ROOT / "rigs" / "tti-1966.toml")
-    print(json.dumps(cycle_costs(spec)))
+    out = cycle_costs(spec)
+    out.update({f"profile {k}": v for k, v in profile(spec).items()})
+    print(json.dumps(out))
     return 0
 
 
@@ -175,6 +177,11 @@ def compare(before: str, rounds: int = 3) -> None:
         b, a = best[("before", f"{kind} cpu")], best[("after", f"{kind} cpu")]
         print(f"  {text:28s} {b * 1e3:8.2f} ms {a * 1e3:7.2f} ms {best[('before', f'{kind} wall')] * 1e3:9.2f} ms "
               f"{best[('after', f'{kind} wall')] * 1e3:8.2f} ms  {b / a:5.2f}x")
+    print("  by stage, cProfile cumulative CPU time per cycle (10 cycles of one rig; profiling adds overhead), best of the rounds:")
+    for key in sorted({k for _, k in best if k.startswith("profile ")}, key=lambda k: list(dict(best).keys()).index(("after", k))):
+        b, a = best.get(("before", key)), best[("after", key)]
+        unit, scale = ("", 1.0) if key.endswith("per cycle") else (" ms", 1e3)
+        print(f"    {key[8:]:40s} {'—' if b is None else f'{b * scale:9.2f}{unit}':>12s} {a * scale:9.2f}{unit}")
 
 
 def peak_deflection(result) -> float:
@@ -184,18 +191,23 @@ def peak_deflection(result) -> float:
     return float(trace.max() - trace[0])
 
 
-def profile(spec) -> dict[str, float]:
+def profile(spec, cycles: int = 10) -> dict[str, float]:
+    """cProfile cumulative CPU time per cycle [s] of the stages, over ``cycles`` recorded cycles of
+    one rig (after its first), and the Python-level calls per cycle."""
     rig = fresh_rig(spec)
-    prof = cProfile.Profile()
-    prof.enable()
     rig.record_cycle(DEVIATOR)
+    prof = cProfile.Profile(time.process_time)  # CPU time: the machine is shared
+    prof.enable()
+    for _ in range(cycles):
+        rig.record_cycle(DEVIATOR)
     prof.disable()
     stats = pstats.Stats(prof).stats
     total = max(v[3] for v in stats.values())
-    out = {"record_cycle (total)": total}
+    out = {"record_cycle (total)": total / cycles}
     for label, suffix, name in STAGES:
         out[label] = sum(v[3] for (file, _, func), v in stats.items()
-                         if func == name and file.replace("\\", "/").endswith(suffix))
+                         if func == name and file.replace("\\", "/").endswith(suffix)) / cycles
+    out["function calls per cycle"] = sum(v[1] for v in stats.values()) / cycles
     return out
 
 
@@ -206,14 +218,53 @@ def earlier_settings(spec):
     return out
 
 
+def contact_path_check(n: int = 1_000_000, repeat: int = 3) -> None:
+    """``--contact-path``: the 1,000,000-step cyclic contact path of bench_specimen.py (N and T
+    varying) in wall and CPU time, split into the compiled kernel and the Python that builds the
+    result, with the process's page faults: whether wall time beyond CPU time is this process's
+    own (system time, faults) or the shared machine's."""
+    import numpy as np
+
+    import virtual_lab.specimen.contact as contact
+
+    k = np.arange(n)
+    N0 = 2 * 4.4482216152605
+    N = N0 * (1 + 0.5 * np.sin(2 * np.pi * k / 50.0 + 1.0))
+    T = 0.3 * N0 * 0.6 * np.sin(2 * np.pi * k / 50.0)  # the path of bench_specimen.contact_paths
+    mat = contact.Material(E=10e6 * PSI, nu=0.2, f=0.3, r=0.1 * IN)
+    contact.contact_path(mat, N[:100], T[:100])  # kernels loaded
+    before = resource.getrusage(resource.RUSAGE_SELF)
+    rows = {"whole contact_path": [], "kernel (md_path)": []}
+    for _ in range(repeat):
+        for label, run in (("whole contact_path", lambda: contact.contact_path(mat, N, T)),
+                           ("kernel (md_path)", lambda: contact.K.md_path(N, T, float(mat.estar), float(mat.gp),
+                                                                          float(mat.rstar), float(mat.f), 16, False))):
+            w0, c0 = time.perf_counter(), time.process_time()
+            run()
+            rows[label].append((time.perf_counter() - w0, time.process_time() - c0))
+    after = resource.getrusage(resource.RUSAGE_SELF)
+    print(f"1,000,000-step contact path, N and T varying, best of {repeat} (load average {os.getloadavg()[0]:.1f} "
+          f"on {os.cpu_count()} cores):")
+    for label, ts in rows.items():
+        print(f"  {label:22s} wall {min(t[0] for t in ts):6.3f} s   CPU {min(t[1] for t in ts):6.3f} s")
+    print(f"  over the {2 * repeat} runs: user {after.ru_utime - before.ru_utime:.2f} s, system "
+          f"{after.ru_stime - before.ru_stime:.2f} s, minor faults {after.ru_minflt - before.ru_minflt}, "
+          f"major faults {after.ru_majflt - before.ru_majflt}; peak resident {peak_mib():.0f} MiB")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="the per-cycle figures only")
     ap.add_argument("--before", metavar="DIR", help="also time the checkout DIR (the code before), alternating")
+    ap.add_argument("--contact-path", action="store_true",
+                    help="only the 1,000,000-step contact path of bench_specimen.py, wall against CPU time")
     ap.add_argument("--worker", metavar="TREE", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.worker:
         return worker()
+    if args.contact_path:
+        contact_path_check()
+        return 0
     spec = load_rig(ROOT / "rigs" / "tti-1966.toml")
     costs = cycle_costs(spec)
     print(f"one cycle at the rig defaults (rigs/tti-1966.toml, fcc consistent, seed {SEED}), best of 7, "
@@ -263,9 +314,9 @@ def main(argv=None) -> int:
               f"({d_all * IN / sens / IN:+.3e} in of head movement, "
               f"{d_all / (peak_deflection(full[3]) / IN) * 100:+.2f} % of the full-fidelity peak)")
 
-    print("time by stage (cProfile cumulative, one full-fidelity cycle; profiling adds overhead):")
+    print("time by stage (cProfile cumulative CPU time per cycle, 10 full-fidelity cycles of one rig; profiling adds overhead):")
     for label, seconds in profile(spec).items():
-        print(f"  {label:40s} {seconds * 1e3:8.1f} ms")
+        print(f"  {label:40s} {seconds:8.0f}" if label.endswith("per cycle") else f"  {label:40s} {seconds * 1e3:8.2f} ms")
     return 0
 
 
