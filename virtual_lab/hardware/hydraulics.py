@@ -756,11 +756,16 @@ def _k_abs(p_abs, K_oil, air, patm, n):
 
 
 @nb.njit(cache=True)
-def _trapezoid(t, s_vals, prm, xb, c, spl):
-    """Ram displacement at the sample times t (from x = 0), valve opening s_vals at t: the
-    implicit trapezoidal rule, one Newton iteration per step with an explicit predictor.
-    (The right-hand side is :func:`_rate_on_path`, its per-step factors computed once a step:
-    ``_trapezoid_reference`` evaluates it whole, to the same doubles.)"""
+def _rhs(x, s, q_supply, q_exhaust, k_atm, prm, xb, c, spl, j, whole):
+    """dx/dt for the trapezoid: :func:`_rate_hoisted` (``whole`` False) or :func:`_rate_on_path`
+    evaluated whole, the form before the factors were hoisted (``whole`` True); and the piece."""
+    if whole:
+        return _rate_on_path(x, s, prm, xb, c, spl), j
+    return _rate_hoisted(x, q_supply, q_exhaust, k_atm, prm, xb, c, spl, j)
+
+
+@nb.njit(cache=True)
+def _trapezoid_run(t, s_vals, prm, xb, c, spl, whole):
     n_t = t.size
     x = np.zeros(n_t)
     root = prm[4] * math.sqrt(2.0 / prm[5])
@@ -771,7 +776,7 @@ def _trapezoid(t, s_vals, prm, xb, c, spl):
     qs = root * _series_area(s_prev, port, restr)
     qe = root * _series_area(1.0 - s_prev, port, restr)
     j = -1
-    f_n, j = _rate_hoisted(xn, qs, qe, k_atm, prm, xb, c, spl, j)
+    f_n, j = _rhs(xn, s_prev, qs, qe, k_atm, prm, xb, c, spl, j, whole)
     for i in range(1, n_t):
         dt = t[i] - t[i - 1]
         s1 = s_vals[i]
@@ -782,9 +787,9 @@ def _trapezoid(t, s_vals, prm, xb, c, spl):
         # Newton on g(y) = y − x_n − dt/2 (f_n + f(y))
         y = xn + dt * f_n
         for _ in range(30):
-            fy, j = _rate_hoisted(y, qs, qe, k_atm, prm, xb, c, spl, j)
+            fy, j = _rhs(y, s1, qs, qe, k_atm, prm, xb, c, spl, j, whole)
             h = 1e-9 * max(abs(y), 1e-9)
-            fh, j = _rate_hoisted(y + h, qs, qe, k_atm, prm, xb, c, spl, j)
+            fh, j = _rhs(y + h, s1, qs, qe, k_atm, prm, xb, c, spl, j, whole)
             dfy = (fh - fy) / h
             gy = y - xn - 0.5 * dt * (f_n + fy)
             dg = 1.0 - 0.5 * dt * dfy
@@ -795,39 +800,23 @@ def _trapezoid(t, s_vals, prm, xb, c, spl):
             if abs(step) <= 1e-13 * max(abs(y), 1e-12):
                 break
         xn = y
-        f_n, j = _rate_hoisted(xn, qs, qe, k_atm, prm, xb, c, spl, j)
+        f_n, j = _rhs(xn, s1, qs, qe, k_atm, prm, xb, c, spl, j, whole)
         x[i] = xn
     return x
 
 
-@nb.njit(cache=True)
+def _trapezoid(t, s_vals, prm, xb, c, spl):
+    """Ram displacement at the sample times t (from x = 0), valve opening s_vals at t: the
+    implicit trapezoidal rule, one Newton iteration per step with an explicit predictor.
+    (The right-hand side is :func:`_rate_on_path`, its per-step factors computed once a step:
+    ``_trapezoid_reference`` evaluates it whole, to the same doubles.)"""
+    return _trapezoid_run(t, s_vals, prm, xb, c, spl, False)
+
+
 def _trapezoid_reference(t, s_vals, prm, xb, c, spl):
     """:func:`_trapezoid` evaluating :func:`_rate_on_path` whole at every call (the form before
     the per-step factors were hoisted; tests compare the two bit for bit)."""
-    n_t = t.size
-    x = np.zeros(n_t)
-    xn = 0.0
-    f_n = _rate_on_path(xn, s_vals[0], prm, xb, c, spl)
-    for i in range(1, n_t):
-        dt = t[i] - t[i - 1]
-        s1 = s_vals[i]
-        y = xn + dt * f_n
-        for _ in range(30):
-            fy = _rate_on_path(y, s1, prm, xb, c, spl)
-            h = 1e-9 * max(abs(y), 1e-9)
-            dfy = (_rate_on_path(y + h, s1, prm, xb, c, spl) - fy) / h
-            gy = y - xn - 0.5 * dt * (f_n + fy)
-            dg = 1.0 - 0.5 * dt * dfy
-            if dg <= 0.0:
-                dg = 1.0
-            step = gy / dg
-            y -= step
-            if abs(step) <= 1e-13 * max(abs(y), 1e-12):
-                break
-        xn = y
-        f_n = _rate_on_path(xn, s1, prm, xb, c, spl)
-        x[i] = xn
-    return x
+    return _trapezoid_run(t, s_vals, prm, xb, c, spl, True)
 
 
 # ----------------------------------------------------------------------------- results
