@@ -177,8 +177,10 @@ def compare(before: str, rounds: int = 3) -> None:
         b, a = best[("before", f"{kind} cpu")], best[("after", f"{kind} cpu")]
         print(f"  {text:28s} {b * 1e3:8.2f} ms {a * 1e3:7.2f} ms {best[('before', f'{kind} wall')] * 1e3:9.2f} ms "
               f"{best[('after', f'{kind} wall')] * 1e3:8.2f} ms  {b / a:5.2f}x")
-    print("  by stage, cProfile cumulative CPU time per cycle (10 cycles of one rig; profiling adds overhead), best of the rounds:")
-    for key in sorted({k for _, k in best if k.startswith("profile ")}, key=lambda k: list(dict(best).keys()).index(("after", k))):
+    print("  by stage, cProfile cumulative CPU time per cycle (10 cycles of one rig; profiling adds overhead), "
+          "best of the rounds:")
+    order = [k for label, k in best if label == "after" and k.startswith("profile ")]
+    for key in order:
         b, a = best.get(("before", key)), best[("after", key)]
         unit, scale = ("", 1.0) if key.endswith("per cycle") else (" ms", 1e3)
         print(f"    {key[8:]:40s} {'—' if b is None else f'{b * scale:9.2f}{unit}':>12s} {a * scale:9.2f}{unit}")

@@ -42,10 +42,11 @@ def dump(root: Path, out: Path) -> None:
         res.update({f"{key}.rep": r.repetition, f"{key}.peak": r.peak_deviator, f"{key}.strain": np.array(r.strain),
                     f"{key}.events": repr(r.events)})
         if r.cycle is not None:
-            res.update({f"{key}.time": r.cycle.time, f"{key}.tl": r.cycle.timing_lines, f"{key}.flags": repr(r.cycle.flags),
-                        f"{key}.reading": repr(r.reading)})
+            res.update({f"{key}.time": r.cycle.time, f"{key}.tl": r.cycle.timing_lines,
+                        f"{key}.flags": repr(r.cycle.flags), f"{key}.reading": repr(r.reading)})
             res.update({f"{key}.tr.{k}": v for k, v in r.cycle.traces.items()})
-            res.update({f"{key}.truth.{f.name}": np.asarray(getattr(r.truth, f.name)) for f in dataclasses.fields(r.truth)})
+            res.update({f"{key}.truth.{f.name}": np.asarray(getattr(r.truth, f.name))
+                        for f in dataclasses.fields(r.truth)})
 
     def model(kind):
         return make_model(kind, "consistent", Material(10e6 * psi, 0.2, 0.5, 0.1 * inch))

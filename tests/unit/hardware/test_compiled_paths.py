@@ -16,7 +16,8 @@ from virtual_lab.errors import InputError
 from virtual_lab.hardware.bridge import Bridge, BridgeParams
 from virtual_lab.hardware.burette import Burette, BuretteParams
 from virtual_lab.hardware.deflection import DeflectionTransducer
-from virtual_lab.hardware.hydraulics import LoadPath, _trapezoid, _trapezoid_reference, ram_constants, HydraulicParams
+from virtual_lab.hardware.hydraulics import HydraulicParams, _trapezoid, _trapezoid_reference, ram_constants
+from virtual_lab.hardware.load_path import LoadPath
 from virtual_lab.hardware.load_cell import LoadCell
 from virtual_lab.hardware.recurrence import lfilter
 from virtual_lab.hardware.timer import ValveSchedule
