@@ -74,6 +74,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
+import numba as nb
 import numpy as np
 
 from virtual_lab.errors import InputError
@@ -294,7 +295,26 @@ class Bridge:
 
     def ratio(self, strains, temperature_change=0.0):
         """Exact output per volt of excitation at the unit, e_out / V_ex, Eq. (5) [V/V]."""
+        if type(self)._y is Bridge._y and type(self)._ratio_y is Bridge._ratio_y:
+            fast = self._ratio_compiled(strains, temperature_change)
+            if fast is not None:
+                return fast
         return scalar_or_array(self._ratio_y(self._y(strains, temperature_change)))
+
+    def _ratio_compiled(self, strains, temperature_change):
+        """:meth:`ratio` of a 2-D array of arm strains at one temperature change in one compiled
+        pass (:func:`_bridge_ratio`: the operations of ``_y`` and ``_ratio_y`` in their order, the
+        same doubles); None for other shapes (the array path then answers)."""
+        eps = _strain_array(strains)
+        if eps.ndim != 2 or np.ndim(temperature_change) != 0:
+            return None
+        eps_app = float(np.asarray(self.apparent_strain(temperature_change), dtype=float))
+        out, biggest = _bridge_ratio(np.ascontiguousarray(eps), eps_app, float(self.params.gauge_factor),
+                                     self._r0 / self._rref, self.params.lead_resistance / self._rref)
+        if biggest > MAX_GAUGE_STRAIN:
+            raise InputError("strains", strains,
+                             f"|strain + apparent strain| <= {MAX_GAUGE_STRAIN} (beyond any foil gauge's range)")
+        return out
 
     def ratio_from_resistances(self, resistances):
         """Eq. (5) for given arm resistances (..., 4) [ohm] -> e_out / V_ex [V/V]."""
@@ -382,6 +402,59 @@ class IdealBridge(Bridge):
         return scalar_or_array(np.ones(shape))
 
 
+@nb.njit(cache=True)
+def _bridge_ratio(eps, eps_app, gauge_factor, scale, rho):
+    """Eq. (5) for the arm strains eps (n, 4) at one apparent strain: Bridge._y then
+    Bridge._ratio_y, element by element in their order of operations; and max |total strain|
+    (NaN if any is NaN)."""
+    n = eps.shape[0]
+    out = np.empty(n)
+    biggest = 0.0
+    y = np.empty(4)
+    for i in range(n):
+        for k in range(4):
+            total = eps[i, k] + eps_app
+            a = abs(total)
+            if not a <= biggest:
+                biggest = a
+            y[k] = (scale[k] - 1.0) + scale[k] * (gauge_factor * total)
+        out[i] = _ratio_of_arms(y[0], y[1], y[2], y[3], rho)
+    return out, biggest
+
+
+@nb.njit(cache=True)
+def _ratio_of_arms(y1, y2, y3, y4, rho):
+    """Bridge._ratio_y for one sample, its operations in order."""
+    num = y1 - y2 + y3 - y4 + y1 * y3 - y2 * y4
+    d = (2.0 + y1 + y2) * (2.0 + y3 + y4)
+    s = 4.0 + y1 + y2 + y3 + y4
+    return num / (d + 2.0 * rho * s)
+
+
+@nb.njit(cache=True)
+def _linear_bridge_ratio(x, mult, div, eps_app, gauge_factor, scale, rho):
+    """Eq. (5) for arm strains (x_i mult_k) / div made on the fly (a transducer's arm_strains,
+    in its operations) then :func:`_bridge_ratio`'s; with max |arm strain| and max |total|."""
+    n = x.size
+    out = np.empty(n)
+    big_eps = 0.0
+    big_total = 0.0
+    y = np.empty(4)
+    for i in range(n):
+        for k in range(4):
+            e = x[i] * mult[k] / div
+            a = abs(e)
+            if not a <= big_eps:
+                big_eps = a
+            total = e + eps_app
+            a = abs(total)
+            if not a <= big_total:
+                big_total = a
+            y[k] = (scale[k] - 1.0) + scale[k] * (gauge_factor * total)
+        out[i] = _ratio_of_arms(y[0], y[1], y[2], y[3], rho)
+    return out, big_eps, big_total
+
+
 VERSIONS = {"full": Bridge, "ideal": IdealBridge}
 """The bridge's versions: ``"full"`` (every modelled effect) or ``"ideal"``."""
 
@@ -421,7 +494,33 @@ class BridgeTransducer:
 
     def ratio(self, x, temperature_change=0.0):
         """Output per volt of excitation e_out / V_ex [V/V] for the measurand x."""
-        return self.bridge.ratio(self.arm_strains(x), temperature_change)
+        bridge = self.bridge
+        if type(bridge) is Bridge and np.ndim(temperature_change) == 0:
+            form = self._linear_arm_strains(x)
+            if form is not None and form[0].ndim == 1:
+                values, mult, div = form
+                eps_app = float(np.asarray(bridge.apparent_strain(temperature_change), dtype=float))
+                out, big_eps, big_total = _linear_bridge_ratio(
+                    np.ascontiguousarray(values), mult, float(div), eps_app, float(bridge.params.gauge_factor),
+                    bridge._r0 / bridge._rref, bridge.params.lead_resistance / bridge._rref)
+                if big_eps <= MAX_GAUGE_STRAIN and big_total <= MAX_GAUGE_STRAIN:
+                    return out
+                # beyond a gauge's range: the array path raises its error (or answers, at NaN)
+        return bridge.ratio(self.arm_strains(x), temperature_change)
+
+    def _linear_arm_strains(self, x):
+        """The arm strains as (values, mult (4,), div) with arm_strains(x)[..., k] exactly
+        values × mult[k] / div (so one compiled pass makes them), or None."""
+        return None
+
+    def _per_params(self, name: str, compute):
+        """``compute()`` once per parameter set (a frozen dataclass): the transducer's constants
+        (section, strain per unit of the measurand) that a recorded cycle asks for at every call."""
+        memo = self.__dict__.setdefault("_params_memo", {})
+        hit = memo.get(name)
+        if hit is None or hit[0] is not self.params:
+            hit = memo[name] = (self.params, compute())
+        return hit[1]
 
     def _excitation(self, excitation):
         v = self.params.excitation if excitation is None else excitation

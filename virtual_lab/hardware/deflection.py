@@ -189,7 +189,8 @@ class DeflectionTransducer(BridgeTransducer):
 
     def _strain_per_tip_deflection(self) -> float:
         p = self.params
-        return float(cantilever_surface_strain(1.0, p.blade_length, p.blade_thickness, p.gauge_position))
+        return self._per_params("strain per tip deflection", lambda: float(
+            cantilever_surface_strain(1.0, p.blade_length, p.blade_thickness, p.gauge_position)))
 
     def surface_strain(self, head_movement):
         """Bending strain at the gauges, Eq. (2) [-]."""
@@ -202,6 +203,12 @@ class DeflectionTransducer(BridgeTransducer):
             raise InputError("head_movement", head_movement,
                              f"movements for which the blade surface strain stays within +-{MAX_GAUGE_STRAIN}")
         return eps[..., None] * np.array([1.0, -1.0, 1.0, -1.0])
+
+    def _linear_arm_strains(self, head_movement):
+        """arm_strains(d) = surface strain × (1, −1, 1, −1) (÷ 1, exact)."""
+        if type(self).arm_strains is not DeflectionTransducer.arm_strains:
+            return None
+        return np.asarray(self.surface_strain(head_movement)), np.array([1.0, -1.0, 1.0, -1.0]), 1.0
 
     @property
     def blade_tip_stiffness(self) -> float:

@@ -47,7 +47,7 @@ all three read off one matrix exponential of the augmented 4x4 matrix
 sec. 6.3.2 "triangle hold equivalent"). With ``xi[k] = x[k] - G1 u[k]``, (3) is the
 state-space system ``(Phi, Phi G1 + G0 - G1, C = [1, 0], D = C G1)`` whose transfer
 function ``(b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2 z^-2)`` is run by
-``scipy.signal.lfilter`` (a linear recurrence in compiled code) with its initial conditions
+``scipy.signal.lfilter``'s loop (``virtual_lab.hardware.recurrence``, compiled) with its initial conditions
 set from the initial state. The result is exact, to rounding, at every sample for any
 piecewise-linear input (a step held from t = 0, a ramp, a trapezoid with corners on the
 sample grid); for a smooth input the only error is that of the linear interpolation between
@@ -120,10 +120,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 
 from virtual_lab.errors import InputError
-from virtual_lab.hardware.validation import check_choice, check_ranges
+from virtual_lab.hardware.recurrence import lfilter
+from virtual_lab.hardware.validation import all_finite, check_choice, check_ranges, memo_on_array
 
 __all__ = [
     "MODES",
@@ -155,6 +155,10 @@ def check_uniform_time(t: Any, name: str = "t") -> tuple[np.ndarray, float]:
     (``h = 0``).
     """
     t = np.asarray(t, dtype=float)
+    return memo_on_array(t, ("uniform time", name), lambda tt: _checked_uniform_time(tt, name))
+
+
+def _checked_uniform_time(t: np.ndarray, name: str) -> tuple[np.ndarray, float]:
     if t.ndim != 1 or t.size < 1:
         raise InputError(name, f"array of shape {t.shape}", "a 1-D array of at least one time [s]")
     if not np.all(np.isfinite(t)):
@@ -408,7 +412,7 @@ def _check_input(t: Any, u: Any) -> tuple[np.ndarray, np.ndarray, float]:
     u = np.asarray(u, dtype=float)
     if u.shape != t.shape:
         raise InputError("u", f"array of shape {u.shape}", f"an array of the shape of t {t.shape} [V]")
-    if not np.all(np.isfinite(u)):
+    if not all_finite(u):
         raise InputError("u", "array with NaN or inf", "finite voltages [V]")
     return t, u, h
 
@@ -482,7 +486,7 @@ class Galvanometer:
         scale = max(float(np.max(np.abs(u))), float(np.max(np.abs(x0))))
         c = 2.0 * scale if scale > 0.0 else 1.0
         zi = disc.initial_conditions(x0 + np.array([c, 0.0]), u[0] + c)
-        y, _ = scipy.signal.lfilter(disc.b, disc.a, u + c, zi=zi)
+        y, _ = lfilter(disc.b, disc.a, u + c, zi)
         y -= c
         return k * y
 

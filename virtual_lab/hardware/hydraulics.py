@@ -114,12 +114,12 @@ from typing import Callable, ClassVar
 import numba as nb
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.interpolate import CubicSpline
 from scipy.optimize import brentq
 
 from ..errors import InputError, VirtualLabError
 from ..events import Event
-from .validation import check_choice, check_finite, check_ranges
+from .load_path import LoadPath
+from .validation import check_choice, check_finite, check_range, check_ranges, memo_on_array
 
 ORIFICE_MODELS = ("turbulent", "linear")
 SOLVERS = ("trapezoid", "radau")
@@ -514,6 +514,10 @@ class _Command:
 
 def _check_time(t) -> np.ndarray:
     t = np.asarray(t, dtype=float)
+    return memo_on_array(t, "hydraulics.time", _checked_time)
+
+
+def _checked_time(t: np.ndarray) -> np.ndarray:
     if t.ndim != 1 or t.size < 2:
         raise InputError("t", t.shape, "a 1-D array of at least two times [s]")
     if not (np.all(np.isfinite(t)) and np.all(np.diff(t) > 0)):
@@ -522,34 +526,6 @@ def _check_time(t) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------- the load path
-
-class LoadPath:
-    """Force [N] of the load path (specimen + cell + load cell) against ram displacement [m]:
-    a C² natural cubic spline through the points (x, F) (x increasing from 0), linear beyond its
-    ends, with its analytic tangent stiffness — the stiff ODE needs a smooth right-hand side."""
-
-    def __init__(self, x, F):
-        x = check_finite("load_path.x", x)
-        F = check_finite("load_path.F", F)
-        if x.ndim != 1 or x.size < 2 or F.shape != x.shape or not np.all(np.diff(x) > 0):
-            raise InputError("load_path", f"{x.size} points", "at least two points (x increasing, F at each) [m, N]")
-        self.x_end = float(x[-1])
-        self.spline = CubicSpline(x, F, bc_type="natural")
-        self.dspline = self.spline.derivative()
-        self.F_end = float(F[-1])
-        self.k_end = float(self.dspline(self.x_end))
-        self.k_0 = float(self.dspline(0.0))
-
-    def __call__(self, x):
-        x = np.asarray(x, float)
-        inside = self.spline(np.clip(x, 0.0, self.x_end))
-        return np.where(x > self.x_end, self.F_end + self.k_end * (x - self.x_end), np.where(x < 0, self.k_0 * x, inside))
-
-    def tangent(self, x):
-        x = np.asarray(x, float)
-        inside = self.dspline(np.clip(x, 0.0, self.x_end))
-        return np.maximum(np.where(x > self.x_end, self.k_end, np.where(x < 0, self.k_0, inside)), 0.0)
-
 
 @nb.njit(cache=True)
 def _spline(x, xb, c, x_end, F_end, k_end, k_0):
@@ -576,22 +552,99 @@ def _rate_on_path(x, s, prm, xb, c, spl):
 
 
 @nb.njit(cache=True)
-def _trapezoid(t, s_vals, prm, xb, c, spl):
-    """Ram displacement at the sample times t (from x = 0), valve opening s_vals at t: the
-    implicit trapezoidal rule, one Newton iteration per step with an explicit predictor."""
+def _piece(x, xb, j):
+    """The index j of :func:`_spline`'s piece at x (np.searchsorted(xb, x) - 1, clamped to the
+    pieces) found from the piece ``j`` of the previous call: x in (xb[j], xb[j+1]] keeps it."""
+    last = xb.size - 2
+    if j < 0 or j > last or not (xb[j] < x <= xb[j + 1]):
+        j = np.searchsorted(xb, x) - 1
+    if j < 0:
+        j = 0
+    if j > last:
+        j = last
+    return j
+
+
+@nb.njit(cache=True)
+def _rate_hoisted(x, q_supply, q_exhaust, k_atm, prm, xb, c, spl, j):
+    """:func:`_rate_on_path` with the factors that stay fixed over a step passed in:
+    q_supply, q_exhaust = C_d √(2/ρ) × the series area of the supply and exhaust paths at the
+    step's valve opening, k_atm = K_eff at p_atm.  Every operation of ram_velocity in its order
+    (the same doubles); returns (dx/dt, the spline piece used)."""
+    # the load path (_spline), its piece found from the last one
+    x_end, F_end, k_end, k_0 = spl[0], spl[1], spl[2], spl[3]
+    if x > x_end:
+        F, k = F_end + k_end * (x - x_end), k_end
+    elif x < 0.0:
+        F, k = k_0 * x, k_0
+    else:
+        j = _piece(x, xb, j)
+        h = x - xb[j]
+        F = ((c[0, j] * h + c[1, j]) * h + c[2, j]) * h + c[3, j]
+        k = max((3.0 * c[0, j] * h + 2.0 * c[1, j]) * h + c[2, j], 0.0)
+    A, V0 = prm[0], prm[1]
+    K_oil, air, n, dpt, patm, preg = prm[6], prm[7], prm[8], prm[9], prm[10], prm[11]
+    x0, stroke, linear = prm[12], prm[13], prm[14] != 0.0
+    p = F / A
+    # a shut path (q = +0) passes 0 × g = a zero of g's sign, which is its argument's
+    Qs = q_supply * _g(preg - p, dpt, linear) if q_supply != 0.0 else math.copysign(0.0, preg - p)
+    Qe = q_exhaust * _g(p, dpt, linear) if q_exhaust != 0.0 else math.copysign(0.0, p)
+    V = max(V0 + A * (x - x0) * stroke, 1e-3 * V0)
+    p_abs = max(p + patm, _MIN_ABS_PRESSURE)
+    # at rest the gauge pressure vanishes beside p_atm: K_eff(p_atm), computed once
+    K = k_atm if p_abs == patm else _k_abs(p_abs, K_oil, air, patm, n)
+    return (Qs - Qe) / (A + V * k / (K * A)), j
+
+
+@nb.njit(cache=True)
+def _k_abs(p_abs, K_oil, air, patm, n):
+    """:func:`_k_eff` at the (floored) absolute pressure p_abs, its operations in order; pow(r, 1.0)
+    is r exactly (a result within 0.52 ulp of an exactly representable one), so n = 1 skips it."""
+    if air == 0.0:
+        return K_oil
+    r = patm / p_abs
+    if n != 1.0:
+        r = r ** (1.0 / n)
+    a = air * r / ((1.0 - air) + air * r)
+    return 1.0 / ((1.0 - a) / K_oil + a / (n * p_abs))
+
+
+@nb.njit(cache=True)
+def _rhs(x, s, q_supply, q_exhaust, k_atm, prm, xb, c, spl, j, whole):
+    """dx/dt for the trapezoid: :func:`_rate_hoisted` (``whole`` False) or :func:`_rate_on_path`
+    evaluated whole, the form before the factors were hoisted (``whole`` True); and the piece."""
+    if whole:
+        return _rate_on_path(x, s, prm, xb, c, spl), j
+    return _rate_hoisted(x, q_supply, q_exhaust, k_atm, prm, xb, c, spl, j)
+
+
+@nb.njit(cache=True)
+def _trapezoid_run(t, s_vals, prm, xb, c, spl, whole):
     n_t = t.size
     x = np.zeros(n_t)
+    root = prm[4] * math.sqrt(2.0 / prm[5])
+    port, restr = prm[2], prm[3]
+    k_atm = _k_abs(max(prm[10], _MIN_ABS_PRESSURE), prm[6], prm[7], prm[10], prm[8])
     xn = 0.0
-    f_n = _rate_on_path(xn, s_vals[0], prm, xb, c, spl)
+    s_prev = s_vals[0]
+    qs = root * _series_area(s_prev, port, restr)
+    qe = root * _series_area(1.0 - s_prev, port, restr)
+    j = -1
+    f_n, j = _rhs(xn, s_prev, qs, qe, k_atm, prm, xb, c, spl, j, whole)
     for i in range(1, n_t):
         dt = t[i] - t[i - 1]
         s1 = s_vals[i]
+        if s1 != s_prev:
+            qs = root * _series_area(s1, port, restr)
+            qe = root * _series_area(1.0 - s1, port, restr)
+            s_prev = s1
         # Newton on g(y) = y − x_n − dt/2 (f_n + f(y))
         y = xn + dt * f_n
         for _ in range(30):
-            fy = _rate_on_path(y, s1, prm, xb, c, spl)
+            fy, j = _rhs(y, s1, qs, qe, k_atm, prm, xb, c, spl, j, whole)
             h = 1e-9 * max(abs(y), 1e-9)
-            dfy = (_rate_on_path(y + h, s1, prm, xb, c, spl) - fy) / h
+            fh, j = _rhs(y + h, s1, qs, qe, k_atm, prm, xb, c, spl, j, whole)
+            dfy = (fh - fy) / h
             gy = y - xn - 0.5 * dt * (f_n + fy)
             dg = 1.0 - 0.5 * dt * dfy
             if dg <= 0.0:
@@ -601,9 +654,23 @@ def _trapezoid(t, s_vals, prm, xb, c, spl):
             if abs(step) <= 1e-13 * max(abs(y), 1e-12):
                 break
         xn = y
-        f_n = _rate_on_path(xn, s1, prm, xb, c, spl)
+        f_n, j = _rhs(xn, s1, qs, qe, k_atm, prm, xb, c, spl, j, whole)
         x[i] = xn
     return x
+
+
+def _trapezoid(t, s_vals, prm, xb, c, spl):
+    """Ram displacement at the sample times t (from x = 0), valve opening s_vals at t: the
+    implicit trapezoidal rule, one Newton iteration per step with an explicit predictor.
+    (The right-hand side is :func:`_rate_on_path`, its per-step factors computed once a step:
+    ``_trapezoid_reference`` evaluates it whole, to the same doubles.)"""
+    return _trapezoid_run(t, s_vals, prm, xb, c, spl, False)
+
+
+def _trapezoid_reference(t, s_vals, prm, xb, c, spl):
+    """:func:`_trapezoid` evaluating :func:`_rate_on_path` whole at every call (the form before
+    the per-step factors were hoisted; tests compare the two bit for bit)."""
+    return _trapezoid_run(t, s_vals, prm, xb, c, spl, True)
 
 
 # ----------------------------------------------------------------------------- results
@@ -802,8 +869,10 @@ class RamHydraulics:
         unused by the ideal servo) and the regulator setting [Pa] (default: the parameters').
         The ideal servo's ram force follows the command, its motion is not modelled (0)."""
         t = _check_time(t)
-        p = self.params if regulator_pressure is None else replace(self.params, regulator_pressure=regulator_pressure)
         cmd = _Command(opening, t, "opening")
+        if self.fidelity != "ideal" and self.solver == "trapezoid" and isinstance(load_path, LoadPath):
+            return self._drive_trapezoid(t, cmd, load_path, regulator_pressure)
+        p = self.params if regulator_pressure is None else replace(self.params, regulator_pressure=regulator_pressure)
         if self.fidelity == "ideal":
             F = cmd.at(t) * p.regulator_pressure * p.ram_area
             return RamDrive(np.asarray(F, float), np.zeros_like(t))
@@ -813,11 +882,23 @@ class RamHydraulics:
             res = _integrate(t, cmd, _Load(load_path, "load_path"), p, self.orifice, 0.0, True, self.rtol, 1e-12,
                              "Radau")
             return RamDrive(np.asarray(res.ram_force, float), np.asarray(res.displacement, float), res.events)
-        sp = load_path.spline
+        return self._drive_trapezoid(t, cmd, load_path, regulator_pressure)
+
+    def _drive_trapezoid(self, t, cmd, load_path: LoadPath, regulator_pressure) -> RamDrive:
+        """:meth:`drive` by the compiled trapezoid: the station's parameter vector made once per
+        parameter set, the regulator setting (checked against its range) put in its place."""
+        memo = getattr(self, "_constants", None)
+        if memo is None or memo[0] is not self.params:
+            memo = self._constants = (self.params, ram_constants(self.params))
+        prm = memo[1]
+        if regulator_pressure is not None:
+            check_range("regulator_pressure", regulator_pressure, *HydraulicParams.RANGES["regulator_pressure"],
+                        HydraulicParams.UNITS["regulator_pressure"])
+            prm = prm.copy()
+            prm[_PRM.index("regulator_pressure")] = regulator_pressure
         spl = np.array([load_path.x_end, load_path.F_end, load_path.k_end, load_path.k_0], float)
         x = _trapezoid(np.ascontiguousarray(t, dtype=float), np.ascontiguousarray(cmd.at(t), dtype=float),
-                       ram_constants(p), np.ascontiguousarray(sp.x, dtype=float),
-                       np.ascontiguousarray(sp.c, dtype=float), spl)
+                       prm, load_path.knots, np.ascontiguousarray(load_path.coefficients, dtype=float), spl)
         return RamDrive(np.asarray(load_path(x), float), x)
 
 

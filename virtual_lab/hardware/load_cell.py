@@ -140,7 +140,8 @@ class LoadCell(BridgeTransducer):
     @property
     def area(self) -> float:
         """Tube cross-section A [m^2], Eq. (1)."""
-        return float(tube_area(self.params.outer_diameter, self.params.inner_diameter))
+        p = self.params
+        return self._per_params("area", lambda: float(tube_area(p.outer_diameter, p.inner_diameter)))
 
     @property
     def axial_stiffness(self) -> float:
@@ -169,6 +170,13 @@ class LoadCell(BridgeTransducer):
 
     def _unit_arm_strains(self) -> np.ndarray:
         return np.array([self.params.poisson_ratio, -1.0, self.params.poisson_ratio, -1.0]) / self.axial_stiffness
+
+    def _linear_arm_strains(self, force):
+        """arm_strains(force) = force × (nu, −1, nu, −1) / (E A), the product first."""
+        if type(self).arm_strains is not LoadCell.arm_strains:
+            return None
+        f = check_finite("force", force)
+        return f, np.array([self.params.poisson_ratio, -1.0, self.params.poisson_ratio, -1.0]), self.axial_stiffness
 
 
 class IdealLoadCell(LoadCell):

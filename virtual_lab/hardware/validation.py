@@ -16,8 +16,8 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["check_range", "check_ranges", "check_finite", "check_choice", "check_bool", "finite_result",
-           "scalar_or_array", "as_generator", "parameters_of"]
+__all__ = ["check_range", "check_ranges", "check_finite", "all_finite", "check_choice", "check_bool", "finite_result",
+           "scalar_or_array", "as_generator", "parameters_of", "memo_on_array"]
 
 
 def _allowed(lo, hi, unit: str) -> str:
@@ -59,17 +59,28 @@ def check_finite(field: str, x, *, positive: bool = False) -> np.ndarray:
         arr = np.asarray(x, dtype=float)
     except (TypeError, ValueError):
         raise InputError(field, x, "a real number or array of real numbers") from None
-    if not np.all(np.isfinite(arr)):
+    if not all_finite(arr):
         raise InputError(field, x, "finite values (no NaN or inf)")
-    if positive and not np.all(arr > 0.0):
+    if positive and arr.size and not _MIN(arr, None) > 0.0:
         raise InputError(field, x, "values > 0")
     return arr
+
+
+_MAX, _MIN = np.maximum.reduce, np.minimum.reduce
+
+
+def all_finite(arr: np.ndarray) -> bool:
+    """Whether every element of the float array is finite: its largest and smallest elements are
+    (a NaN propagates through both reductions; two reductions cost less than a mask)."""
+    if not arr.size:
+        return True
+    return math.isfinite(_MAX(arr, None)) and math.isfinite(_MIN(arr, None))
 
 
 def finite_result(field: str, value, x: np.ndarray) -> np.ndarray:
     """``x`` if every element is finite; InputError naming the input ``field`` that made an
     overflowing result otherwise."""
-    if not np.all(np.isfinite(x)):
+    if not all_finite(np.asarray(x, dtype=float)):
         raise InputError(field, value, "values small enough for a finite result")
     return x
 
@@ -111,3 +122,27 @@ def parameters_of(cls: type, params):
     if not isinstance(params, cls):
         raise InputError("params", params, f"a {cls.__name__} instance")
     return params
+
+
+_ARRAY_MEMO: dict = {}
+_ARRAY_MEMO_SIZE = 64
+
+
+def memo_on_array(t: np.ndarray, key, compute):
+    """``compute(t)``, remembered for the read-only array ``t`` itself (its identity) and ``key``.
+
+    The rig's time grid of a cycle is one read-only array shared by its cycles, so what the
+    hardware derives from it (steps, validity, filter constants) is derived once.  A writeable
+    array (or a view, whose base could) is never remembered; the memo holds ``t`` so its identity
+    cannot be reused while remembered, and keeps the last few entries."""
+    if not isinstance(t, np.ndarray) or t.flags.writeable or not t.flags.owndata:
+        return compute(t)
+    slot = (id(t), key)
+    hit = _ARRAY_MEMO.get(slot)
+    if hit is not None and hit[0] is t:
+        return hit[1]
+    value = compute(t)
+    if len(_ARRAY_MEMO) >= _ARRAY_MEMO_SIZE:
+        del _ARRAY_MEMO[next(iter(_ARRAY_MEMO))]
+    _ARRAY_MEMO[slot] = (t, value)
+    return value

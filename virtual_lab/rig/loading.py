@@ -27,6 +27,7 @@ from ..hardware.timer import CamTimer, SolenoidValve
 from ..hardware.triaxial_cell import TriaxialCell
 from ._pchip import pchip
 from .cell_specimen import CellSpecimen, specimen_failure
+from .grid import gradient, time_grid
 from .history import LoadHistory
 
 PULSE_START = 0.1  # [s] the cam closes 0.1 s into the recorded window (rest level before the pulse)
@@ -73,7 +74,7 @@ class LoadingChain:
         e1_rest = specimen.strain()[0]
         strains, k = specimen.solve_levels(F_dev[1:])
         specimen.restore(snap)
-        e1 = np.r_[e1_rest, strains[:, 0]]
+        e1 = np.concatenate(([e1_rest], strains[:, 0]))
         F_dev = F_dev[:k + 1]
         u_s = (e1 - e1[0]) * specimen.height0
         u_c = np.asarray(self.cell.static_deflection(F_dev)) - float(np.asarray(self.cell.static_deflection(F_dev[0])))
@@ -91,7 +92,7 @@ class LoadingChain:
             raise InputError("shape", shape, "square or haversine")
         rate = self.rate
         n_t = int(round(period * rate))
-        t = np.arange(n_t) / rate
+        t = time_grid(n_t, rate)  # read-only, shared by the cycles (its constants derived once)
         area0 = specimen.area0
         on, off = self.timer.pulse(PULSE_START, on_time, rng)
         if shape == "haversine":
@@ -121,7 +122,7 @@ class LoadingChain:
         # the seating (contact) load is applied through the ram, so the load cell sees it
         F_ram = np.maximum(drive.ram_force, 0.0) + contact_force
         x_ram = drive.displacement
-        v = np.gradient(x_ram, t)
+        v = gradient(x_ram, t)
         F_dev = np.maximum(self.cell.force_on_specimen(F_ram, specimen.sigma3, v), 0.0)
         # the specimen along the pulse: solves at deviator levels on the loading and unloading branches
         i_pk = int(np.argmax(F_dev))
@@ -166,7 +167,7 @@ def _strains_along(F_dev, i_pk, F_pk, lev_up, lev_dn, e_up, dn):
     e_dn = np.vstack([e_up[-1:], dn])
     eps1 = np.empty(n_t)
     eps3 = np.empty(n_t)
-    for sl, lev, ee in ((slice(0, i_pk + 1), lev_up, e_up), (slice(i_pk, n_t), np.r_[F_pk, lev_dn], e_dn)):
+    for sl, lev, ee in ((slice(0, i_pk + 1), lev_up, e_up), (slice(i_pk, n_t), np.concatenate(([F_pk], lev_dn)), e_dn)):
         Fp = F_dev[sl]
         if sl.start == 0:
             Fq = np.maximum.accumulate(Fp)  # the loading branch is monotone by construction
