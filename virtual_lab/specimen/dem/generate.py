@@ -9,7 +9,9 @@ The recipe of the DEM literature (Thornton 2000; Agnolin & Roux 2007, Phys. Rev.
    ``prep_friction`` (the knob of the density: f = 0 gives the densest random packing, a high f a
    loose one) in moves of linear strain ``first_step`` at the strain rate of the inertial number
    I = ε̇ d √(ρ/σ3) = ``inertial_number``, each followed by a relaxation (at most
-   ``relax_steps``), until the relaxed mean stress p reaches ``handover`` · σ3.  A move after
+   ``relax_steps``; not after a move that leaves the mean stress below ``settle_from`` · σ3: a
+   gas has nothing to settle, and those relaxations were half the compression's steps), until
+   the relaxed mean stress p reaches ``handover`` · σ3.  A move after
    which p exceeds ``overshoot`` · σ3 is undone exactly (restart file) and quartered: the moves
    refine by themselves as the gas jams.
 3. **Servo**: the cell servo (:mod:`.servo`) brings the three normal stresses to σ3 to its
@@ -36,6 +38,9 @@ from .servo import Servo, ServoSettings, contact_strain
 #: particles of a random packing: below 50 the cell is barely longer than two diameters (30
 #: spheres of one seed never settled at sigma3 within 2e6 steps)
 MIN_PARTICLES, MAX_PARTICLES = 50, 2_000_000
+
+#: the time step of the preparation, as a fraction of √(m_min / k_max) (see random_packing)
+PREP_DT_FRACTION = 0.25
 
 
 class PackingFailed(VirtualLabError):
@@ -80,7 +85,8 @@ def gas(radii: np.ndarray, solid_fraction: float, rng: np.random.Generator, max_
 def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: float, friction: float,
                    sigma3: float, prep_friction: float | None = None, gas_fraction: float = 0.25,
                    inertial_number: float = 1e-2, first_step: float = 0.02, chunk_steps: int = 200,
-                   relax_steps: int = 4000, handover: float = 0.5, overshoot: float = 2.0, max_steps: int = 5_000_000, settings: ServoSettings | None = None,
+                   relax_steps: int = 4000, handover: float = 0.5, overshoot: float = 2.0, settle_from: float = 0.01,
+                   max_steps: int = 5_000_000, settings: ServoSettings | None = None,
                    engine_options: dict | None = None, progress=None) -> Packing:
     """A random packing of ``particles`` spheres of the PSD ``psd`` (a :class:`~.packing.PSD` or
     its text, :func:`~.packing.parse_psd`) compressed to the confining pressure ``sigma3`` [Pa]
@@ -111,9 +117,17 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
     positions, box = gas(radii, gas_fraction, rng)
     # the preparation's own strain path is no test: its moves need not follow the tangential
     # law to 1e-5 (ServoSettings.path_accuracy), which would make them 100 times longer
+    # nor need its servo creep towards sigma3 at the inertial number of a test (1e-3): at 1e-2,
+    # the compression's own rate, the servo of the 500-sphere packing took 31,900 steps instead
+    # of 159,200 and gave the same density and coordination (docs/dem.md, "Packings")
     servo_settings = settings or ServoSettings(path="continuous", stress_tol=1e-3, path_accuracy=1e-3, gain=1.0,
-                                                   max_steps=2_000_000, flow_strain=0.2)
-    options = dict(engine_options or {})
+                                                   max_steps=2_000_000, flow_strain=0.2, inertial_number=1e-2)
+    # the engine's time step is sized for overlaps of 1 % of a radius (LammpsEngine._time_step);
+    # the preparation stays below 2 sigma3, where the mean overlap is 0.16 % of a radius at 30 psi
+    # for E = 10e6 psi (Hertzian stiffness 2.5 times smaller): dt_fraction 0.25 is 0.16 of
+    # √(m/k) at those contacts, within the usual stable 0.1-0.2; the 500-sphere packing came out
+    # with the density and coordination of the 0.15 run (docs/dem.md, "Packings")
+    options = {"dt_fraction": PREP_DT_FRACTION, **(engine_options or {})}
     engine = LammpsEngine(positions, radii, box, modulus=modulus, poisson=poisson, friction=prep, **options)
     try:
         # 2. compression in isotropic moves, each followed by a relaxation; a move that overshoots
@@ -129,7 +143,9 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
                 raise PackingFailed(f"the gas did not jam within {max_steps} steps")
             before = engine.save_state("compress")
             engine.move(np.full(3, step), max(chunk_steps, int(math.ceil(step / (rate * engine.dt)))))
-            state = _settle(engine, relax_steps)
+            state = engine.measure()
+            if float(np.mean(state["stress"])) >= settle_from * sigma3:
+                state = _settle(engine, relax_steps)
             p = float(np.mean(state["stress"]))
             compression["moves"] += 1
             if p > overshoot * sigma3:
@@ -150,12 +166,14 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
         desc = describe(pk)
         eps_c = contact_strain(sigma3, float(np.mean(radii)), modulus, poisson, desc["coordination"], desc["solid_fraction"])
         target = np.full(3, float(sigma3))
-        tell(f"servo to sigma3 with the preparation friction {prep}")
+        tell(f"servo to sigma3 with the preparation friction {prep} (after {engine.steps} steps, "
+             f"{compression['moves']} moves)")
         reports.append(servo.solve(target, eps_c).to_dict())
         if prep != float(friction):
             engine.set_friction(float(friction))
             tell(f"servo to sigma3 with the material friction {friction}")
             reports.append(servo.solve(target, eps_c).to_dict())
+        tell(f"settled at sigma3 after {engine.steps} steps")
         if not reports[-1]["converged"]:
             raise PackingFailed(f"the packing did not settle at sigma3 ({reports[-1]['reason']}); "
                                 "try another seed or more particles")
@@ -164,7 +182,8 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
             restart = fh.read()
         meta = {"kind": "random", "psd": psd.to_dict(), "particles": int(particles), "seed": int(seed),
                 "prep_friction": prep, "gas_fraction": float(gas_fraction), "inertial_number": float(inertial_number),
-                "compression": compression,
+                "compression": compression, "dt_fraction": float(options["dt_fraction"]),
+                "settle_from": float(settle_from),
                 "material": {"modulus": float(modulus), "poisson": float(poisson), "friction": float(friction)},
                 "sigma3": float(sigma3), "steps": int(engine.steps), "ranks": int(engine.ranks),
                 "servo": reports}

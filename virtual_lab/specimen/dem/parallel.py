@@ -9,6 +9,14 @@ With ``ranks = 1`` the curve runs in this process.
 
 The result is the ``curve`` JSON contract of the arrays (``rows`` and ``events``, SI) plus the
 servo's report of every stress point (``servo``) and the ranks it ran on.
+
+**Sweeps over packings** (:func:`sweep`): one task per packing file, :func:`curve_task`, a
+module-level (picklable) function that starts its own LAMMPS instance (or its own ``mpiexec``
+with ``ranks > 1``) in whatever process runs it.  The tasks go to a ``runner(fn, tasks)`` that
+returns the results in task order: the study executors
+(``functools.partial(virtual_lab.studies.executors.run_tasks, executor="dask")``, ``"processes"``
+or ``"serial"``) — this package may not import the studies (DESIGN.md, "Packages and their boundaries"), so the caller hands
+the executor in; without one the tasks run here, one after the other.
 """
 
 from __future__ import annotations
@@ -75,6 +83,35 @@ def run_curve(packing: str, test: str, sigma3: float, dsigma1, *, ranks: int = 1
             raise ParallelRunFailed(f"mpiexec -n {ranks} ended with status {done.returncode}: {tail}")
         with open(result_file) as fh:
             return json.load(fh)
+
+
+def curve_task(packing: str, test: str, sigma3: float, dsigma1, ranks: int = 1, ratio=None,
+               servo: dict | None = None) -> dict:
+    """One task of a sweep: :func:`run_curve` on one packing file (``servo`` the
+    :class:`~.servo.ServoSettings` as a dict, so that the task pickles as plain data); the result
+    carries the packing's path."""
+    settings = None if servo is None else ServoSettings(**servo)
+    out = run_curve(packing, test, sigma3, dsigma1, ranks=ranks, ratio=ratio, servo=settings)
+    out["packing"] = os.path.abspath(os.fspath(packing))
+    return out
+
+
+def sweep(packings, test: str, sigma3: float, dsigma1, *, ranks: int = 1, ratio=None,
+          servo: ServoSettings | None = None, runner=None) -> list[dict]:
+    """The curve of every packing file in ``packings`` (module docstring), in their order;
+    ``runner(fn, tasks)`` an executor (default: in this process, one after the other)."""
+    files = [os.path.abspath(os.fspath(p)) for p in packings]
+    if not files:
+        raise InputError("packings", [], "at least one packing file")
+    for f in files:
+        if not os.path.isfile(f):
+            raise InputError("packings", f, "existing packing files")
+    settings = None if servo is None else servo.to_dict()
+    tasks = [(f, test, float(sigma3), [float(x) for x in np.atleast_1d(np.asarray(dsigma1, float))], int(ranks),
+              ratio, settings) for f in files]
+    if runner is None:
+        return [curve_task(*t) for t in tasks]
+    return list(runner(curve_task, tasks))
 
 
 def _main(job_file: str) -> int:

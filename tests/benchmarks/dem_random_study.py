@@ -1,0 +1,248 @@
+"""Random DEM packings: particle-count independence and the small-strain modulus against mean
+stress (issue 14, item 3, random part).  A measuring script, not collected by pytest.
+
+Material and preparation (docs/dem.md): uniform spheres d = 0.2 in, E = 10e6 psi, ν = 0.2,
+f = prep f = 0.5, compressed from a gas to σ3 = 30 psi (:func:`random_packing`, default
+options).  Packings are cached in ``--dir`` (default /work/dem_packings) as
+``uniform-N-seedK.npz``; each measurement is a JSON file in ``--dir``/results, so the
+commands can be rerun and resumed::
+
+    python tests/benchmarks/dem_random_study.py make 500 1        # one packing
+    python tests/benchmarks/dem_random_study.py curve 500 1       # triaxial curve at 30 psi
+    python tests/benchmarks/dem_random_study.py moduli 500 1      # E, K at 3 ... 300 psi
+    python tests/benchmarks/dem_random_study.py surrogate 500 1   # the Eq 1.1 surrogate, held out
+    python tests/benchmarks/dem_random_study.py report            # tables for docs/dem.md
+
+**Curve**: the triaxial driver at σ3 = 30 psi, Δσ1 = :data:`DSIGMA1` psi, with the default servo
+of random packings (1e-3 stress error, 1e-3 unbalanced force).
+
+**Moduli** (small-strain, tangent): at each mean stress p of :data:`PRESSURES` the packing is
+brought from its 30-psi state to the hydrostatic p by the servo, then relaxed to an
+unbalanced-force ratio of :data:`PROBE_FORCE_TOL`, and its tangent stiffness dσ_i/dε_j (3×3) is
+measured by three probe moves of :data:`PROBE_STRAIN` times the contact strain (each relaxed to
+the same criterion and undone from a restart; :meth:`Servo.probe`).  From the compliance
+S = J⁻¹: the Young's modulus along the loading axis E = 1/S_zz (triaxial: lateral stresses
+held), and the bulk modulus K = Σ_ij J_ij / 9.  Z is counted on the state at p.  A power law
+E ∝ p^n is fitted by least squares on log E against log p.
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+PSI = 6894.757293168
+MATERIAL = {"modulus": 10e6 * PSI, "poisson": 0.2, "friction": 0.5}
+SIGMA3 = 30 * PSI
+DSIGMA1 = (1.0, 2.0, 4.0, 6.0)
+PRESSURES = (3.0, 10.0, 30.0, 100.0, 300.0)
+PROBE_STRAIN = 0.05
+PROBE_FORCE_TOL = 1e-5
+
+
+def _dir(args) -> str:
+    os.makedirs(os.path.join(args.dir, "results"), exist_ok=True)
+    return args.dir
+
+
+def packing_path(root: str, n: int, seed: int) -> str:
+    return os.path.join(root, f"uniform-{n}-seed{seed}.npz")
+
+
+def result_path(root: str, kind: str, n: int, seed: int) -> str:
+    return os.path.join(root, "results", f"{kind}-{n}-seed{seed}.json")
+
+
+def _write(path: str, data: dict) -> None:
+    tmp = path + ".part"
+    with open(tmp, "w") as fh:
+        json.dump(data, fh, indent=1, allow_nan=False)
+    os.replace(tmp, path)
+
+
+def make(root: str, n: int, seed: int) -> str:
+    from virtual_lab.specimen.dem.generate import random_packing
+    from virtual_lab.specimen.dem.packing import save_packing
+
+    path = packing_path(root, n, seed)
+    if os.path.exists(path):
+        return path
+    t0 = time.perf_counter()
+    pk = random_packing("uniform", n, seed, sigma3=SIGMA3, **MATERIAL,
+                        progress=lambda text: print(f"{time.perf_counter() - t0:8.1f} s  {text}", flush=True))
+    pk.metadata["generation_seconds"] = time.perf_counter() - t0
+    save_packing(pk, path)
+    d = pk.metadata["description"]
+    print(f"made {path}: {pk.metadata['steps']} steps, {pk.metadata['generation_seconds']:.0f} s, "
+          f"phi {d['solid_fraction']:.4f}, Z {d['coordination']:.3f}, Zm {d['mechanical_coordination']:.3f}", flush=True)
+    return path
+
+
+def curve(root: str, n: int, seed: int, dsigma1=DSIGMA1, sigma3=SIGMA3, kind="curve") -> dict:
+    from virtual_lab.specimen import drivers
+    from virtual_lab.specimen.factory import make_specimen
+
+    out_path = result_path(root, kind, n, seed)
+    if os.path.exists(out_path):
+        with open(out_path) as fh:
+            return json.load(fh)
+    model = make_specimen("dem", packing=packing_path(root, n, seed))
+    t0 = time.perf_counter()
+    try:
+        c = drivers.run_test(model, "triaxial", sigma3, np.asarray(dsigma1) * PSI)
+        rows = c.rows(0)
+        out = {"particles": n, "seed": seed, "sigma3": sigma3, "rows": rows, "seconds": time.perf_counter() - t0,
+               "steps": [r["steps"] for r in model.reports], "converged": [r["converged"] for r in model.reports],
+               "events": [e.to_dict() for e in c.events[0]]}
+    finally:
+        model.close()
+    _write(out_path, out)
+    return out
+
+
+def moduli(root: str, n: int, seed: int, pressures=PRESSURES) -> dict:
+    from virtual_lab.specimen.dem.packing import Packing, describe
+    from virtual_lab.specimen.dem.servo import Servo, ServoSettings
+    from virtual_lab.specimen.factory import make_specimen
+
+    out_path = result_path(root, "moduli", n, seed)
+    if os.path.exists(out_path):
+        with open(out_path) as fh:
+            return json.load(fh)
+    model = make_specimen("dem", packing=packing_path(root, n, seed))
+    rows = []
+    try:
+        for p_psi in pressures:
+            t0 = time.perf_counter()
+            steps0 = model.engine.steps
+            ok = bool(model.hydrostatic(p_psi * PSI)[0])
+            if not ok:
+                rows.append({"p_psi": p_psi, "converged": False})
+                continue
+            probe = Servo(model.engine, ServoSettings(force_tol=PROBE_FORCE_TOL, max_relax_steps=200_000,
+                                                      probe_strain=PROBE_STRAIN))
+            eps_c = model._contact_strain(p_psi * PSI)
+            base, _ = probe.relax()
+            pos, rad = model.engine.gather()
+            box = model.engine.box()
+            d = describe(Packing(pos, rad, box, box.copy()))
+            jac = probe.probe(eps_c)
+            comp = np.linalg.inv(jac)
+            rows.append({"p_psi": p_psi, "converged": True, "stress": list(map(float, base["stress"])),
+                         "unbalanced": float(base["unbalanced"]), "jacobian": jac.tolist(),
+                         "E": float(1.0 / comp[2, 2]), "nu": float(-comp[0, 2] / comp[2, 2]),
+                         "K": float(np.sum(jac) / 9.0), "coordination": d["coordination"],
+                         "mechanical_coordination": d["mechanical_coordination"], "rattlers": d["rattlers"],
+                         "solid_fraction": d["solid_fraction"], "contact_strain": eps_c,
+                         "steps": int(model.engine.steps - steps0), "seconds": time.perf_counter() - t0})
+            print(json.dumps({k: rows[-1][k] for k in ("p_psi", "E", "K", "nu", "coordination", "steps", "seconds")}),
+                  flush=True)
+    finally:
+        model.close()
+    out = {"particles": n, "seed": seed, "probe_strain": PROBE_STRAIN, "probe_force_tol": PROBE_FORCE_TOL,
+           "rows": rows, "fit_E": power_law([r["p_psi"] for r in rows if r["converged"]],
+                                            [r["E"] for r in rows if r["converged"]]),
+           "fit_K": power_law([r["p_psi"] for r in rows if r["converged"]],
+                              [r["K"] for r in rows if r["converged"]])}
+    _write(out_path, out)
+    return out
+
+
+def power_law(p, modulus) -> dict:
+    """Least-squares fit of log modulus = log A + n log p: exponent n, its standard error, and
+    the largest relative residual."""
+    x, y = np.log(np.asarray(p, float)), np.log(np.asarray(modulus, float))
+    if x.size < 2:
+        return {}
+    A = np.vstack([x, np.ones_like(x)]).T
+    coef, res, *_ = np.linalg.lstsq(A, y, rcond=None)
+    resid = y - A @ coef
+    se = math.sqrt(float(resid @ resid) / max(x.size - 2, 1) / float(((x - x.mean()) ** 2).sum())) if x.size > 2 else 0.0
+    return {"exponent": float(coef[0]), "stderr": se, "max_rel_residual": float(np.max(np.abs(np.expm1(resid))))}
+
+
+def surrogate(root: str, n: int, seed: int) -> dict:
+    """The Eq 1.1 surrogate fitted on the curves at σ3 = 15 and 60 psi, measured against the
+    curve at 30 psi (held out)."""
+    from virtual_lab.specimen.dem.surrogate import errors, fit, samples_from_curve
+
+    out_path = result_path(root, "surrogate", n, seed)
+    calib = {}
+    for s3 in (15.0, 60.0):
+        calib[s3] = curve(root, n, seed, dsigma1=DSIGMA1 if s3 > 20 else DSIGMA1[:3], sigma3=s3 * PSI,
+                          kind=f"curve{int(s3)}")
+    held = curve(root, n, seed)
+    samples = [s for s3, c in calib.items() for s in samples_from_curve(c["sigma3"], c["rows"])]
+    held_samples = samples_from_curve(held["sigma3"], held["rows"])
+    f = fit(samples)
+    out = {"particles": n, "seed": seed, "fit": f.to_dict(), "fit_on_psi": list(calib),
+           "held_out_psi": 30.0, "held_out": errors(f, held_samples),
+           "held_out_points": [[s[1] / PSI, s[2], s[3]] for s in held_samples]}
+    _write(out_path, out)
+    return out
+
+
+def report(root: str) -> None:
+    res = os.path.join(root, "results")
+    curves = {}
+    for f in sorted(glob.glob(os.path.join(res, "curve-*.json"))):
+        with open(f) as fh:
+            c = json.load(fh)
+        curves.setdefault(c["particles"], []).append(c)
+    print("## triaxial curves at sigma3 = 30 psi: eps1 (1e-4) per seed; mean ± sample std over seeds")
+    for n in sorted(curves):
+        cs = curves[n]
+        d = [r["dsigma1"] for r in cs[0]["rows"]]
+        e1 = np.array([[r["eps1"] if r["eps1"] is not None and r["state"] != "failed" else np.nan for r in c["rows"]]
+                       for c in cs])
+        e3 = np.array([[r["eps3"] if r["eps3"] is not None and r["state"] != "failed" else np.nan for r in c["rows"]]
+                       for c in cs])
+        for k, ds in enumerate(d):
+            col = e1[:, k] * 1e4
+            col3 = e3[:, k] * 1e4
+            sd = np.std(col, ddof=1) if len(col) > 1 else float("nan")
+            print(f"N={n:5d} dsigma1={ds / PSI if ds > 100 else ds:4.1f} seeds={[c['seed'] for c in cs]} eps1={np.round(col, 3).tolist()} "
+                  f"mean={np.nanmean(col):.3f} sd={sd:.3f}  eps3={np.round(col3, 3).tolist()} "
+                  f"secs={[round(c['seconds']) for c in cs]}")
+    print("## moduli")
+    for f in sorted(glob.glob(os.path.join(res, "moduli-*.json"))):
+        with open(f) as fh:
+            m = json.load(fh)
+        print(f"N={m['particles']} seed={m['seed']} fitE={m['fit_E']} fitK={m['fit_K']}")
+        for r in m["rows"]:
+            if r["converged"]:
+                print(f"   p={r['p_psi']:6.1f} E={r['E'] / PSI:10.0f} psi K={r['K'] / PSI:10.0f} psi nu={r['nu']:.3f} "
+                      f"Z={r['coordination']:.3f} Zm={r['mechanical_coordination']:.3f} steps={r['steps']} s={r['seconds']:.0f}")
+    for f in sorted(glob.glob(os.path.join(res, "surrogate-*.json"))):
+        with open(f) as fh:
+            print("## surrogate", json.dumps(json.load(fh)))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("what", choices=("make", "curve", "moduli", "surrogate", "report"))
+    ap.add_argument("particles", nargs="?", type=int)
+    ap.add_argument("seed", nargs="?", type=int)
+    ap.add_argument("--dir", default="/work/dem_packings")
+    args = ap.parse_args(argv)
+    root = _dir(args)
+    if args.what == "report":
+        report(root)
+        return 0
+    if args.what != "make":
+        make(root, args.particles, args.seed)
+    out = {"make": make, "curve": curve, "moduli": moduli, "surrogate": surrogate}[args.what](root, args.particles, args.seed)
+    if isinstance(out, dict):
+        print(json.dumps({k: v for k, v in out.items() if k not in ("rows",)})[:2000])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
