@@ -41,7 +41,7 @@ import numpy as np
 PSI = 6894.757293168
 MATERIAL = {"modulus": 10e6 * PSI, "poisson": 0.2, "friction": 0.5}
 SIGMA3 = 30 * PSI
-DSIGMA1 = (1.0, 2.0, 4.0, 6.0)
+DSIGMA1 = (1.0, 2.0)
 PRESSURES = (3.0, 10.0, 30.0, 100.0, 300.0)
 PROBE_STRAIN = 0.05
 PROBE_FORCE_TOL = 1e-5
@@ -74,10 +74,11 @@ def make(root: str, n: int, seed: int) -> str:
     path = packing_path(root, n, seed)
     if os.path.exists(path):
         return path
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     pk = random_packing("uniform", n, seed, sigma3=SIGMA3, **MATERIAL,
                         progress=lambda text: print(f"{time.perf_counter() - t0:8.1f} s  {text}", flush=True))
     pk.metadata["generation_seconds"] = time.perf_counter() - t0
+    pk.metadata["generation_cpu_seconds"] = time.process_time() - c0
     save_packing(pk, path)
     d = pk.metadata["description"]
     print(f"made {path}: {pk.metadata['steps']} steps, {pk.metadata['generation_seconds']:.0f} s, "
@@ -94,11 +95,12 @@ def curve(root: str, n: int, seed: int, dsigma1=DSIGMA1, sigma3=SIGMA3, kind="cu
         with open(out_path) as fh:
             return json.load(fh)
     model = make_specimen("dem", packing=packing_path(root, n, seed))
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         c = drivers.run_test(model, "triaxial", sigma3, np.asarray(dsigma1) * PSI)
         rows = c.rows(0)
         out = {"particles": n, "seed": seed, "sigma3": sigma3, "rows": rows, "seconds": time.perf_counter() - t0,
+               "cpu_seconds": time.process_time() - c0,
                "steps": [r["steps"] for r in model.reports], "converged": [r["converged"] for r in model.reports],
                "events": [e.to_dict() for e in c.events[0]]}
     finally:
@@ -120,7 +122,7 @@ def moduli(root: str, n: int, seed: int, pressures=PRESSURES) -> dict:
     rows = []
     try:
         for p_psi in pressures:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             steps0 = model.engine.steps
             ok = bool(model.hydrostatic(p_psi * PSI)[0])
             if not ok:
@@ -141,7 +143,8 @@ def moduli(root: str, n: int, seed: int, pressures=PRESSURES) -> dict:
                          "K": float(np.sum(jac) / 9.0), "coordination": d["coordination"],
                          "mechanical_coordination": d["mechanical_coordination"], "rattlers": d["rattlers"],
                          "solid_fraction": d["solid_fraction"], "contact_strain": eps_c,
-                         "steps": int(model.engine.steps - steps0), "seconds": time.perf_counter() - t0})
+                         "steps": int(model.engine.steps - steps0), "seconds": time.perf_counter() - t0,
+                         "cpu_seconds": time.process_time() - c0})
             print(json.dumps({k: rows[-1][k] for k in ("p_psi", "E", "K", "nu", "coordination", "steps", "seconds")}),
                   flush=True)
     finally:
@@ -169,14 +172,15 @@ def power_law(p, modulus) -> dict:
 
 
 def surrogate(root: str, n: int, seed: int) -> dict:
-    """The Eq 1.1 surrogate fitted on the curves at σ3 = 15 and 60 psi, measured against the
-    curve at 30 psi (held out)."""
+    """The Eq 1.1 surrogate fitted on the curves at σ3 = 15 and 60 psi (Δσ1/σ3 = 1/30, 1.5/30,
+    2/30: below the yield that the 500-sphere packing showed between Δσ1/σ3 = 2/30 and 4/30),
+    measured against the curve at 30 psi (Δσ1 = :data:`DSIGMA1`, held out)."""
     from virtual_lab.specimen.dem.surrogate import errors, fit, samples_from_curve
 
     out_path = result_path(root, "surrogate", n, seed)
     calib = {}
     for s3 in (15.0, 60.0):
-        calib[s3] = curve(root, n, seed, dsigma1=DSIGMA1 if s3 > 20 else DSIGMA1[:3], sigma3=s3 * PSI,
+        calib[s3] = curve(root, n, seed, dsigma1=[s3 * k / 30.0 for k in (1.0, 1.5, 2.0)], sigma3=s3 * PSI,
                           kind=f"curve{int(s3)}")
     held = curve(root, n, seed)
     samples = [s for s3, c in calib.items() for s in samples_from_curve(c["sigma3"], c["rows"])]
@@ -196,21 +200,23 @@ def report(root: str) -> None:
         with open(f) as fh:
             c = json.load(fh)
         curves.setdefault(c["particles"], []).append(c)
-    print("## triaxial curves at sigma3 = 30 psi: eps1 (1e-4) per seed; mean ± sample std over seeds")
+    print("## triaxial curves at sigma3 = 30 psi: eps1, eps3 (1e-4) per seed; mean and sample std over seeds")
+
+    def strain(c, key, ds):
+        for r in c["rows"]:
+            if abs(r["dsigma1"] - ds * PSI) < 1e-6 * PSI:
+                return np.nan if r[key] is None or r["state"] == "failed" else r[key] * 1e4
+        return np.nan
+
     for n in sorted(curves):
         cs = curves[n]
-        d = [r["dsigma1"] for r in cs[0]["rows"]]
-        e1 = np.array([[r["eps1"] if r["eps1"] is not None and r["state"] != "failed" else np.nan for r in c["rows"]]
-                       for c in cs])
-        e3 = np.array([[r["eps3"] if r["eps3"] is not None and r["state"] != "failed" else np.nan for r in c["rows"]]
-                       for c in cs])
-        for k, ds in enumerate(d):
-            col = e1[:, k] * 1e4
-            col3 = e3[:, k] * 1e4
-            sd = np.std(col, ddof=1) if len(col) > 1 else float("nan")
-            print(f"N={n:5d} dsigma1={ds / PSI if ds > 100 else ds:4.1f} seeds={[c['seed'] for c in cs]} eps1={np.round(col, 3).tolist()} "
-                  f"mean={np.nanmean(col):.3f} sd={sd:.3f}  eps3={np.round(col3, 3).tolist()} "
-                  f"secs={[round(c['seconds']) for c in cs]}")
+        for ds in DSIGMA1:
+            e1 = np.array([strain(c, "eps1", ds) for c in cs])
+            e3 = np.array([strain(c, "eps3", ds) for c in cs])
+            sd = float(np.nanstd(e1, ddof=1)) if np.count_nonzero(np.isfinite(e1)) > 1 else float("nan")
+            print(f"N={n:5d} dsigma1={ds:4.1f} seeds={[c['seed'] for c in cs]} eps1={np.round(e1, 3).tolist()} "
+                  f"mean={np.nanmean(e1):.3f} sd={sd:.3f}  eps3={np.round(e3, 3).tolist()} "
+                  f"secs={[round(c['seconds']) for c in cs]} cpu={[round(c.get('cpu_seconds', -1)) for c in cs]}")
     print("## moduli")
     for f in sorted(glob.glob(os.path.join(res, "moduli-*.json"))):
         with open(f) as fh:
@@ -231,6 +237,7 @@ def main(argv=None) -> int:
     ap.add_argument("particles", nargs="?", type=int)
     ap.add_argument("seed", nargs="?", type=int)
     ap.add_argument("--dir", default="/work/dem_packings")
+    ap.add_argument("--pressures", default=None, help="mean stresses [psi] of the moduli (default: PRESSURES)")
     args = ap.parse_args(argv)
     root = _dir(args)
     if args.what == "report":
@@ -238,7 +245,10 @@ def main(argv=None) -> int:
         return 0
     if args.what != "make":
         make(root, args.particles, args.seed)
-    out = {"make": make, "curve": curve, "moduli": moduli, "surrogate": surrogate}[args.what](root, args.particles, args.seed)
+    if args.what == "moduli" and args.pressures:
+        out = moduli(root, args.particles, args.seed, [float(x) for x in args.pressures.split(",")])
+    else:
+        out = {"make": make, "curve": curve, "moduli": moduli, "surrogate": surrogate}[args.what](root, args.particles, args.seed)
     if isinstance(out, dict):
         print(json.dumps({k: v for k, v in out.items() if k not in ("rows",)})[:2000])
     return 0
