@@ -1,7 +1,7 @@
 """Benchmark: the DEM specimen on LAMMPS, time per converged stress point and cost per
 particle-step, for 500, 2,000 and 8,000 spheres on 1 and 2 MPI ranks.
 
-Run ``python tests/benchmarks/bench_dem.py [--sizes 500,2000,8000] [--ranks 1,2] [--points 2,4]
+Run ``python tests/benchmarks/bench_dem.py [--sizes 500,2000,8000] [--ranks 1,2] [--points 1,2]
 [--cache DIR] [--out FILE]``.  Prints figures (and appends them as JSON lines to ``--out``);
 asserts nothing (conventions: wall-clock time is never asserted).
 
@@ -14,8 +14,8 @@ per step; their steps per point are those of copies of the 500-sphere packing.
 
 Figures printed, per size and ranks: µs per particle-step (a held run of 1,000 steps; wall
 time, and the CPU time of rank 0, which is what a dedicated core would take), seconds
-and steps of the hydrostatic state and of each triaxial point (Δσ1 = ``--points`` psi, 2 and 4 by
-default) with the servo's criterion (1e-3 stress error, 1e-3 unbalanced force), the mean time per
+and steps of the hydrostatic state and of each triaxial point (Δσ1 = ``--points`` psi, 1 and 2 by
+default; below the yield of the packing, which sets in between 2 and 4 psi) with the servo's criterion (1e-3 stress error, 1e-3 unbalanced force), the mean time per
 converged point, and the load average of the machine before the run (other jobs share the cores).
 """
 
@@ -66,10 +66,13 @@ def worker(path: str, points) -> None:
     model = make_specimen("dem", packing=path)
     eng = model.engine
     out = {"particles": eng.n, "ranks": eng.ranks, "points": []}
-    t, c = time.perf_counter(), time.process_time()
-    ok = bool(model.hydrostatic(30 * PSI)[0])
-    out["hydrostatic"] = {"seconds": time.perf_counter() - t, "cpu_seconds": time.process_time() - c,
-                          "steps": model.reports[-1]["steps"], "converged": ok}
+    if points:
+        t, c = time.perf_counter(), time.process_time()
+        ok = bool(model.hydrostatic(30 * PSI)[0])
+        out["hydrostatic"] = {"seconds": time.perf_counter() - t, "cpu_seconds": time.process_time() - c,
+                              "steps": model.reports[-1]["steps"], "converged": ok}
+    else:  # the cost per particle-step only, on the packing as loaded
+        out["hydrostatic"] = {"seconds": 0.0, "cpu_seconds": 0.0, "steps": 0, "converged": False}
     for d in points:
         t, c = time.perf_counter(), time.process_time()
         ok = bool(model.solve_stress((30 + d) * PSI, 30 * PSI)[0])
@@ -93,13 +96,14 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", default="500,2000,8000")
     ap.add_argument("--ranks", default="1,2")
-    ap.add_argument("--points", default="2,4", help="deviator stresses [psi] of the triaxial points")
+    ap.add_argument("--points", default="1,2", help="deviator stresses [psi] of the triaxial points "
+                    "('' : only the cost per particle-step, on the packing as loaded)")
     ap.add_argument("--cache", default="/work/dem_packings")
     ap.add_argument("--out", default=None, help="append every result as a JSON line to this file")
     ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
-        worker(args.worker, [float(x) for x in args.points.split(",")])
+        worker(args.worker, [float(x) for x in args.points.split(",") if x.strip()])
         return
     from virtual_lab.specimen.dem.engine import WORKDIR_VARIABLE, mpiexec_path
 

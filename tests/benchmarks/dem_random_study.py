@@ -16,14 +16,11 @@ commands can be rerun and resumed::
 **Curve**: the triaxial driver at σ3 = 30 psi, Δσ1 = :data:`DSIGMA1` psi, with the default servo
 of random packings (1e-3 stress error, 1e-3 unbalanced force).
 
-**Moduli** (small-strain, tangent): at each mean stress p of :data:`PRESSURES` the packing is
-brought from its 30-psi state to the hydrostatic p by the servo, then relaxed to an
-unbalanced-force ratio of :data:`PROBE_FORCE_TOL`, and its tangent stiffness dσ_i/dε_j (3×3) is
-measured by three probe moves of :data:`PROBE_STRAIN` times the contact strain (each relaxed to
-the same criterion and undone from a restart; :meth:`Servo.probe`).  From the compliance
-S = J⁻¹: the Young's modulus along the loading axis E = 1/S_zz (triaxial: lateral stresses
-held), and the bulk modulus K = Σ_ij J_ij / 9.  Z is counted on the state at p.  A power law
-E ∝ p^n is fitted by least squares on log E against log p.
+**Moduli** (small-strain, tangent; :mod:`virtual_lab.specimen.dem.moduli`): at each mean stress
+p of :data:`PRESSURES` the packing goes from its 30-psi state to the hydrostatic p, is relaxed to
+an unbalanced-force ratio of :data:`PROBE_FORCE_TOL` and probed by moves of :data:`PROBE_STRAIN`
+times the contact strain: K and E (lateral stresses held), Z at p, the power-law fits and the
+exponent of effective-medium theory with the measured Z.
 """
 
 from __future__ import annotations
@@ -31,7 +28,6 @@ from __future__ import annotations
 import argparse
 import glob
 import json
-import math
 import os
 import sys
 import time
@@ -110,8 +106,7 @@ def curve(root: str, n: int, seed: int, dsigma1=DSIGMA1, sigma3=SIGMA3, kind="cu
 
 
 def moduli(root: str, n: int, seed: int, pressures=PRESSURES) -> dict:
-    from virtual_lab.specimen.dem.packing import Packing, describe
-    from virtual_lab.specimen.dem.servo import Servo, ServoSettings
+    from virtual_lab.specimen.dem.moduli import emt_exponent, power_law, small_strain_moduli
     from virtual_lab.specimen.factory import make_specimen
 
     out_path = result_path(root, "moduli", n, seed)
@@ -123,52 +118,27 @@ def moduli(root: str, n: int, seed: int, pressures=PRESSURES) -> dict:
     try:
         for p_psi in pressures:
             t0, c0 = time.perf_counter(), time.process_time()
-            steps0 = model.engine.steps
-            ok = bool(model.hydrostatic(p_psi * PSI)[0])
-            if not ok:
+            m = small_strain_moduli(model, p_psi * PSI, probe_strain=PROBE_STRAIN, force_tol=PROBE_FORCE_TOL)
+            if m is None:
                 rows.append({"p_psi": p_psi, "converged": False})
                 continue
-            probe = Servo(model.engine, ServoSettings(force_tol=PROBE_FORCE_TOL, max_relax_steps=200_000,
-                                                      probe_strain=PROBE_STRAIN))
-            eps_c = model._contact_strain(p_psi * PSI)
-            base, _ = probe.relax()
-            pos, rad = model.engine.gather()
-            box = model.engine.box()
-            d = describe(Packing(pos, rad, box, box.copy()))
-            jac = probe.probe(eps_c)
-            comp = np.linalg.inv(jac)
-            rows.append({"p_psi": p_psi, "converged": True, "stress": list(map(float, base["stress"])),
-                         "unbalanced": float(base["unbalanced"]), "jacobian": jac.tolist(),
-                         "E": float(1.0 / comp[2, 2]), "nu": float(-comp[0, 2] / comp[2, 2]),
-                         "K": float(np.sum(jac) / 9.0), "coordination": d["coordination"],
-                         "mechanical_coordination": d["mechanical_coordination"], "rattlers": d["rattlers"],
-                         "solid_fraction": d["solid_fraction"], "contact_strain": eps_c,
-                         "steps": int(model.engine.steps - steps0), "seconds": time.perf_counter() - t0,
+            rows.append({"p_psi": p_psi, "converged": True, **m, "seconds": time.perf_counter() - t0,
                          "cpu_seconds": time.process_time() - c0})
             print(json.dumps({k: rows[-1][k] for k in ("p_psi", "E", "K", "nu", "coordination", "steps", "seconds")}),
                   flush=True)
     finally:
         model.close()
+    ok = [r for r in rows if r["converged"]]
     out = {"particles": n, "seed": seed, "probe_strain": PROBE_STRAIN, "probe_force_tol": PROBE_FORCE_TOL,
-           "rows": rows, "fit_E": power_law([r["p_psi"] for r in rows if r["converged"]],
-                                            [r["E"] for r in rows if r["converged"]]),
-           "fit_K": power_law([r["p_psi"] for r in rows if r["converged"]],
-                              [r["K"] for r in rows if r["converged"]])}
+           "rows": rows, "fit_E": power_law([r["p_psi"] for r in ok], [r["E"] for r in ok]),
+           "fit_K": power_law([r["p_psi"] for r in ok], [r["K"] for r in ok]),
+           "emt_exponent": emt_exponent(ok[0]["p_psi"], ok[-1]["p_psi"], ok[0]["coordination"], ok[-1]["coordination"],
+                                        ok[0]["solid_fraction"], ok[-1]["solid_fraction"]),
+           "emt_exponent_mechanical": emt_exponent(ok[0]["p_psi"], ok[-1]["p_psi"], ok[0]["mechanical_coordination"],
+                                                   ok[-1]["mechanical_coordination"], ok[0]["solid_fraction"],
+                                                   ok[-1]["solid_fraction"])}
     _write(out_path, out)
     return out
-
-
-def power_law(p, modulus) -> dict:
-    """Least-squares fit of log modulus = log A + n log p: exponent n, its standard error, and
-    the largest relative residual."""
-    x, y = np.log(np.asarray(p, float)), np.log(np.asarray(modulus, float))
-    if x.size < 2:
-        return {}
-    A = np.vstack([x, np.ones_like(x)]).T
-    coef, res, *_ = np.linalg.lstsq(A, y, rcond=None)
-    resid = y - A @ coef
-    se = math.sqrt(float(resid @ resid) / max(x.size - 2, 1) / float(((x - x.mean()) ** 2).sum())) if x.size > 2 else 0.0
-    return {"exponent": float(coef[0]), "stderr": se, "max_rel_residual": float(np.max(np.abs(np.expm1(resid))))}
 
 
 def surrogate(root: str, n: int, seed: int) -> dict:
@@ -221,7 +191,8 @@ def report(root: str) -> None:
     for f in sorted(glob.glob(os.path.join(res, "moduli-*.json"))):
         with open(f) as fh:
             m = json.load(fh)
-        print(f"N={m['particles']} seed={m['seed']} fitE={m['fit_E']} fitK={m['fit_K']}")
+        print(f"N={m['particles']} seed={m['seed']} fitE={m['fit_E']} fitK={m['fit_K']} "
+              f"emt={m.get('emt_exponent')} emt_mech={m.get('emt_exponent_mechanical')}")
         for r in m["rows"]:
             if r["converged"]:
                 print(f"   p={r['p_psi']:6.1f} E={r['E'] / PSI:10.0f} psi K={r['K'] / PSI:10.0f} psi nu={r['nu']:.3f} "
