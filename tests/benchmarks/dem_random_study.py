@@ -180,7 +180,7 @@ def report(root: str) -> None:
 
     for n in sorted(curves):
         cs = curves[n]
-        for ds in DSIGMA1:
+        for ds in sorted({round(r["dsigma1"] / PSI, 6) for c in cs for r in c["rows"]}):
             e1 = np.array([strain(c, "eps1", ds) for c in cs])
             e3 = np.array([strain(c, "eps3", ds) for c in cs])
             sd = float(np.nanstd(e1, ddof=1)) if np.count_nonzero(np.isfinite(e1)) > 1 else float("nan")
@@ -209,6 +209,7 @@ def main(argv=None) -> int:
     ap.add_argument("seed", nargs="?", type=int)
     ap.add_argument("--dir", default="/work/dem_packings")
     ap.add_argument("--pressures", default=None, help="mean stresses [psi] of the moduli (default: PRESSURES)")
+    ap.add_argument("--dsigma1", default=None, help="deviator stresses [psi] of the curve (default: DSIGMA1)")
     args = ap.parse_args(argv)
     root = _dir(args)
     if args.what == "report":
@@ -216,7 +217,9 @@ def main(argv=None) -> int:
         return 0
     if args.what != "make":
         make(root, args.particles, args.seed)
-    if args.what == "moduli" and args.pressures:
+    if args.what == "curve" and args.dsigma1:
+        out = curve(root, args.particles, args.seed, [float(x) for x in args.dsigma1.split(",")])
+    elif args.what == "moduli" and args.pressures:
         out = moduli(root, args.particles, args.seed, [float(x) for x in args.pressures.split(",")])
     else:
         out = {"make": make, "curve": curve, "moduli": moduli, "surrogate": surrogate}[args.what](root, args.particles, args.seed)
