@@ -41,6 +41,9 @@ DSIGMA1 = (1.0, 2.0)
 PRESSURES = (3.0, 10.0, 30.0, 100.0, 300.0)
 PROBE_STRAIN = 0.05
 PROBE_FORCE_TOL = 1e-5
+#: steps allowed to each relaxation of the probes (at 3 psi the 500-sphere packing crept past
+#: 300,000 steps without reaching 1e-5; the 100-sphere runs used 200,000)
+PROBE_RELAX_STEPS = {100: 200_000}
 
 
 def _dir(args) -> str:
@@ -118,7 +121,8 @@ def moduli(root: str, n: int, seed: int, pressures=PRESSURES) -> dict:
     try:
         for p_psi in pressures:
             t0, c0 = time.perf_counter(), time.process_time()
-            m = small_strain_moduli(model, p_psi * PSI, probe_strain=PROBE_STRAIN, force_tol=PROBE_FORCE_TOL)
+            m = small_strain_moduli(model, p_psi * PSI, probe_strain=PROBE_STRAIN, force_tol=PROBE_FORCE_TOL,
+                                    max_relax_steps=PROBE_RELAX_STEPS.get(n, 50_000))
             if m is None:
                 rows.append({"p_psi": p_psi, "converged": False})
                 continue
@@ -130,7 +134,7 @@ def moduli(root: str, n: int, seed: int, pressures=PRESSURES) -> dict:
         model.close()
     ok = [r for r in rows if r["converged"]]
     out = {"particles": n, "seed": seed, "probe_strain": PROBE_STRAIN, "probe_force_tol": PROBE_FORCE_TOL,
-           "rows": rows, "fit_E": power_law([r["p_psi"] for r in ok], [r["E"] for r in ok]),
+           "probe_relax_steps": PROBE_RELAX_STEPS.get(n, 50_000), "rows": rows, "fit_E": power_law([r["p_psi"] for r in ok], [r["E"] for r in ok]),
            "fit_K": power_law([r["p_psi"] for r in ok], [r["K"] for r in ok]),
            "emt_exponent": emt_exponent(ok[0]["p_psi"], ok[-1]["p_psi"], ok[0]["coordination"], ok[-1]["coordination"],
                                         ok[0]["solid_fraction"], ok[-1]["solid_fraction"]),
