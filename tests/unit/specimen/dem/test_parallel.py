@@ -1,4 +1,5 @@
-"""The DEM specimen on 1 and 2 MPI ranks (mpiexec of the MPICH wheel): the same curve.
+"""The DEM specimen on 1 and 2 MPI ranks (mpiexec of the MPICH wheel): the same curve, on the
+lattice and on a random packing (the 100-sphere fixture of tests/validation/test_dem_random.py).
 
 The loose-3d lattice deforms affinely, so the domain decomposition changes only the order of
 the force sums: the strains agree to round-off.  The issue's criterion is 1e-6 relative.
@@ -34,3 +35,19 @@ def test_one_and_two_ranks_agree(tmp_path, capsys):
         assert two["rows"][0][key] == pytest.approx(one["rows"][0][key], rel=1e-6)
     assert all(r["converged"] for r in two["servo"])
     assert np.isclose(two["rows"][0]["dsigma1"], 2.0)  # psi in the command line's output
+
+
+def test_random_packing_curve_on_one_and_two_ranks():
+    # a random packing's trajectory is chaotic in principle (the ranks add the force sums in
+    # another order), but below its yield the round-off does not grow: the 500-sphere packing
+    # agreed to 8e-12 (docs/dem.md); the issue's criterion is 1e-6 relative on a curve
+    from pathlib import Path
+
+    packing = Path(__file__).parents[3] / "validation" / "data" / "dem" / "uniform-100-seed1.npz"
+    one = run_curve(packing, "triaxial", 30 * PSI, [1 * PSI, 2 * PSI], ranks=1)
+    two = run_curve(packing, "triaxial", 30 * PSI, [1 * PSI, 2 * PSI], ranks=2)
+    assert two["ranks"] == 2
+    assert [r["converged"] for r in two["servo"]] == [True] * 3
+    for a, b in zip(one["rows"], two["rows"]):
+        for key in ("eps1", "eps3"):
+            assert b[key] == pytest.approx(a[key], rel=1e-6)
