@@ -132,7 +132,15 @@ def moduli(root: str, n: int, seed: int, pressures=PRESSURES) -> dict:
                   flush=True)
     finally:
         model.close()
-    ok = [r for r in rows if r["converged"]]
+    # a probe of a marginal state (the 500-sphere packing unloaded to 10 psi, Z = 4.01) rearranges
+    # it: a negative K or ν >= 0.5 is no elastic response and stays out of the fits (kept in rows)
+    for r in rows:
+        r["elastic"] = bool(r["converged"] and r["K"] > 0 and r["E"] > 0 and r["nu"] < 0.5)
+    ok = [r for r in rows if r["elastic"]]
+    if len(ok) < 2:
+        out = {"particles": n, "seed": seed, "rows": rows, "fit_E": None, "fit_K": None}
+        _write(out_path, out)
+        return out
     out = {"particles": n, "seed": seed, "probe_strain": PROBE_STRAIN, "probe_force_tol": PROBE_FORCE_TOL,
            "probe_relax_steps": PROBE_RELAX_STEPS.get(n, 50_000), "rows": rows, "fit_E": power_law([r["p_psi"] for r in ok], [r["E"] for r in ok]),
            "fit_K": power_law([r["p_psi"] for r in ok], [r["K"] for r in ok]),
