@@ -10,8 +10,12 @@ Everything inside ``virtual_lab`` is SI; this module converts at the command lin
 display, and :func:`to_si` converts the values of the Python API (bare numbers are SI there).  A bare number is in the chosen system's unit; a text with a unit (``"30 psi"``,
 ``"206.8 kPa"``, ``"0.5 in"``, ``"5e6 psi"``) is parsed with pint.  A mass unit where a force
 is expected (``"10 lb"``, ``"2 lb/in^2"``, ``"3 in*lb"``) means its weight under standard
-gravity, as in the report (lb = lbf).  Bare numbers never touch pint, whose registry takes a
-quarter of a second to build; it is created on first use (:func:`registry`).
+gravity, as in the report (lb = lbf).  Bare numbers never touch pint, and neither do the
+units of :data:`PINT_FACTORS` (those of the shipped rig files, protocols and examples): their
+factors are pint's own, frozen, so a value converted by the table is bit for bit what pint gives.
+Importing pint (which imports dask when it is installed) and building its registry take about a
+second; that happens only for a unit outside the table, on first use (:func:`registry`, with
+pint's registry cache).
 
 References
 ----------
@@ -72,12 +76,86 @@ _EXAMPLES = {
 }
 
 
+#: pint's conversion factors (pint 0.25, default registry) for the units the shipped files and
+#: the examples use: (unit as written, target unit as the code spells it) -> factor, such that
+#: pint's ``Quantity(v, unit).to(target).magnitude`` is ``v * factor`` for every float v (pint
+#: converts multiplicative units by one multiplication with this factor).  A mass unit where a
+#: force is meant has the factor of its weight under standard gravity, as :func:`parse_quantity`
+#: converts it with pint (``"10 lb"`` -> ``10 * 4.4482216152605005`` N).  Frozen so that the
+#: rig files and protocols are read without importing pint; ``tests/unit/test_units_table.py``
+#: checks every entry against pint, value by value.
+PINT_FACTORS: dict[tuple[str, str], float] = {
+    # rig files (virtual_lab.rig.rigfile: the SI unit of each parameter)
+    ("1/K", "1/K"): 1.0, ("Hz", "Hz"): 1.0, ("MPa", "Pa"): 1000000.0, ("N/Pa", "N/Pa"): 1.0,
+    ("Pa", "Pa"): 1.0, ("V", "V"): 1.0, ("cm**3", "m**3"): 1.0000000000000002e-06, ("in", "m"): 0.0254,
+    ("in**2", "m^2"): 0.00064516, ("in**3", "m^3"): 1.6387063999999996e-05, ("in/s", "m/s"): 0.0254,
+    ("kg/m**3", "kg/m^3"): 1.0, ("lbf", "N"): 4.4482216152605005, ("m/A", "m/A"): 1.0, ("m/N", "m/N"): 1.0,
+    ("m/s", "m/s"): 1.0, ("ohm", "ohm"): 1.0, ("psi", "Pa"): 6894.7572931683635,
+    ("rpm", "rad/s"): 0.10471975511965977, ("s", "s"): 1.0, ("m", "m"): 1.0,
+    # quantities typed by people (parse_quantity's kinds; protocols' times and strains)
+    ("ksi", "Pa"): 6894757.293168363, ("kPa", "Pa"): 1000.0, ("GPa", "Pa"): 1000000000.0,
+    ("lbf/in^2", "Pa"): 6894.7572931683635, ("lb/in^2", "Pa"): 6894.7572931683635,
+    ("lbf/in**2", "Pa"): 6894.7572931683635, ("lb/in**2", "Pa"): 6894.7572931683635,
+    ("mm", "m"): 0.001, ("cm", "m"): 0.01, ("ft", "m"): 0.30479999999999996, ("um", "m"): 1e-06,
+    ("N", "N"): 1.0, ("kN", "N"): 1000.0, ("lb", "N"): 4.4482216152605005,
+    ("in*lb", "J"): 0.11298482902761671, ("in*lbf", "J"): 0.1129848290276167, ("J", "J"): 1.0,
+    ("ms", "s"): 0.001, ("min", "s"): 60.0, ("h", "s"): 3600.0, ("hour", "s"): 3600.0, ("day", "s"): 86400.0,
+    ("%", "dimensionless"): 0.01, ("%", ""): 0.01,
+}
+#: offset units: (unit, target) -> (scale, offset, factor): pint converts them as
+#: ``(v * scale + offset) * factor``.
+PINT_OFFSETS: dict[tuple[str, str], tuple[float, float, float]] = {
+    ("degC", "K"): (1.0, 273.15, 1.0),
+}
+#: a quantity as people write it: a number, then the unit ("30 psi", "0.2 s", "5 %")
+_NUMBER_UNIT = re.compile(r"\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*(\S.*?)\s*")
+
+
 @functools.cache
 def registry():
-    """The module's pint ``UnitRegistry``, built on first use (import and build cost ~0.3 s)."""
+    """The module's pint ``UnitRegistry``, built on first use, from pint's registry cache
+    (``cache_folder=":auto:"``: about 0.1 s instead of 1 s once the cache exists; a registry
+    built from the definitions when the cache cannot be used)."""
     import pint
 
-    return pint.UnitRegistry()
+    try:
+        return pint.UnitRegistry(cache_folder=":auto:")
+    except Exception:  # noqa: BLE001 — an unwritable cache folder, an old pint: build it afresh
+        return pint.UnitRegistry()
+
+
+def convert(value: float, unit: str, target: str) -> float:
+    """``value`` [unit] in ``target`` (pint's spelling of both): by :data:`PINT_FACTORS` when the
+    pair is there (no pint), by pint otherwise, the same doubles either way.  Raises what pint
+    raises for an unknown unit or a wrong dimension."""
+    key = (unit, target)
+    factor_ = PINT_FACTORS.get(key)
+    if factor_ is not None:
+        return value * factor_
+    if key in PINT_OFFSETS:
+        scale, offset, factor_ = PINT_OFFSETS[key]
+        return (value * scale + offset) * factor_
+    return pint_convert(value, unit, target)
+
+
+def pint_convert(value: float, unit: str, target: str) -> float:
+    """``value`` [unit] in ``target`` by pint (what :func:`convert` does without its table)."""
+    return float(registry().Quantity(value, unit).to(target).magnitude)
+
+
+def table_quantity(text: str, target: str) -> float | None:
+    """A text "<number> <unit>" in ``target`` when its unit is in the table (no pint), else None
+    (pint reads it: ``Quantity(text).to(target)``, the same double for the table's units)."""
+    match = _NUMBER_UNIT.fullmatch(text)
+    if match is None:
+        return None
+    number, unit = match.groups()
+    key = (unit, target)
+    if key in PINT_FACTORS:  # (pint refuses offset units in a text: "20 degC" is left to it)
+        # pint reads an integer token as an int ("-0" is 0, not -0.0), any other as a float
+        value = int(number) if number.lstrip("+-").isdigit() else float(number)
+        return float(convert(value, unit, target))
+    return None
 
 
 def _kind(kind: str) -> str:
@@ -148,6 +226,15 @@ def parse_quantity(value, kind: str, system: str, field: str) -> float:
 
 
 def _parse_with_unit(value: str, text: str, kind: str, system: str, field: str) -> float:
+    number = table_quantity(text, _SI_UNIT[kind])
+    if number is None:
+        return _parse_with_pint(value, text, kind, system, field)
+    if not math.isfinite(number):
+        raise InputError(field, value, allowed_text(kind, system))
+    return number
+
+
+def _parse_with_pint(value: str, text: str, kind: str, system: str, field: str) -> float:
     ureg = registry()
     try:
         q = ureg.Quantity(text)

@@ -82,5 +82,6 @@ def test_bare_numbers_never_import_pint(tmp_path):
     code = ("import sys\nfrom virtual_lab import units\n"
             "units.to_si(3.0, 'stress', 'x'); units.to_si([1, 2], 'length', 'x'); units.to_si('4', 'time', 'x')\n"
             "assert 'pint' not in sys.modules\n"
-            "units.to_si('4 s', 'time', 'x'); assert 'pint' in sys.modules\n")
+            "units.to_si('4 s', 'time', 'x'); assert 'pint' not in sys.modules  # a unit of units.PINT_FACTORS\n"
+            "units.to_si('4 fortnight', 'time', 'x'); assert 'pint' in sys.modules\n")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=tmp_path)

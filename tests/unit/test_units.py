@@ -107,9 +107,12 @@ def test_unknown_system_or_kind():
 
 def test_registry_is_a_lazy_singleton():
     assert U.registry() is U.registry()
-    # bare numbers never build it (pint's import and registry cost ~0.3 s)
+    # bare numbers never build it (pint's import and registry cost about a second), nor do the
+    # units of the frozen table (U.PINT_FACTORS); a unit outside it does
     code = ("import sys; from virtual_lab import units as U; "
             "U.parse_quantity('30', 'stress', 'us', '--x'); U.parse_quantity(5, 'length', 'si', '--x'); "
             "assert 'pint' not in sys.modules, 'pint imported for a bare number'; "
-            "U.parse_quantity('30 psi', 'stress', 'us', '--x'); assert 'pint' in sys.modules")
+            "U.parse_quantity('30 psi', 'stress', 'us', '--x'); U.parse_quantity('0.1 in', 'length', 'us', '--x'); "
+            "assert 'pint' not in sys.modules, 'pint imported for a unit of the table'; "
+            "U.parse_quantity('2 bar', 'stress', 'us', '--x'); assert 'pint' in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True)

@@ -37,7 +37,7 @@ import shlex
 from pathlib import Path
 
 from ..errors import InputError
-from ..units import parse_quantity, registry
+from ..units import parse_quantity, registry, table_quantity
 from .commands import FactorialSweep
 from .steps import (
     PSI, Confine, Factorial, Load, Permanent, Pore, Protocol, Schedule, Seat, SpecimenStep, Step, StepDown, Warmup,
@@ -147,6 +147,9 @@ class _Line:
             return float(text)
         except ValueError:
             pass
+        number = table_quantity(text, unit)  # the usual units without pint (the same doubles)
+        if number is not None:
+            return number
         try:
             return float(registry().Quantity(text).to(unit).magnitude)
         except Exception:  # noqa: BLE001 — pint raises many types

@@ -56,13 +56,13 @@ def _paper_geometry(record) -> tuple[float | None, float | None]:
         return None, None
     import tomllib
 
-    from ..units import registry
+    from ..units import convert
 
     out = []
     for key, unit in (("paper_width", "m"), ("paper_speed", "m/s")):
         try:
             entry = tomllib.loads(text)["visicorder"][key]
-            value = float(registry().Quantity(float(entry["value"]), entry.get("unit", "")).to(unit).magnitude)
+            value = float(convert(float(entry["value"]), entry.get("unit", ""), unit))
         except Exception:  # noqa: BLE001 — no such table, a foreign rig text, a bad unit: not known
             value = None
         out.append(value if value is not None and math.isfinite(value) and value > 0 else None)

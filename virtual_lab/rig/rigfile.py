@@ -38,7 +38,7 @@ from ..hardware.timer import TimerParams, ValveParams
 from ..hardware.triaxial_cell import TriaxialCellParams
 from ..hardware.validation import check_choice, check_ranges
 from ..hardware.visicorder import VisicorderParams
-from ..units import registry as unit_registry
+from ..units import convert as convert_unit
 
 
 @dataclass(frozen=True)
@@ -253,10 +253,8 @@ def _convert(path: str, entry: Any, si_unit: str, default: Any):
         if unit == si_unit:  # already SI (pint's identity conversion is exact: skip it)
             out.append(float(v))
             continue
-        try:
-            ureg = unit_registry()
-            q = ureg.Quantity(float(v), unit or "dimensionless")
-            out.append(float(q.to(si_unit or "dimensionless").magnitude))
+        try:  # pint's own factors for the usual units (no pint import), pint for the others
+            out.append(float(convert_unit(float(v), unit or "dimensionless", si_unit or "dimensionless")))
         except Exception as exc:  # pint raises several error types
             raise InputError(f"{path}.unit", unit, f"a unit convertible to '{si_unit or 'dimensionless'}' ({type(exc).__name__})") from None
     if isinstance(default, int) and not isinstance(default, bool):
