@@ -56,7 +56,7 @@ def add_material_options(parser: argparse.ArgumentParser, radius_required: bool)
                             help=f"sphere radius, r > 0 (in, or m); default {DEFAULT_RADIUS}. The strains "
                                  "of these arrays do not depend on r (they are functions of the "
                                  "stresses over E), so the default only sets the contact forces")
-    from ..specimen.contact import TANGENTIAL_LAWS
+    from ..specimen.names import TANGENTIAL_LAWS  # not .contact: the parser stays free of numba
 
     parser.add_argument("--tangential", choices=TANGENTIAL_LAWS, default="mindlin-deresiewicz",
                         help="tangential contact law (default mindlin-deresiewicz; the published "

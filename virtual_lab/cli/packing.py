@@ -59,7 +59,7 @@ def add_parser(subparsers) -> None:
                     "hydrostatic state, with the servo's report of every point; --ranks N runs "
                     "LAMMPS on N MPI ranks (mpiexec).")
     curve.add_argument("file", metavar="FILE", help="a packing file written by 'virtual-lab packing make'")
-    from ..specimen.drivers import TESTS
+    from ..specimen.names import TESTS
 
     curve.add_argument("--test", required=True, choices=TESTS, help="triaxial, one-dimensional or proportional")
     curve.add_argument("--sigma3", required=True, metavar="S", help="confining pressure, >= 0 (psi, or Pa)")

@@ -22,15 +22,15 @@ import csv
 import io
 import json
 import sys
+from typing import TYPE_CHECKING
 
+from ..constants import INCH, POUND_FORCE
 from ..errors import InputError, VirtualLabError
 from .common import option_names
-from ..records import unit_factor
-from ..reduction.calibration_record import read_compliance_file
-from ..reduction.config import ReductionConfig
-from ..reduction.output import json_document, load_record
-from ..reduction.pipeline import reduce_record
-from ..reduction.result import Reduction
+
+if TYPE_CHECKING:  # the records and the reduction (pandas, h5py) are imported by the handler only
+    from ..reduction.config import ReductionConfig
+    from ..reduction.result import Reduction
 
 PROG = "virtual-lab"
 FORMATS = ("table", "csv", "json")
@@ -44,8 +44,9 @@ DISPLAY = [("cycle", "", "d"), ("repetition", "", "d"), ("label", "", ""), ("sig
 SEQ_DISPLAY = [("sequence", "", "d"), ("cycles", "", "d"), ("sigma3 [Pa]", "stress", ".4g"),
                ("deviator cyclic [Pa]", "stress", ".5g"), ("resilient strain [-]", "strain", ".5e"),
                ("resilient modulus [Pa]", "modulus", ".5g")]
-_PSI = unit_factor("psi", "pressure", "units")
-_KSI = unit_factor("ksi", "pressure", "units")
+# the records' factors (virtual_lab.records.unit_factor "psi", "ksi"), the same expressions
+_PSI = POUND_FORCE / INCH**2
+_KSI = 1e3 * POUND_FORCE / INCH**2
 _FACTOR = {"us": {"stress": (_PSI, "psi"), "modulus": (_KSI, "ksi"), "strain": (1.0, "-")},
            "si": {"stress": (1e3, "kPa"), "modulus": (1e6, "MPa"), "strain": (1.0, "-")}}
 
@@ -94,6 +95,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def build_config(args) -> ReductionConfig:
+    from ..reduction.calibration_record import read_compliance_file
+    from ..reduction.config import ReductionConfig
+
     cfg = ReductionConfig.from_toml(args.config) if args.config else ReductionConfig()
     changes = {}
     if args.compliance:
@@ -112,6 +116,8 @@ def build_config(args) -> ReductionConfig:
 
 def parse_length(text: str, field: str) -> float:
     """``"0.01 in"`` -> 0.000254 [m]; a unit is required (the CLI never guesses units)."""
+    from ..records import unit_factor
+
     parts = str(text).strip().split()
     if len(parts) != 2:
         raise InputError(field, text, "a number and a length unit, e.g. '0.01 in' or '0.25 mm'")
@@ -196,6 +202,9 @@ def csv_text(red: Reduction, system: str) -> str:
 
 def run(args, out=None) -> int:
     """The ``reduce`` handler; returns the exit status."""
+    from ..reduction.output import json_document, load_record
+    from ..reduction.pipeline import reduce_record
+
     out = out or sys.stdout
     record = load_record(args.file)
     if args.against_truth and (record.truth is None or not record.is_synthetic):

@@ -8,10 +8,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .. import Specimen, contact, units
+from .. import units
 from ..errors import InputError
 from ..specimen.arrays import ARRAY_NAMES
-from ..specimen.drivers import TESTS
+from ..specimen.names import TESTS
 from .common import (
     DEFAULT_RADIUS, FORMULATIONS, MAX_STEPS, Column, _material, _material_parameters, _Options,
     add_material_options, add_output_options, write_csv, write_json, write_table,
@@ -107,6 +107,8 @@ def curve_result(args) -> dict:
         dsigma1 = _increments(opts, args)
         for field in ("array", "formulation", "tangential", "test"):
             opts.note(field, "--" + field, getattr(args, field))
+        from .. import Specimen  # the models and their compiled kernels: only when a curve is asked for
+
         specimen = Specimen(args.array, args.formulation, args.tangential,
                             modulus=mat.E, poisson=mat.nu, friction=mat.f, radius=mat.r)
         curve = specimen.curve(args.test, sigma3, dsigma1, ratio)
@@ -222,6 +224,8 @@ def contact_result(args) -> dict:
         mat = _material(opts, args, args.radius)
         N, T = _force_path(opts, args.path)
         opts.note("tangential", "--tangential", args.tangential)
+        from .. import contact
+
         res = contact(N, T, modulus=mat.E, poisson=mat.nu, friction=mat.f, radius=mat.r,
                       tangential=args.tangential)
     kinds = {key: kind for key, kind, _ in CONTACT_COLUMNS}

@@ -29,10 +29,10 @@ import numpy as np
 
 from ..errors import InputError
 from . import _kernels as K
+from .names import TANGENTIAL_LAWS  # (also contact.TANGENTIAL_LAWS)
 
 STATE_NAMES = {K.STICK: "stick", K.SLIP: "slip", K.SLIDING: "sliding", K.OPEN: "open"}
 _NAMES = np.array([STATE_NAMES[k] for k in range(len(STATE_NAMES))], dtype=object)  # by code, for whole paths
-TANGENTIAL_LAWS = ("mindlin-deresiewicz", "no-slip")
 
 
 def _as_array(name, value):

@@ -19,8 +19,8 @@ from ..events import Event
 from . import _path_kernels as PK
 from . import _published_kernels as PUB
 from .models import FAILED, SLIDING, STATUS_NAMES, ConsistentModel, PublishedModel
+from .names import TESTS  # (also drivers.TESTS)
 
-TESTS = ("triaxial", "one-dimensional", "proportional")
 _BISECT = 14  # halvings used to locate a collapse between two requested points
 
 

@@ -8,7 +8,6 @@ bit-identical results.  ``fn`` must be a module-level function (picklable).
 from __future__ import annotations
 
 import os
-from concurrent.futures import ProcessPoolExecutor
 from typing import Any, Callable, Sequence
 
 from ..errors import InputError
@@ -49,6 +48,8 @@ def run_tasks(fn: Callable, tasks: Sequence[tuple], *, executor: str = "processe
             n = workers or min(os.cpu_count() or 1, len(tasks))
             if n == 1:
                 return run_tasks(fn, tasks, executor="serial", desc=desc, quiet=True)
+            from concurrent.futures import ProcessPoolExecutor  # multiprocessing: not for --help
+
             with ProcessPoolExecutor(max_workers=n) as pool:
                 futs = [pool.submit(fn, *t) for t in tasks]
                 out = []

@@ -1,0 +1,67 @@
+"""What the command line imports before it is needed (issue 11, item 1: start-up).
+
+Each check runs in a fresh interpreter (subprocess) and reads ``sys.modules`` after the command:
+a behaviour test (which libraries a command loads), not a timing test.  Building the parser and
+every ``--help`` load none of the heavy libraries; ``curve`` loads the specimen's compiled
+kernels (numba) and nothing for tables, files, plots or units; ``run`` loads what the rig, the
+run file and the report need, and neither pint (every unit of the shipped rig files and
+protocols is in ``virtual_lab.units.PINT_FACTORS``) nor matplotlib, dask or a progress bar it was
+told not to draw.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+HEAVY = ("pint", "scipy", "matplotlib", "pandas", "h5py", "dask", "numba", "tqdm")
+
+
+def loaded_after(code: str, cwd) -> set[str]:
+    """The heavy top-level packages (and scipy.signal) in sys.modules after ``code`` ran."""
+    probe = (f"{code}\nimport sys\n"
+             f"heavy = {{m.split('.')[0] for m in sys.modules if m.split('.')[0] in {HEAVY!r}}}\n"
+             "heavy |= {'scipy.signal'} & set(sys.modules)\n"
+             "print(' '.join(sorted(heavy)))\n")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=cwd, check=True)
+    return set(done.stdout.split("\n")[-2].split())
+
+
+def cli(argv: list[str]) -> str:
+    return ("import contextlib, io\nfrom virtual_lab.cli import main\n"
+            f"with contextlib.redirect_stdout(io.StringIO()):\n    status = main({argv!r})\n"
+            "assert status == 0, status\n")
+
+
+def test_importing_the_cli_and_building_its_parser_loads_nothing_heavy(tmp_path):
+    assert loaded_after("import virtual_lab.cli\nvirtual_lab.cli.build_parser()", tmp_path) == set()
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["curve", "--help"], ["run", "--help"], ["reduce", "--help"],
+                                  ["report", "--help"], ["record", "--help"], ["study", "--help"]])
+def test_help_loads_nothing_heavy(argv, tmp_path):
+    assert loaded_after(cli(argv), tmp_path) == set()
+
+
+def test_curve_loads_only_the_compiled_kernels(tmp_path):
+    argv = ["curve", "--array", "loose-3d", "--formulation", "consistent", "--test", "triaxial",
+            "--modulus", "10e6", "--poisson", "0.2", "--friction", "0.2", "--sigma3", "30", "--to", "10",
+            "--steps", "5", "--format", "json"]
+    loaded = loaded_after(cli(argv), tmp_path)
+    assert "numba" in loaded  # the check sees what is loaded
+    # numba's own CPU target imports scipy.linalg (its BLAS check); nothing else of scipy
+    assert loaded - {"numba", "scipy"} == set(), loaded
+    assert "scipy.signal" not in loaded
+
+
+@pytest.mark.slow
+def test_run_loads_no_unit_registry_plot_library_or_cluster(tmp_path):
+    argv = ["run", str(ROOT / "protocols" / "tti_1966_stepdown.protocol"), "--out", str(tmp_path / "run.h5"),
+            "--quiet"]
+    loaded = loaded_after(cli(argv), tmp_path)
+    assert {"h5py", "numba"} <= loaded  # the run file and the specimen: the check sees them
+    assert loaded & {"pint", "matplotlib", "dask", "tqdm"} == set(), loaded
