@@ -5,8 +5,8 @@ a behaviour test (which libraries a command loads), not a timing test.  Building
 every ``--help`` load none of the heavy libraries; ``curve`` loads the specimen's compiled
 kernels (numba) and nothing for tables, files, plots or units; ``run`` loads what the rig, the
 run file and the report need, and neither pint (every unit of the shipped rig files and
-protocols is in ``virtual_lab.units.PINT_FACTORS``) nor matplotlib, dask or a progress bar it was
-told not to draw.
+protocols is in ``virtual_lab.units.PINT_FACTORS``) nor scipy.signal (the rig's filters are
+``virtual_lab.hardware.recurrence``), matplotlib, dask or a progress bar it was told not to draw.
 """
 
 from __future__ import annotations
@@ -64,4 +64,4 @@ def test_run_loads_no_unit_registry_plot_library_or_cluster(tmp_path):
             "--quiet"]
     loaded = loaded_after(cli(argv), tmp_path)
     assert {"h5py", "numba"} <= loaded  # the run file and the specimen: the check sees them
-    assert loaded & {"pint", "matplotlib", "dask", "tqdm"} == set(), loaded
+    assert loaded & {"pint", "matplotlib", "dask", "tqdm", "scipy.signal"} == set(), loaded

@@ -73,11 +73,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import lfilter
 
 from virtual_lab.errors import InputError
 from virtual_lab.events import Event
 from virtual_lab.hardware.bridge import Bridge
+from virtual_lab.hardware.recurrence import lfilter  # scipy.signal.lfilter's doubles, without importing scipy.signal
 from .validation import as_generator, check_choice, check_finite, check_ranges, finite_result, parameters_of
 from .validation import scalar_or_array
 

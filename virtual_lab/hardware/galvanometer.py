@@ -47,7 +47,7 @@ all three read off one matrix exponential of the augmented 4x4 matrix
 sec. 6.3.2 "triangle hold equivalent"). With ``xi[k] = x[k] - G1 u[k]``, (3) is the
 state-space system ``(Phi, Phi G1 + G0 - G1, C = [1, 0], D = C G1)`` whose transfer
 function ``(b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2 z^-2)`` is run by
-``scipy.signal.lfilter`` (a linear recurrence in compiled code) with its initial conditions
+``lfilter`` (:mod:`.recurrence`: scipy.signal.lfilter's recurrence compiled, the same doubles) with its initial conditions
 set from the initial state. The result is exact, to rounding, at every sample for any
 piecewise-linear input (a step held from t = 0, a ramp, a trapezoid with corners on the
 sample grid); for a smooth input the only error is that of the linear interpolation between
@@ -120,9 +120,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 
 from virtual_lab.errors import InputError
+from virtual_lab.hardware.recurrence import lfilter  # scipy.signal.lfilter's doubles, without importing scipy.signal
 from virtual_lab.hardware.validation import check_choice, check_ranges
 
 __all__ = [
@@ -482,7 +482,7 @@ class Galvanometer:
         scale = max(float(np.max(np.abs(u))), float(np.max(np.abs(x0))))
         c = 2.0 * scale if scale > 0.0 else 1.0
         zi = disc.initial_conditions(x0 + np.array([c, 0.0]), u[0] + c)
-        y, _ = scipy.signal.lfilter(disc.b, disc.a, u + c, zi=zi)
+        y, _ = lfilter(disc.b, disc.a, u + c, zi=zi)
         y -= c
         return k * y
 

@@ -113,9 +113,6 @@ from typing import Callable, ClassVar
 
 import numba as nb
 import numpy as np
-from scipy.integrate import solve_ivp
-from scipy.interpolate import CubicSpline
-from scipy.optimize import brentq
 
 from ..errors import InputError, VirtualLabError
 from ..events import Event
@@ -428,6 +425,8 @@ class _Load:
                 raise InputError(self.name, target, "a load path whose force reaches the commanded force")
         if lo == hi:
             return lo
+        from scipy.optimize import brentq  # scipy's solvers are imported where used (start-up)
+
         return brentq(lambda x: self.force(x) - target, lo, hi, xtol=1e-15, rtol=1e-12)
 
 
@@ -534,6 +533,8 @@ class LoadPath:
         if x.ndim != 1 or x.size < 2 or F.shape != x.shape or not np.all(np.diff(x) > 0):
             raise InputError("load_path", f"{x.size} points", "at least two points (x increasing, F at each) [m, N]")
         self.x_end = float(x[-1])
+        from scipy.interpolate import CubicSpline
+
         self.spline = CubicSpline(x, F, bc_type="natural")
         self.dspline = self.spline.derivative()
         self.F_end = float(F[-1])
@@ -680,6 +681,8 @@ def _integrate(t, command, load, p, orifice, x0, stroke_volume, rtol, atol, meth
             settled.terminal = True
             settled.direction = -1
             events = settled
+        from scipy.integrate import solve_ivp  # the "radau" solver only (issue 11: start-up)
+
         sol = solve_ivp(make_rhs(seg), (a, b), y, method=method, t_eval=te, rtol=rtol, atol=atol_v, events=events)
         if not sol.success:
             raise VirtualLabError(f"hydraulics ODE solver failed on [{a}, {b}] s: {sol.message}")

@@ -308,7 +308,7 @@ class TriaxialCell:
         u = Cb * (F[1:] - r * tau) - decay * Cb * (F[:-1] - r * tau)
         if h.size and np.allclose(h, h[0], rtol=1e-9, atol=0.0):
             # uniform sampling: a first-order recursive filter (same recurrence, vectorised)
-            from scipy.signal import lfilter
+            from .recurrence import lfilter  # scipy.signal.lfilter, the same doubles
 
             y, _ = lfilter([1.0], [1.0, -decay[0]], u, zi=[decay[0] * db[0]])
             db[1:] = y
