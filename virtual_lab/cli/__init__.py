@@ -10,6 +10,7 @@ imports the command line.
 
 from __future__ import annotations
 
+import gc
 import importlib
 import os
 import sys
@@ -47,7 +48,20 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status (2 for bad input, with one line on stderr)."""
+    """Run the command line; returns the exit status (2 for bad input, with one line on stderr).
+
+    Called without ``argv`` (the ``virtual-lab`` script, ``python -m virtual_lab``: the process
+    ends next), it freezes the garbage collector's objects before returning: the interpreter's
+    last collection at exit would otherwise walk every object numba, LLVM and pandas made, 0.3 to
+    0.6 s of CPU after the command is done (issue 11, start-up); frozen objects are skipped, and
+    atexit handlers, buffered files and everything else still close as usual."""
+    status = _run(argv)
+    if argv is None:
+        gc.freeze()
+    return status
+
+
+def _run(argv: list[str] | None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
