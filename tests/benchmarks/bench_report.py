@@ -86,7 +86,10 @@ def main(argv=None) -> int:
           f"tables {c_files:.3f}, page {c_page:.3f} (of which repetitions + loops figures {c_figs:.3f})")
 
     cmd = [sys.executable, "-m", "virtual_lab", "report", str(run_file), "--out", str(tmp / "cli-report")]
-    res = subprocess.run(["/usr/bin/time", "-f", "%U %S %e", *cmd], capture_output=True, text=True, cwd=ROOT)
+    import virtual_lab  # the code tree timed (PYTHONPATH): ``-m`` puts the working directory first on sys.path
+
+    code = Path(virtual_lab.__file__).resolve().parents[1]
+    res = subprocess.run(["/usr/bin/time", "-f", "%U %S %e", *cmd], capture_output=True, text=True, cwd=code)
     if res.returncode == 0:
         user, system, elapsed = (float(x) for x in res.stderr.strip().splitlines()[-1].split())
         print(f"virtual-lab report (whole process): {user + system:.2f} s CPU, {elapsed:.2f} s wall")

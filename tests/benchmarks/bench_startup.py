@@ -46,9 +46,10 @@ def commands(tmp: Path, quick: bool):
 
 
 def measure(argv, env) -> tuple[float, float, float]:
-    """(wall [s], CPU user + system [s], peak resident memory [MiB]) of one process."""
+    """(wall [s], CPU user + system [s], peak resident memory [MiB]) of one process, run in the
+    code tree (``python -m`` puts the working directory first on sys.path)."""
     t0 = time.perf_counter()
-    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=ROOT, env=env)
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=env["PYTHONPATH"], env=env)
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
     proc.returncode = os.waitstatus_to_exitcode(status)
@@ -61,7 +62,8 @@ def measure(argv, env) -> tuple[float, float, float]:
 
 def loaded_modules(argv, env) -> list[str]:
     """The heavy libraries a command loads (``python -X importtime``, top-level names)."""
-    done = subprocess.run([PY, "-X", "importtime", *argv[1:]], capture_output=True, text=True, cwd=ROOT, env=env)
+    done = subprocess.run([PY, "-X", "importtime", *argv[1:]], capture_output=True, text=True, cwd=env["PYTHONPATH"],
+                          env=env)
     names = {line.rsplit("|", 1)[-1].strip() for line in done.stderr.splitlines() if line.startswith("import time:")}
     return [m for m in HEAVY if m in names]
 
