@@ -1,6 +1,6 @@
 """What a user waits for: whole commands as processes, against ``python -c "import numpy"``.
 
-    python tests/benchmarks/bench_startup.py [--repeat N] [--quick] [--code DIR] [--imports]
+    python tests/benchmarks/bench_startup.py [--repeat N] [--quick] [--code DIR] [--imports] [--parts]
 
 Each command runs once to warm the caches (numba's kernels, the OS's file cache), then N times
 (default 5; the long runs 3) as a fresh process; printed per command: the median wall time and
@@ -9,7 +9,9 @@ depends less on how busy the machine is), the target ratio of issue 11, the medi
 (user + system, ``os.wait4``) and its ratio to numpy's, and the peak resident memory.
 ``--quick`` leaves out the two whole protocol runs.  ``--code DIR`` runs the commands on the
 virtual_lab source tree DIR (``PYTHONPATH=DIR``; e.g. a ``git archive`` of an older commit, for
-the "before" column).  ``--imports`` also prints which heavy libraries each command loads.
+the "before" column).  ``--imports`` also prints which heavy libraries each command loads;
+``--parts`` the in-process CPU of each part of ``curve`` and of the main job, and the CPU the
+``curve`` process spends in its exit with and without ``gc.freeze()``.
 Prints figures; asserts nothing.
 """
 
@@ -68,12 +70,68 @@ def loaded_modules(argv, env) -> list[str]:
     return [m for m in HEAVY if m in names]
 
 
+#: in-process CPU of the parts of a command (``--parts``): each step's ``time.process_time``
+CURVE_PARTS = """
+import time
+c = time.process_time(); out = []
+def mark(name):
+    global c
+    t = time.process_time(); out.append(f"{name} {t - c:.3f}"); c = t
+import numpy; mark("numpy")
+import numba; mark("numba")
+import scipy.linalg; mark("scipy.linalg (numba's BLAS check imports it)")
+from virtual_lab.specimen.specimen import Specimen; mark("specimen modules")
+s = Specimen("loose-3d", "consistent", "mindlin-deresiewicz", modulus=6.894757e10, poisson=0.2, friction=0.2,
+             radius=0.00254)
+s.curve("triaxial", 206842.0, [1000.0], None); mark("first curve (numba registries, 2 cached kernels)")
+s.curve("triaxial", 206842.0, [103421.0 * k / 100 for k in range(1, 101)], None); mark("100-point curve")
+print("curve parts [s CPU]: " + ", ".join(out))
+"""
+RUN_PARTS = """
+import sys, time
+c = time.process_time(); out = []
+def mark(name):
+    global c
+    t = time.process_time(); out.append(f"{name} {t - c:.3f}"); c = t
+import numpy; mark("numpy")
+import h5py; mark("h5py")
+import pandas; mark("pandas")
+import numba; mark("numba")
+import scipy.optimize; mark("scipy.optimize (with linalg, special, sparse)")
+import scipy.interpolate; mark("scipy.interpolate")
+import virtual_lab.protocols.engine; mark("rig and protocol modules")
+from virtual_lab.api.runs import run_protocol
+from virtual_lab.report import write_report; mark("report modules")
+run_protocol("protocols/tti_1966_repetitive.protocol", out=sys.argv[1], overwrite=True); mark("run")
+write_report(sys.argv[1], sys.argv[1] + "-report"); mark("report")
+print("main job parts [s CPU]: " + ", ".join(out))
+"""
+
+
+def parts(env, tmp: Path, repeat: int) -> None:
+    """The in-process parts of ``curve`` and of the main job, and the cost of the exit."""
+    for code, args in ((CURVE_PARTS, []), (RUN_PARTS, [str(tmp / "parts.h5")])):
+        for _ in range(repeat):
+            done = subprocess.run([PY, "-c", code, *args], capture_output=True, text=True, cwd=env["PYTHONPATH"],
+                                  env=env, check=True)
+            print(done.stdout.strip())
+    argv = ["curve", "--array", "loose-3d", "--formulation", "consistent", "--test", "triaxial", "--modulus", "10e6",
+            "--poisson", "0.2", "--friction", "0.2", "--sigma3", "30", "--to", "10", "--steps", "100", "--format", "json"]
+    frozen = [PY, "-m", "virtual_lab", *argv]  # main() without argv: gc.freeze() before the exit
+    plain = [PY, "-c", f"import sys; from virtual_lab.cli import main; sys.exit(main({argv!r}))"]
+    cpu = {name: statistics.median(measure(cmd, env)[1] for _ in range(max(repeat, 3)))
+           for name, cmd in (("frozen", frozen), ("plain", plain))}
+    print(f"curve command CPU: {cpu['plain']:.3f} s with the interpreter's last garbage collection, "
+          f"{cpu['frozen']:.3f} s with gc.freeze() before the exit")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=None, help="runs per command (default 5, long runs 3)")
     ap.add_argument("--quick", action="store_true", help="leave out the whole protocol runs")
     ap.add_argument("--code", type=Path, default=ROOT, help="virtual_lab source tree to run (default: this one)")
     ap.add_argument("--imports", action="store_true", help="print the heavy libraries each command loads")
+    ap.add_argument("--parts", action="store_true", help="also the in-process CPU of the parts of curve and run")
     args = ap.parse_args(argv)
     env = dict(os.environ, PYTHONPATH=str(args.code.resolve()))
     rows = []
@@ -100,6 +158,9 @@ def main(argv=None) -> int:
         print(f"{label:<68} {wall:8.3f} {ratio:6.2f}x {tgt:>7} {mark:8} {cpu:7.3f} {cpu_ratio:6.2f}x {peak:10.0f}  {n}")
         if mods is not None:
             print(f"    loads: {', '.join(mods) or 'none of ' + ', '.join(HEAVY)}")
+    if args.parts:
+        with tempfile.TemporaryDirectory() as tmp:
+            parts(env, Path(tmp), args.repeat or 2)
     return 0
 
 
