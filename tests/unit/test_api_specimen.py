@@ -153,7 +153,8 @@ def test_bare_numbers_never_import_pint(tmp_path):
             "c = s.triaxial(7e4, [1e4, 2e4]); vl.contact([10.0], [0.0], modulus=6.9e10, poisson=0.2, friction=0.3, radius=0.00254)\n"
             "assert 'pint' not in sys.modules, 'pint imported for bare numbers'\n"
             "assert 'pandas' not in sys.modules and 'matplotlib' not in sys.modules\n"
-            "s.triaxial('10 psi', [1e4]); assert 'pint' in sys.modules\n")
+            "s.triaxial('10 psi', [1e4]); assert 'pint' not in sys.modules  # a unit of units.PINT_FACTORS\n"
+            "s.triaxial('0.7 bar', [1e4]); assert 'pint' in sys.modules\n")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=tmp_path)
 
 
