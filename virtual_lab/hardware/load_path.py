@@ -15,7 +15,6 @@ import functools
 
 import numba as nb
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from ..errors import InputError
 from .validation import check_finite
@@ -52,8 +51,10 @@ class LoadPath:
         self.k_0 = float(_evaluate_pieces(self.tangent_coefficients, self.knots, np.zeros(1))[0])
 
     @functools.cached_property
-    def spline(self) -> CubicSpline:
-        """The spline as scipy's ``CubicSpline`` (the same pieces)."""
+    def spline(self):
+        """The spline as scipy's ``CubicSpline`` (the same pieces; scipy imported on demand)."""
+        from scipy.interpolate import CubicSpline
+
         return CubicSpline(*self._points, bc_type="natural")
 
     @functools.cached_property

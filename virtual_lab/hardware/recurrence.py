@@ -41,25 +41,27 @@ def _filter(b, a, x, z):
     return y
 
 
-def lfilter(b, a, x, zi) -> tuple[np.ndarray, np.ndarray]:
-    """``scipy.signal.lfilter(b, a, x, zi=zi)`` for 1-D float arrays: (y, final conditions)."""
-    b = np.asarray(b, dtype=float)
-    a = np.asarray(a, dtype=float)
-    if b.shape == a.shape and a.ndim == 1 and a.size >= 2 and a[0] == 1.0:  # already of one length, a[0] = 1
-        z = np.array(zi, dtype=float).reshape(-1)
-        if z.size == a.size - 1:
-            return _filter(b, a, np.ascontiguousarray(x, dtype=float), z), z
-    if b.ndim != 1 or a.ndim != 1 or not b.size or not a.size or a[0] == 0.0:
-        raise InputError("a", a, "1-D coefficient arrays with a[0] != 0")
+def lfilter(b, a, x, zi=None):
+    """``scipy.signal.lfilter(b, a, x, zi=zi)`` for a 1-D float signal and a recursive filter
+    (``len(a) >= 2``, ``a[0] != 0``): ``y``, or ``(y, zf)`` when ``zi`` is given.  ``x`` and ``zi``
+    are not modified."""
+    b = np.atleast_1d(np.asarray(b, dtype=float))
+    a = np.atleast_1d(np.asarray(a, dtype=float))
+    x = np.ascontiguousarray(x, dtype=float)
+    if b.shape == a.shape and a.ndim == 1 and a.size >= 2 and a[0] == 1.0 and zi is not None:
+        z = np.array(zi, dtype=float).reshape(-1)  # a copy: the rig's hot path, already of one length
+        if z.size == a.size - 1 and x.ndim == 1:
+            return _filter(b, a, x, z), z
+    if b.ndim != 1 or a.ndim != 1 or x.ndim != 1 or a.size < 2 or b.size < 1 or a[0] == 0.0:
+        raise InputError("lfilter", f"b {b.shape}, a {a.shape}, x {x.shape}",
+                         "1-D coefficients and signal, len(a) >= 2, a[0] != 0")
     n = max(a.size, b.size)
-    if n < 2:
-        raise InputError("a", a, "a recursive filter of order >= 1")
     bb, aa = np.zeros(n), np.zeros(n)
     bb[:b.size], aa[:a.size] = b, a
     if aa[0] != 1.0:
         bb, aa = bb / aa[0], aa / aa[0]
-    z = np.array(zi, dtype=float).reshape(-1)
+    z = np.zeros(n - 1) if zi is None else np.array(zi, dtype=float).reshape(-1)
     if z.size != n - 1:
-        raise InputError("zi", z.shape, f"{n - 1} initial conditions")
-    y = _filter(bb, aa, np.ascontiguousarray(x, dtype=float), z)
-    return y, z
+        raise InputError("zi", z.size, f"{n - 1} initial conditions")
+    y = _filter(bb, aa, x, z)
+    return y if zi is None else (y, z)
