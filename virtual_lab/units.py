@@ -141,6 +141,9 @@ def parse_quantity(value, kind: str, system: str, field: str) -> float:
     try:
         number = float(text)
     except ValueError:
+        if not has_number(text):
+            # pint alone would read "psi" as 1 psi and "ksi" as 1000 psi: a unit is not a value
+            raise InputError(field, value, allowed_text(kind, system)) from None
         return _parse_with_unit(value, text, kind, system, field)
     if not math.isfinite(number):
         raise InputError(field, value, allowed_text(kind, system))
@@ -170,6 +173,16 @@ def _parse_with_unit(value: str, text: str, kind: str, system: str, field: str) 
     return number
 
 
+#: a text quantity must start with its number ("30 psi"); pint alone would read "psi" as 1 psi
+_LEADING_NUMBER = re.compile(r"\s*[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+
+
+def has_number(text: str) -> bool:
+    """Whether a text quantity starts with its number (``"30 psi"``, ``"-2.5e3 Pa"``), as every
+    value must: pint alone reads a bare unit (``"psi"``) as one of it."""
+    return _LEADING_NUMBER.match(text) is not None
+
+
 def to_display(value_si, kind: str, system: str):
     """SI value(s) in ``system``'s unit of ``kind``; ``None`` stays ``None``; arrays stay arrays."""
     if value_si is None:
@@ -181,8 +194,6 @@ def to_display(value_si, kind: str, system: str):
 
 
 # --------------------------------------------------------------------------- the Python API
-#: a text quantity must start with its number ("30 psi"); pint alone would read "psi" as 1 psi
-_LEADING_NUMBER = re.compile(r"\s*[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
 
 
 def _is_quantity(value) -> bool:
@@ -208,7 +219,7 @@ def to_si(value, kind: str, field: str):
     kind = _kind(kind)
     allowed = f"a finite number [{_SI_UNIT[kind] or '-'}] or a text or pint quantity with its unit, e.g. {_EXAMPLES[kind]}"
     if isinstance(value, str):
-        if _LEADING_NUMBER.match(value) is None:
+        if not has_number(value):
             raise InputError(field, value, allowed)
         try:
             return parse_quantity(value, kind, "si", field)

@@ -69,7 +69,9 @@ def test_wrong_dimension_names_field_value_and_allowed(text, kind):
 
 
 @pytest.mark.parametrize("value", ["abc", "30 (", "", "   ", "nan", "inf", "-inf psi", "1/0 psi", "1 +",
-                                   '"x"', None, True, float("nan"), float("inf"), [30]])
+                                   '"x"', None, True, float("nan"), float("inf"), [30],
+                                   # a unit without its number is not "1 unit" (issue 13 item 10)
+                                   "psi", "ksi", " kPa ", "-psi", "e3 psi", "lb/in^2"])
 def test_unparsable_or_non_finite_values_raise(value):
     with pytest.raises(InputError) as err:
         U.parse_quantity(value, "stress", "us", "--modulus")

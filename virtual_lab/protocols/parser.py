@@ -37,7 +37,7 @@ import shlex
 from pathlib import Path
 
 from ..errors import InputError
-from ..units import parse_quantity, registry
+from ..units import has_number, parse_quantity, registry
 from .commands import FactorialSweep
 from .steps import (
     PSI, Confine, Factorial, Load, Permanent, Pore, Protocol, Schedule, Seat, SpecimenStep, Step, StepDown, Warmup,
@@ -147,6 +147,8 @@ class _Line:
             return float(text)
         except ValueError:
             pass
+        if not has_number(text):  # pint would read a bare unit ("s", "%") as one of it
+            raise self.err(key, text, example)
         try:
             return float(registry().Quantity(text).to(unit).magnitude)
         except Exception:  # noqa: BLE001 — pint raises many types

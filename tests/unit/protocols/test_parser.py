@@ -263,6 +263,11 @@ BAD = [
     ("nan", "load deviator=nan", ": load.deviator", "finite"),
     ("unknown shape", f"{LOAD} shape=triangle", ": load.shape", "square, haversine"),
     ("unknown array", "specimen array=hexagonal", ": specimen.array", "fcc"),
+    # a unit without its number (issue 13 item 10): pint alone reads "psi" as 1 psi
+    ("pressure without a number", "confine sigma3=psi", ": confine.sigma3", "a finite number"),
+    ("deviator without a number", 'load deviator="ksi"', ": load.deviator", "a finite number"),
+    ("time without a number", f"{LOAD} on=s", ": load.on", "a time"),
+    ("strain without a number", f"{LOAD} stop_strain=%", ": load.stop_strain", "a strain"),
     ("stepdown upwards", "stepdown from=5 to=30 by=5 deviator=20", ": stepdown.to", "below"),
 ]
 
