@@ -12,4 +12,41 @@ class InputError(VirtualLabError, ValueError):
         self.field = field
         self.value = value
         self.allowed = allowed
-        super().__init__(f"{field} = {value!r} is invalid: allowed {allowed}")
+        super().__init__(f"{field} = {_quoted(value)} is invalid: allowed {allowed}")
+
+
+#: longest value an error message quotes whole; longer ones are shown as an excerpt
+MAX_QUOTED = 80
+
+
+def _quoted(value) -> str:
+    """``repr(value)``, cut to a short excerpt when long (a 1 MB garbage line is not echoed)."""
+    text = repr(value)
+    if len(text) <= MAX_QUOTED:
+        return text
+    length = len(value) if isinstance(value, (str, bytes)) else len(text)
+    return f"{text[:MAX_QUOTED - 20]}... ({length} characters)"
+
+
+def decode_text(data: bytes, path) -> str:
+    """The text of a file that must be UTF-8 (rig, protocol and config files).
+
+    A byte that is not UTF-8 (a Latin-1 "é" in a comment, a binary file given by mistake) or a
+    NUL byte is an :class:`InputError` naming ``path:line``, the byte and its column, instead of
+    a ``UnicodeDecodeError`` traceback.
+    """
+    try:
+        text = data.decode("utf-8")
+        bad = text.find("\0")
+        if bad < 0:
+            return text
+        start = len(text[:bad].encode("utf-8"))
+        what = "text without NUL bytes"
+    except UnicodeDecodeError as exc:
+        start = exc.start
+        what = "UTF-8 text"
+    line = data.count(b"\n", 0, start) + 1
+    column = start - (data.rfind(b"\n", 0, start) + 1) + 1
+    raise InputError(f"{path}:{line}", f"byte 0x{data[start]:02x} at column {column}",
+                     f"{what} (a binary file, or one saved in another encoding "
+                     "such as Latin-1?)")

@@ -203,6 +203,8 @@ def _load_rig(path_text: str):
     except InputError as exc:
         if exc.field == "--rig":
             raise
+        if str(exc.field).startswith(path_text):  # already "<file>:<line>"
+            raise InputError(f"--rig {exc.field}", exc.value, exc.allowed) from None
         where = exc.field if exc.field != path_text else "file"
         raise InputError(f"--rig {path_text}: {where}", exc.value, exc.allowed) from None
 

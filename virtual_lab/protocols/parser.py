@@ -36,7 +36,7 @@ import math
 import shlex
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, decode_text
 from ..units import has_number, parse_quantity, registry
 from .commands import FactorialSweep
 from .steps import (
@@ -44,6 +44,9 @@ from .steps import (
 )
 
 MAX_CYCLES = 10**9
+#: longest protocol line [characters]; the shipped ones are under 200.  shlex takes time quadratic
+#: in the length of a line, so a longer one (a stray binary or garbage line) is refused before it
+MAX_LINE = 4096
 
 
 class ProtocolError(InputError):
@@ -340,6 +343,9 @@ def parse_protocol(text: str, path: str = "<protocol>") -> Protocol:
         body = raw.strip()
         if not body or body.startswith("#"):
             continue
+        if len(body) > MAX_LINE:
+            raise ProtocolError(f"{path}:{lineno}", body, f"a step line of at most {MAX_LINE} characters "
+                                                          f"(this one has {len(body)})")
         try:
             tokens = shlex.split(body, comments=True)
         except ValueError as exc:
@@ -373,7 +379,11 @@ def load_protocol(path: str | Path) -> Protocol:
     """Read and parse a protocol file (errors name the file and line)."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        data = p.read_bytes()
     except OSError as exc:
         raise InputError("PROTOCOL", str(path), f"a readable protocol file ({exc.strerror})") from None
+    try:
+        text = decode_text(data, p)
+    except InputError as exc:
+        raise ProtocolError(exc.field, exc.value, exc.allowed) from None
     return parse_protocol(text, str(p))

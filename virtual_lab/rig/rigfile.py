@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from ..constants import INCH
-from ..errors import InputError, VirtualLabError
+from ..errors import InputError, VirtualLabError, decode_text
 from ..hardware import registry
 from ..hardware.bridge_balance import BridgeBalanceParams
 from ..hardware.burette import BuretteParams
@@ -364,10 +364,10 @@ def load_rig(path: str | Path) -> RigSpec:
     """Read and validate a rig file."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        data = p.read_bytes()
     except OSError as exc:
         raise InputError("--rig", str(path), f"a readable rig file ({exc.strerror})") from None
-    return parse_rig_text(text, str(p))
+    return parse_rig_text(decode_text(data, p), str(p))
 
 
 class RigFileError(VirtualLabError):

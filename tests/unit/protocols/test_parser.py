@@ -338,3 +338,32 @@ def test_factorial_proportional_needs_a_ratio():
         parse_protocol(GOOD_HEAD + "factorial array=loose-planar test=proportional modulus=10e6 poisson=0.2 "
                                    "friction=0.2 sigma3=10 to=10 steps=5\n", "p.protocol")
     assert info.value.field.startswith("p.protocol:4: factorial")
+
+
+@pytest.mark.parametrize("data, line", [(GOOD_HEAD.encode() + "load deviator=10 # caf\xe9\n".encode("latin-1"), 4),
+                                        (b"\x7fELF\x02\x01\x01\x00\x00\x00\x00\xd0\xff\n", 1),
+                                        (GOOD_HEAD.encode() + b"load deviator=10 label=\x00\n", 4)])
+def test_a_stray_byte_is_named_with_its_line(tmp_path, data, line):
+    """Issue 13 item 8: a non-UTF-8 byte, a binary file or a NUL byte is a ProtocolError naming
+    file:line (exit status 2), not a UnicodeDecodeError traceback."""
+    path = tmp_path / "stray.protocol"
+    path.write_bytes(data)
+    with pytest.raises(ProtocolError) as info:
+        load_protocol(path)
+    assert info.value.field == f"{path}:{line}"
+    assert "\n" not in str(info.value) and "byte 0x" in str(info.value)
+
+
+def test_a_megabyte_garbage_line_is_refused_early_with_an_excerpt(monkeypatch):
+    """Issue 13 item 19: a 1 MB line was tokenised by shlex (time quadratic in its length: 26 s)
+    and echoed whole; it is refused before tokenising, and the message quotes an excerpt."""
+    from virtual_lab.protocols import parser
+
+    calls = []
+    real = parser.shlex.split
+    monkeypatch.setattr(parser.shlex, "split", lambda *a, **k: calls.append(a) or real(*a, **k))
+    with pytest.raises(ProtocolError) as info:
+        parse_protocol(GOOD_HEAD + 'load deviator=10 label="' + "x" * 1_000_000 + '"\n', "big.protocol")
+    assert info.value.field == "big.protocol:4"
+    assert len(calls) == 1  # the specimen line, not the long one
+    assert len(str(info.value)) < 300 and "1000025 characters" in str(info.value)

@@ -159,3 +159,18 @@ def test_non_integer_for_an_integer_is_refused():
     text = broken(POINTS, 'specimen_points = { value = 48.5,')
     err = error_of(text)
     assert err.field.startswith("rig.specimen_points")
+
+
+@pytest.mark.parametrize("stray, byte", [("# Latin-1 caf\xe9\n".encode("latin-1"), "0xe9"), (b"# \xff\n", "0xff"),
+                                         (b"# a NUL \x00 byte\n", "0x00")])
+def test_a_stray_byte_is_named_with_its_line(tmp_path, stray, byte):
+    """Issue 13 item 8: a byte that is not UTF-8 (or a NUL) in a comment is an InputError naming
+    file:line and the byte, not a UnicodeDecodeError traceback."""
+    text = tti_text().encode("utf-8")
+    path = tmp_path / "stray.toml"
+    path.write_bytes(text + stray)
+    with pytest.raises(InputError) as info:
+        load_rig(path)
+    line = text.count(b"\n") + 1
+    assert info.value.field == f"{path}:{line}"
+    assert byte in str(info.value) and "\n" not in str(info.value)
