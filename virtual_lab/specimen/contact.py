@@ -23,6 +23,7 @@ Popov, V. L. & Heß, M. (2015) Method of Dimensionality Reduction, ch. 5 (tangen
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -374,6 +375,79 @@ def contact_path(mat: Material, N_path, T_path, tangential: str = "mindlin-deres
         raise InputError("path", (N_path.size, T_path.size), "as many N values as T values")
     if mat.E.ndim or mat.nu.ndim or mat.f.ndim or mat.r.ndim:
         raise InputError("material", mat, "scalar parameters for a single contact path")
+    _check_within_hertz(mat, N_path)
+    values = _drive_path(mat, N_path, T_path, tangential, reference)
+    _check_carried(mat, N_path, T_path, values)
+    return values
+
+
+def _check_carried(mat: Material, N_path, T_path, values: dict) -> None:
+    """Floating-point overflow beyond the Hertz check (extreme products of E, r and N) shows as
+    a value that is not finite, or a contact that does not carry the forces asked for: a closed
+    contact carries N, and T unless it slides (then |T| = f N).  Either is refused, never
+    printed."""
+    allowed = "forces, modulus and radius whose contact mechanics stay within floating point"
+    n_max = float(np.max(np.abs(N_path), initial=0.0))
+    for key, v in values.items():
+        if key != "state" and not np.all(np.isfinite(v)):
+            raise InputError("N", n_max, f"{allowed} (the {key} overflows here)")
+    state = np.asarray(values["state"], dtype=object)
+    asked_N = np.maximum(N_path, 0.0)
+    closed = state != "open"
+    sliding = state == "sliding"
+    T = np.asarray(values["T"], float)
+    # rounding is relative to the largest force of the path (a contact unloaded to nearly nothing
+    # keeps the rounding of its loaded state)
+    scale = max(float(np.max(np.abs(T_path), initial=0.0)), float(mat.f) * n_max, 1e-9 * n_max) + 1e-300
+    # a force so small that its Hertz approach underflows to 0 may rightly leave the contact open
+    with np.errstate(over="ignore"):  # an overflowing approach is inf, which is > 0: refused
+        approach = hertz_approach(asked_N, mat)
+    wrong = (~closed & (approach > 0)) | (closed & ~sliding & (np.abs(T - T_path) > 1e-6 * scale)) \
+        | (sliding & (np.abs(np.abs(T) - float(mat.f) * asked_N) > 1e-6 * scale))
+    if np.any(wrong):
+        k = int(np.argmax(wrong))
+        raise InputError("N", n_max, f"{allowed} (at point {k + 1} the contact would carry N = "
+                                     f"{float(values['N'][k]):.6g} N, T = {float(T[k]):.6g} N)")
+
+
+#: largest approach of the centres over the sphere radius the contact command accepts: Hertz's
+#: theory wants alpha << r; beyond alpha = r the spheres would have passed through each other
+#: (and the closed forms overflow: E = 1e-300 psi gave a dissipated energy of inf)
+MAX_APPROACH_OVER_RADIUS = 1.0
+
+
+def _check_within_hertz(mat: Material, N_path) -> None:
+    """Refuse a path whose largest normal force N_max would push the spheres an approach
+    alpha > r together, N_max > (4/3) E* sqrt(R*) r^1.5 (inverse of Eq 2.2 at alpha = r),
+    naming the modulus (or, when no finite modulus is enough, the radius, then the forces) and
+    the range that is allowed; worked in logarithms so that extreme values cannot overflow."""
+    n_max = float(np.max(N_path, initial=0.0))
+    if n_max <= 0.0:
+        return
+    estar_per_e = 1.0 / (2.0 * (1.0 - float(mat.nu) ** 2))
+    # log of the largest force the material carries within alpha <= r, and of the one asked for
+    log_capacity = (math.log(4.0 / 3.0) + math.log(float(mat.E)) + math.log(estar_per_e)
+                    + 0.5 * math.log(float(mat.rstar)) + 1.5 * math.log(MAX_APPROACH_OVER_RADIUS * float(mat.r)))
+    excess = math.log(n_max) - log_capacity  # > 0: too much force for this E and r
+    if excess <= 0.0:
+        return
+    why = (f"(Hertz contact: the approach of the centres under the largest normal force, N = {n_max:.6g} N, "
+           f"must stay below the sphere radius r = {float(mat.r):.6g} m)")
+    e_min = _exp(math.log(float(mat.E)) + excess)
+    if math.isfinite(e_min):
+        raise InputError("modulus", float(mat.E), f"E >= {e_min:.6g} Pa for this path and radius {why}")
+    r_min = _exp(math.log(float(mat.r)) + excess / 2.0)  # the capacity goes as r^2
+    if math.isfinite(r_min):
+        raise InputError("radius", float(mat.r), f"r >= {r_min:.6g} m for this path and modulus {why}")
+    raise InputError("N", n_max, f"normal forces up to {_exp(log_capacity):.6g} N for this modulus and radius {why}")
+
+
+def _exp(x: float) -> float:
+    """exp(x), inf when it overflows."""
+    return math.exp(x) if x < 709.0 else math.inf
+
+
+def _drive_path(mat: Material, N_path, T_path, tangential: str, reference: bool) -> dict:
     if tangential == "mindlin-deresiewicz":
         cap = 16
         while True:

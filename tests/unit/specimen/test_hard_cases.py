@@ -238,3 +238,39 @@ def test_confining_pressure_down_to_1e_12_psi(formulation):
     c1 = triaxial((PublishedModel if formulation == "published" else ConsistentModel)("loose-3d", mat), PSI,
                   np.array([0.1, 0.2]) * PSI)
     np.testing.assert_allclose(e, c1.eps1[0] * 1e-8, rtol=1e-6)
+
+
+# ----------------------------------------------------------------------- overflow is refused (issue 13 item 12)
+def _refusal(E, r, N, T):
+    from virtual_lab.errors import InputError
+
+    with pytest.raises(InputError) as info:
+        contact_path(Material(E=E, nu=0.2, f=0.3, r=r), N, T)
+    return info.value
+
+
+def test_a_modulus_that_overflows_the_contact_is_refused_with_its_range():
+    """E = 1e-300 psi on 10 lb gave an approach of 1.6e201 in, a dissipated energy of inf and a
+    tangential force of 3 lb where 2 were asked.  The least modulus that keeps the approach below
+    the radius is the inverse of Eq 2.2 at alpha = r: E* = 3 N / (4 sqrt(R*) r^1.5)."""
+    N, r = 10 * 4.4482216152605, 0.1 * INCH
+    exc = _refusal(1e-300 * 6894.757, r, [N, N], [0.0, 2 * 4.4482216152605])
+    assert exc.field == "modulus"
+    e_min = 3 * N / (4 * np.sqrt(r / 2) * r**1.5) * 2 * (1 - 0.2**2)
+    assert f"E >= {e_min:.6g} Pa" in exc.allowed
+    # at that modulus the contact is accepted and every output is finite
+    res = contact_path(Material(E=e_min * (1 + 1e-9), nu=0.2, f=0.3, r=r), [N, N], [0.0, 2 * 4.4482216152605])
+    assert np.all(np.isfinite(res["dissipated"])) and res["alpha"][0] <= r
+
+
+def test_a_radius_or_forces_no_modulus_can_carry_are_refused():
+    assert _refusal(6.9e10, 2.54e-302, [44.5], [0.0]).field == "radius"
+    assert _refusal(1e-300, 1e-300, [44.5], [0.0]).field == "radius"  # r >= 1e150 m would do
+    assert _refusal(5e-324, 1e-300, [1e308], [0.0]).field == "N"  # no finite modulus or radius would
+
+
+def test_overflow_beyond_the_hertz_check_is_refused_not_printed():
+    """E = r = 1e300 and N = 1e300 pass the approach check, but the closed forms overflow: the
+    contact came out open, carrying nothing, with no error."""
+    exc = _refusal(1e300, 1e300, [1e300, 1e300], [0.0, 2e299])
+    assert exc.field == "N" and "floating point" in exc.allowed
