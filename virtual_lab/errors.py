@@ -12,14 +12,14 @@ class InputError(VirtualLabError, ValueError):
         self.field = field
         self.value = value
         self.allowed = allowed
-        super().__init__(f"{field} = {_quoted(value)} is invalid: allowed {allowed}")
+        super().__init__(f"{field} = {quoted(value)} is invalid: allowed {allowed}")
 
 
 #: longest value an error message quotes whole; longer ones are shown as an excerpt
 MAX_QUOTED = 80
 
 
-def _quoted(value) -> str:
+def quoted(value) -> str:
     """``repr(value)``, cut to a short excerpt when long (a 1 MB garbage line is not echoed)."""
     text = repr(value)
     if len(text) <= MAX_QUOTED:

@@ -12,9 +12,11 @@ import argparse
 import csv
 import json
 from contextlib import contextmanager
+from pathlib import Path
+from typing import Mapping
 
 from .. import units
-from ..errors import InputError
+from ..errors import InputError, quoted
 
 PROG = "virtual-lab"
 
@@ -89,16 +91,10 @@ class _Options:
                              f"'5 psi, 10 psi'; each {units.allowed_text(kind, self.system)}")
         return [units.parse_quantity(item, kind, self.system, option) for item in items]
 
-    @contextmanager
     def blame(self):
-        """Re-raise the library's InputError about a given field as one about its option."""
-        try:
-            yield
-        except InputError as exc:
-            if exc.field in self.given:
-                option, text = self.given[exc.field]
-                raise InputError(option, text, exc.allowed) from None
-            raise
+        """Re-raise the library's InputError about a given field as one about its option
+        (:func:`option_names` with the texts given)."""
+        return option_names(self.given)
 
 
 def _material(opts: _Options, args, radius_text: str):
@@ -161,12 +157,47 @@ def write_json(out, obj: dict) -> None:
 
 
 @contextmanager
-def option_names(options: dict[str, str]):
-    """Re-raise an InputError about a library parameter (``out``) as one about the command-line
-    option the user typed (``--out``): ``options`` maps parameter -> option."""
+def option_names(options: Mapping[str, str | tuple[str, object]], files: Mapping[str, object] | None = None):
+    """Re-raise an InputError raised inside the library as one about what the user typed.
+
+    options : maps a library parameter (``out``) or a field raised deep inside
+              (``start.seed``, ``config.reading_resolution``, ``regulator_pressure``) to the
+              command-line option it came from (``--out``), or to ``(option, text)`` with the
+              text typed for it (shown instead of the library's SI value).
+    files   : maps an option that names a file (``--compliance``) to that path; an error about
+              a field of the file (``empty.toml.model``) is re-raised about
+              ``--compliance empty.toml: model``.
+
+    The message names the option first; when the library's field is not the option's own
+    parameter, the library's words follow in brackets, so nothing is lost:
+    ``--seed = 9223372036854775808 is invalid: allowed an integer in [0, 2**63 - 1] (start.seed
+    = 9223372036854775808)``.  Errors about other fields propagate unchanged.
+    """
     try:
         yield
     except InputError as exc:
-        if isinstance(exc.field, str) and exc.field in options:
-            raise InputError(options[exc.field], exc.value, exc.allowed) from None
-        raise
+        renamed = _renamed(exc, options, files or {})
+        if renamed is None:
+            raise
+        raise renamed from None
+
+
+def _renamed(exc: InputError, options, files) -> InputError | None:
+    field = exc.field
+    if not isinstance(field, str):
+        return None
+    if field in options:
+        found = options[field]
+        option, text = found if isinstance(found, tuple) else (found, exc.value)
+        allowed = exc.allowed
+        if field != option.lstrip("-").replace("-", "_").lower():
+            allowed += f" ({field} = {quoted(exc.value)})"
+        return InputError(option, text, allowed)
+    for option, path in files.items():
+        if path is None:
+            continue
+        for spelling in dict.fromkeys((str(path), Path(path).name)):
+            if field == spelling or field.startswith((spelling + ".", spelling + ":")):
+                rest = field[len(spelling):].lstrip(".:").strip()
+                return InputError(f"{option} {spelling}" + (f": {rest}" if rest else ""), exc.value, exc.allowed)
+    return None

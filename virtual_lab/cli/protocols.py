@@ -70,7 +70,9 @@ def show_cmd(args) -> int:
 
 #: run_protocol's parameters -> the options of ``virtual-lab run`` (errors name what was typed)
 RUN_OPTIONS = {"protocol": "PROTOCOL", "rig": "--rig", "out": "--out", "seed": "--seed", "fidelity": "--fidelity",
-               "resume": "--resume", "overwrite": "--overwrite"}
+               "resume": "--resume", "overwrite": "--overwrite",
+               # fields raised deep inside (the run file's start block) that come from an option
+               "start.seed": "--seed"}
 
 
 def run_cmd(args) -> int:

@@ -93,21 +93,28 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
+#: options of ``reduce`` that set a field of the config (errors about ``config.<field>`` name the option)
+CONFIG_OPTIONS = {"shunt": "--shunt", "galvanometer_delay": "--galvanometer-delay",
+                  "reading_resolution": "--reading-resolution", "resolution_tolerance": "--resolution-tolerance"}
+
+
 def build_config(args) -> ReductionConfig:
-    cfg = ReductionConfig.from_toml(args.config) if args.config else ReductionConfig()
-    changes = {}
+    files = {"--config": args.config, "--compliance": args.compliance}
+    with option_names({}, files):
+        cfg = ReductionConfig.from_toml(args.config) if args.config else ReductionConfig()
+    changes, given = {}, {}
     if args.compliance:
         # a calibration record is reduced with this config's cell and options, its own σ3
-        changes["compliance"] = read_compliance_file(args.compliance, config=cfg.replace(sigma3=None))
-    if args.shunt:
-        changes["shunt"] = args.shunt
-    if args.galvanometer_delay:
-        changes["galvanometer_delay"] = args.galvanometer_delay
-    if args.reading_resolution is not None:
-        changes["reading_resolution"] = parse_length(args.reading_resolution, "--reading-resolution")
-    if args.resolution_tolerance is not None:
-        changes["resolution_tolerance"] = args.resolution_tolerance
-    return cfg.replace(**changes) if changes else cfg
+        with option_names({}, files):
+            changes["compliance"] = read_compliance_file(args.compliance, config=cfg.replace(sigma3=None))
+    for name, option in CONFIG_OPTIONS.items():
+        text = getattr(args, name)
+        if text is None:
+            continue
+        given[f"config.{name}"] = (option, text)
+        changes[name] = parse_length(text, option) if name == "reading_resolution" else text
+    with option_names(given):
+        return cfg.replace(**changes) if changes else cfg
 
 
 def parse_length(text: str, field: str) -> float:

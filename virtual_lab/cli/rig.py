@@ -118,6 +118,7 @@ def record_run(rig, deviator: float, cycles: int, out: str | Path, *, start_meta
 
     if isinstance(cycles, bool) or not isinstance(cycles, int) or not 1 <= cycles <= MAX_CYCLES:
         raise InputError("cycles", cycles, f"an integer 1 <= N <= {MAX_CYCLES}")
+    rig.check_deviator(deviator)  # before the file is made: a 0-cycle record is not left behind
     start = Start(source="synthetic", rig_text=rig.spec.text, software_versions=software_versions(),
                   seed=rig.seed, fidelity={k: str(v) for k, v in rig.spec.fidelity.items()},
                   metadata=dict(start_metadata or {}), specimen=rig.specimen_block())
@@ -281,8 +282,12 @@ def record_setup(args):
             raise InputError("--deviator", args.deviator, "a peak deviator stress > 0")
         for name in ("array", "formulation", "tangential", "seed"):
             opts.note(name, "--" + name, getattr(args, name))
+        # fields raised deep inside that come from an option (the regulator setting is the deviator's)
+        opts.note("regulator_pressure", "--deviator", args.deviator)
+        opts.note("start.seed", "--seed", args.seed)
         model = make_model(args.array, args.formulation, mat, args.tangential)
         rig = Rig(spec, model, sigma3, seed=args.seed)
+        rig.check_deviator(deviator)
     specimen = {
         "array": args.array, "formulation": args.formulation, "tangential": args.tangential,
         "modulus [Pa]": float(mat.E), "poisson [-]": float(mat.nu), "friction [-]": float(mat.f),

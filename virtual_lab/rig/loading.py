@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from ..hardware.hydraulics import IdealRamHydraulics, LoadPath, RamHydraulics
+from ..hardware.hydraulics import HydraulicParams, IdealRamHydraulics, LoadPath, RamHydraulics
 from ..hardware.timer import CamTimer, SolenoidValve
 from ..hardware.triaxial_cell import TriaxialCell
 from ._pchip import pchip
@@ -64,6 +64,13 @@ class LoadingChain:
         W = self.cell.force_on_specimen(0.0, sigma3, 0.0).item()  # weight − uplift
         F_ram = deviator * area0 + max(-W, 0.0)
         return max(F_ram, 0.0) / self.hydraulics.params.ram_area
+
+    def max_deviator(self, sigma3: float, area0: float) -> float:
+        """Largest cyclic deviator stress [Pa] the station can apply: the inverse of
+        :meth:`regulator_for` at the regulator's largest setting (``HydraulicParams.RANGES``)."""
+        highest = HydraulicParams.RANGES["regulator_pressure"][1]
+        W = self.cell.force_on_specimen(0.0, sigma3, 0.0).item()
+        return max(highest * self.hydraulics.params.ram_area - max(-W, 0.0), 0.0) / area0
 
     def _load_path(self, specimen: CellSpecimen, rest: float, F_max: float, n: int):
         """Loading branch of the specimen + cell compliance + load cell, solved on a snapshot of

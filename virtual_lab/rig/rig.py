@@ -164,6 +164,17 @@ class Rig:
         """Regulator pressure [Pa] that adds a cyclic deviator stress [Pa] to the rest deviator."""
         return self.loading.regulator_for(deviator, self.sigma3, self.area0)
 
+    def check_deviator(self, deviator: float) -> float:
+        """``deviator`` [Pa] if the loading station can apply it as a cyclic deviator stress at
+        the present confining pressure; an InputError naming ``deviator`` and the range
+        otherwise (checked before anything is run or written: a regulator setting out of its
+        range would otherwise stop the first cycle)."""
+        top = self.loading.max_deviator(self.sigma3, self.area0)
+        if not (np.isfinite(deviator) and 0.0 < deviator <= top):
+            raise InputError("deviator", deviator, f"a cyclic deviator stress 0 < D <= {top:.6g} Pa (the most this "
+                                                   "rig's regulator and ram can apply at this confining pressure)")
+        return float(deviator)
+
     def advance(self, deviator, n=1) -> int:
         """Unrecorded cycles: only the specimen moves (peak deviator then rest), no instruments.
         Returns the number of cycles carried (fewer than n if the specimen failed)."""
