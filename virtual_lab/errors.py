@@ -15,8 +15,9 @@ class InputError(VirtualLabError, ValueError):
         super().__init__(f"{field} = {quoted(value)} is invalid: allowed {allowed}")
 
 
-#: longest value an error message quotes whole; longer ones are shown as an excerpt
-MAX_QUOTED = 80
+#: longest value an error message quotes whole; longer ones are shown as an excerpt of their
+#: head and tail (a long path keeps its file name)
+MAX_QUOTED = 160
 
 
 def quoted(value) -> str:
@@ -25,7 +26,7 @@ def quoted(value) -> str:
     if len(text) <= MAX_QUOTED:
         return text
     length = len(value) if isinstance(value, (str, bytes)) else len(text)
-    return f"{text[:MAX_QUOTED - 20]}... ({length} characters)"
+    return f"{text[:MAX_QUOTED - 60]}...{text[-40:]} ({length} characters)"
 
 
 def decode_text(data: bytes, path) -> str:

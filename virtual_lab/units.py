@@ -141,8 +141,9 @@ def parse_quantity(value, kind: str, system: str, field: str) -> float:
     try:
         number = float(text)
     except ValueError:
-        if not has_number(text):
-            # pint alone would read "psi" as 1 psi and "ksi" as 1000 psi: a unit is not a value
+        if not has_number(text) or "," in text:
+            # pint alone would read "psi" as 1 psi and "ksi" as 1000 psi (a unit is not a value),
+            # and "1,2" as a tuple
             raise InputError(field, value, allowed_text(kind, system)) from None
         return _parse_with_unit(value, text, kind, system, field)
     if not math.isfinite(number):

@@ -116,6 +116,22 @@ def _material_parameters(mat, system: str) -> dict:
     }
 
 
+def load_rig_file(path_text: str):
+    """The rig file of ``--rig``; its errors name the option and the file (``--rig FILE:LINE``,
+    ``--rig FILE: hydraulics.regulator_pressure``)."""
+    from ..rig.rigfile import load_rig
+
+    try:
+        return load_rig(path_text)
+    except InputError as exc:
+        if exc.field == "--rig":
+            raise
+        if str(exc.field).startswith(path_text):  # already "<file>:<line>"
+            raise InputError(f"--rig {exc.field}", exc.value, exc.allowed) from None
+        where = exc.field if exc.field != path_text else "file"
+        raise InputError(f"--rig {path_text}: {where}", exc.value, exc.allowed) from None
+
+
 # --------------------------------------------------------------------------- output
 Column = tuple[str, str, str]  # (key, kind for the unit label or "" for text, number format)
 

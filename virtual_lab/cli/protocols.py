@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from .common import option_names
+from .common import load_rig_file, option_names
 
 DEFAULT_RIG = Path(__file__).resolve().parents[2] / "rigs" / "tti-1966.toml"
 
@@ -84,6 +84,7 @@ def run_cmd(args) -> int:
     if args.seed < 0:
         raise InputError("--seed", args.seed, "an integer >= 0")
     out = Path(args.out) if args.out else None
+    load_rig_file(args.rig)  # checked first, so that its errors name --rig and the file
     with option_names(RUN_OPTIONS):
         summary = run_protocol(args.protocol, rig=args.rig, out=out, seed=args.seed, fidelity=args.fidelity,
                                resume=args.resume, overwrite=args.overwrite, quiet=args.quiet)

@@ -36,7 +36,7 @@ from ..version import __version__
 from .. import units as U
 from .common import (
     DEFAULT_RADIUS, FORMULATIONS, _material, _material_parameters, _Options, add_material_options,
-    add_output_options, write_csv, write_json,
+    add_output_options, load_rig_file, write_csv, write_json,
 )
 from ..errors import InputError
 from ..specimen.arrays import ARRAY_NAMES
@@ -196,20 +196,6 @@ def add_record_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def _load_rig(path_text: str):
-    from ..rig.rigfile import load_rig
-
-    try:
-        return load_rig(path_text)
-    except InputError as exc:
-        if exc.field == "--rig":
-            raise
-        if str(exc.field).startswith(path_text):  # already "<file>:<line>"
-            raise InputError(f"--rig {exc.field}", exc.value, exc.allowed) from None
-        where = exc.field if exc.field != path_text else "file"
-        raise InputError(f"--rig {path_text}: {where}", exc.value, exc.allowed) from None
-
-
 def _flag_summary(cycle) -> str:
     from ..records import parse_flag
 
@@ -272,7 +258,7 @@ def record_setup(args):
         raise InputError("--out", args.out, "a path in an existing directory")
     if not os.access(out.parent, os.W_OK):
         raise InputError("--out", args.out, "a path in a directory you may write to")
-    spec = _load_rig(args.rig)
+    spec = load_rig_file(args.rig)
     with opts.blame():
         radius = args.radius if args.radius is not None else DEFAULT_RADIUS
         mat = _material(opts, args, radius)

@@ -29,7 +29,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from virtual_lab.errors import InputError
+from virtual_lab.errors import InputError, decode_text
 
 from . import _units
 from .model import (
@@ -129,7 +129,7 @@ def read_calibration_sheet(path: str | os.PathLike) -> CalibrationSheet:
     path = Path(path)
     try:
         with open(path, "rb") as fh:
-            doc = tomllib.load(fh)
+            doc = tomllib.loads(decode_text(fh.read(), path))  # a stray byte: "<file>:<line>", no traceback
     except OSError as exc:
         raise InputError(f"{path}", "unreadable", f"a readable file ({exc})") from None
     except tomllib.TOMLDecodeError as exc:
@@ -375,6 +375,8 @@ def _read_traces(paths: Sequence[Path], channels: Mapping[str, Channel]) -> tupl
             if split[0] in trace_cols:
                 raise InputError(f"{f}: column {col!r}", col, f"one column for channel {split[0]!r}")
             trace_cols[split[0]] = col
+        if not rows:
+            raise InputError(f"{f}", "a header and no samples", "at least one row of samples under the header")
         index = {c: i for i, c in enumerate(header)}
         columns = {c: [row[index[c]] for _, row in rows] for c in header}
         ids = _ints(columns["cycle"], f"{f}: column 'cycle'")
