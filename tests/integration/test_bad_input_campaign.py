@@ -10,9 +10,11 @@ Each row of the table is one bad input to one command; every one must get a *cle
 * nothing half-written: no file appears or changes in the case's folder or next to the shared
   good inputs.
 
-Damaged HDF5 records are the one exception to "exit status 2": a record whose damage the reader
-can isolate (a trace whose checksum fails) is read with the damage flagged on its cycle, as
-docs/records.md promises, so there a clean answer is exit status 0 with the flag in the output.
+Damaged or incomplete records are the one exception to "exit status 2": a record whose damage
+the reader can isolate (a trace whose checksum fails, a digitised channel missing) is read with
+the damage flagged on its cycle, and missing readings (they are optional) are noted, as
+docs/records.md promises, so there a clean answer is exit status 0 with the flag or note in the
+output.
 
 The table is built from the command options (each with the values that are wrong for it), the
 file kinds (rig, protocol, calibration sheet, traces, readings, HDF5 record, compliance and
@@ -281,7 +283,7 @@ HDF5_EDITS = {
                                          f["cycles/000000/traces"].create_dataset("load", data=np.array([b"x"] * 10))),
     "trace of another length": lambda f: (f["cycles/000000/traces"].__delitem__("load"),
                                           f["cycles/000000/traces"].create_dataset("load", data=np.zeros(7))),
-    "time decreasing": lambda f: f["cycles/000000/time"].__setitem__(slice(None), f["cycles/000000/time"][::-1]),
+    "time decreasing": lambda f: f["cycles/000000/time"].__setitem__(slice(None), f["cycles/000000/time"][()][::-1]),
 }
 
 PACKING_DAMAGE = {
@@ -326,10 +328,13 @@ HANG = pytest.mark.skip(reason="hangs inside libhdf5 reading a damaged attribute
 def file_cases():
     cases = []
     for kind, (damages, commands) in FILE_KINDS.items():
-        kinds = list(damages) + (list(PATH_DAMAGE) if kind not in SHEET_SIBLINGS else ["missing"])
+        # the traces are found next to the sheet (so only "missing"); the readings are optional
+        kinds = list(damages) + {"traces": ["missing"], "readings": []}.get(kind, list(PATH_DAMAGE))
         for damage in kinds:
             for command, argv in commands:
-                flag_ok = kind == "HDF5 record" and damage not in PATH_DAMAGE
+                # a damaged record, or traces or readings that are incomplete, may be read with the
+                # damage flagged or noted (the readings are optional: docs/records.md)
+                flag_ok = kind in ("HDF5 record", "traces", "readings") and damage not in PATH_DAMAGE
                 cases.append(Case(f"{command} {kind}: {damage}", argv, "", (kind, damage), flag_ok=flag_ok,
                                   marks=(HANG,) if (kind, damage) in HANGS else ()))
     return cases
@@ -429,7 +434,7 @@ def check_clean(case: Case, rc: int, out: str, err: str, before: dict, after: di
     assert "Traceback" not in err, err
     if case.flag_ok and rc == 0:
         # read with the damage flagged on its cycle (docs/records.md), nothing refused
-        assert "flag" in out or "wrote" in out, out[-2000:]
+        assert "flag" in out or "note: no" in out or "wrote" in out, out[-2000:]
         return
     assert rc == 2, (rc, err[-2000:])
     assert err.count("\n") == 1 and err.startswith(PREFIX), err[-2000:]

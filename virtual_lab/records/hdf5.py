@@ -799,10 +799,13 @@ def read_record(path: str | os.PathLike) -> Record:
     path = Path(path)
     if not path.exists():
         raise RecordError(path, "no such file")
+    if path.is_dir():
+        raise RecordError(path, "a directory, not a record file")
     try:
         f = h5py.File(path, "r")
     except OSError as exc:
-        raise RecordError(path, f"not a readable HDF5 file (truncated or corrupted?): {exc}") from None
+        # HDF5's own message may span lines (timestamps, offsets): one line for the error
+        raise RecordError(path, f"not a readable HDF5 file (truncated or corrupted?): {' '.join(str(exc).split())}") from None
     reader = _Reader(f, path)
     try:
         with f:
