@@ -340,14 +340,14 @@ def file_cases():
     return cases
 
 
-#: outputs (issue 13 items 7, 15, 17: the "outputs" work); xfail until it is merged
+#: outputs (issue 13 items 7, 15, 17: the "outputs" work); the rows that fail on this branch are
+#: xfail until that work is merged
 OUTPUT = pytest.mark.xfail(strict=False, reason="output paths: issue 13 items 7/15/17 (another branch)")
 OUTPUT_CASES = [
-    Case("record --out a directory", replaced(RECORD, "--out", "{case}"), "--out", marks=(OUTPUT,)),
-    Case("record --out under a missing directory", replaced(RECORD, "--out", "{case}/no/such/x.h5"), "--out",
-         marks=(OUTPUT,)),
+    Case("record --out a directory", replaced(RECORD, "--out", "{case}"), "--out"),
+    Case("record --out under a missing directory", replaced(RECORD, "--out", "{case}/no/such/x.h5"), "--out"),
     Case("record --out under /proc", replaced(RECORD, "--out", "/proc/virtual-lab-x.h5"), "--out", marks=(OUTPUT,)),
-    Case("run --out a directory", replaced(RUN, "--out", "{case}"), "--out", marks=(OUTPUT,)),
+    Case("run --out a directory", replaced(RUN, "--out", "{case}"), "--out"),
     Case("run --out under /proc", replaced(RUN, "--out", "/proc/virtual-lab-x.h5"), "--out", marks=(OUTPUT,)),
     Case("run --report a file", RUN + ("--report", "{rig}"), "--report", marks=(OUTPUT,)),
     Case("plot --out a file", ("plot", "{record}", "--cycle", "1", "--out", "{rig}"), "--out"),
