@@ -40,7 +40,7 @@ NOT_AVAILABLE = {
 #: commands cheap enough to run for every example (read-only, a second or less)
 RUN = ("curve", "contact", "protocol show", "demo", "--help", "--version")
 
-PLACEHOLDER = re.compile(r"^[A-Z][A-Z0-9_-]*(\.[a-z0-9]+)?$|^[A-Z]+-OPTIONS$|…|\.\.\.")
+PLACEHOLDER = re.compile(r"^[A-Z][A-Z0-9_-]*(\.[a-z0-9]+)?$|^[A-Z]+-OPTIONS$|…|\.\.\.|<[A-Za-z][A-Za-z0-9_-]*>")
 
 
 def _blocks(text: str):

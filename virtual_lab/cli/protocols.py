@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from .common import option_names
+from .common import load_rig_file, option_names
 
 DEFAULT_RIG = Path(__file__).resolve().parents[2] / "rigs" / "tti-1966.toml"
 
@@ -72,7 +72,9 @@ def show_cmd(args) -> int:
 
 #: run_protocol's parameters -> the options of ``virtual-lab run`` (errors name what was typed)
 RUN_OPTIONS = {"protocol": "PROTOCOL", "rig": "--rig", "out": "--out", "seed": "--seed", "fidelity": "--fidelity",
-               "resume": "--resume", "overwrite": "--overwrite"}
+               "resume": "--resume", "overwrite": "--overwrite",
+               # fields raised deep inside (the run file's start block) that come from an option
+               "start.seed": "--seed"}
 
 
 def run_outputs(args) -> tuple[Path, Path]:
@@ -101,6 +103,7 @@ def run_cmd(args) -> int:
     if args.seed < 0:
         raise InputError("--seed", args.seed, "an integer >= 0")
     out, report = run_outputs(args)
+    load_rig_file(args.rig)  # checked first, so that its errors name --rig and the file
     try:
         with option_names(RUN_OPTIONS):
             summary = run_protocol(args.protocol, rig=args.rig, out=out, seed=args.seed, fidelity=args.fidelity,

@@ -36,7 +36,7 @@ from ..version import __version__
 from .. import units as U
 from .common import (
     DEFAULT_RADIUS, FORMULATIONS, _material, _material_parameters, _Options, add_material_options,
-    add_output_options, write_csv, write_json,
+    add_output_options, load_rig_file, write_csv, write_json,
 )
 from ..errors import InputError
 from ..fileio import check_output_file, check_output_folder, partial_path
@@ -119,6 +119,7 @@ def record_run(rig, deviator: float, cycles: int, out: str | Path, *, start_meta
 
     if isinstance(cycles, bool) or not isinstance(cycles, int) or not 1 <= cycles <= MAX_CYCLES:
         raise InputError("cycles", cycles, f"an integer 1 <= N <= {MAX_CYCLES}")
+    rig.check_deviator(deviator)  # before the file is made: a 0-cycle record is not left behind
     start = Start(source="synthetic", rig_text=rig.spec.text, software_versions=software_versions(),
                   seed=rig.seed, fidelity={k: str(v) for k, v in rig.spec.fidelity.items()},
                   metadata=dict(start_metadata or {}), specimen=rig.specimen_block())
@@ -205,18 +206,6 @@ def add_record_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def _load_rig(path_text: str):
-    from ..rig.rigfile import load_rig
-
-    try:
-        return load_rig(path_text)
-    except InputError as exc:
-        if exc.field == "--rig":
-            raise
-        where = exc.field if exc.field != path_text else "file"
-        raise InputError(f"--rig {path_text}: {where}", exc.value, exc.allowed) from None
-
-
 def _flag_summary(cycle) -> str:
     from ..records import parse_flag
 
@@ -271,7 +260,7 @@ def record_setup(args):
     if not 0 <= args.seed < SEED_LIMIT:
         raise InputError("--seed", args.seed, "an integer 0 <= K < 2**63")
     check_output_file(args.out, "--out", overwrite=args.overwrite)
-    spec = _load_rig(args.rig)
+    spec = load_rig_file(args.rig)
     with opts.blame():
         radius = args.radius if args.radius is not None else DEFAULT_RADIUS
         mat = _material(opts, args, radius)
@@ -281,8 +270,12 @@ def record_setup(args):
             raise InputError("--deviator", args.deviator, "a peak deviator stress > 0")
         for name in ("array", "formulation", "tangential", "seed"):
             opts.note(name, "--" + name, getattr(args, name))
+        # fields raised deep inside that come from an option (the regulator setting is the deviator's)
+        opts.note("regulator_pressure", "--deviator", args.deviator)
+        opts.note("start.seed", "--seed", args.seed)
         model = make_model(args.array, args.formulation, mat, args.tangential)
         rig = Rig(spec, model, sigma3, seed=args.seed)
+        rig.check_deviator(deviator)
     specimen = {
         "array": args.array, "formulation": args.formulation, "tangential": args.tangential,
         "modulus [Pa]": float(mat.E), "poisson [-]": float(mat.nu), "friction [-]": float(mat.f),

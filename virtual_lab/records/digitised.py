@@ -32,7 +32,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from virtual_lab.errors import InputError
+from virtual_lab.errors import InputError, decode_text
 
 from . import _units
 from .model import (
@@ -131,12 +131,11 @@ def read_calibration_sheet(path: str | os.PathLike) -> CalibrationSheet:
     """
     path = Path(path)
     try:
-        # utf-8-sig: a byte-order mark (Notepad, Excel's "UTF-8") is not part of the text
-        doc = tomllib.loads(path.read_bytes().decode("utf-8-sig"))
+        with open(path, "rb") as fh:
+            # a stray byte: "<file>:<line>", no traceback; a byte-order mark is dropped
+            doc = tomllib.loads(decode_text(fh.read(), path))
     except OSError as exc:
         raise InputError(f"{path}", "unreadable", f"a readable file ({exc})") from None
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{path}", "not UTF-8", f"a UTF-8 TOML calibration sheet ({exc})") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}", "not TOML", f"a TOML calibration sheet ({exc})") from None
     sheet = path.name
@@ -406,6 +405,8 @@ def _read_blocks(path: Path, channels: Mapping[str, Channel]) -> list[_Block]:
         if split[0] in trace_cols:
             raise InputError(f"{f}: column {col!r}", col, f"one column for channel {split[0]!r}")
         trace_cols[split[0]] = col
+    if not rows:
+        raise InputError(f"{f}", "a header and no samples", "at least one row of samples under the header")
     index = {c: i for i, c in enumerate(header)}
     columns = {c: [row[index[c]] for _, row in rows] for c in header}
     ids = _ints(columns["cycle"], f"{f}: column 'cycle'")
