@@ -126,7 +126,10 @@ class Dispatcher:
         return self.stops.cycles_within(n, self.time - self.started, period)
 
     def _cycle(self, pulse) -> bool:
-        """One unrecorded cycle at the scene's fidelity; False if the specimen failed."""
+        """One unrecorded cycle at the scene's fidelity; False if the specimen failed.  A specimen
+        with a surrogate (the DEM) runs it where unrecorded cycles move the specimen only."""
+        if not self.rig.use_surrogate(self.scene.specimen_only_unrecorded):
+            return False
         if self.scene.specimen_only_unrecorded:
             return self.rig.advance(pulse.deviator, 1) == 1
         return not self.rig.record_cycle(pulse.deviator, record=False, on_time=pulse.on, off_time=pulse.off,
@@ -162,6 +165,8 @@ class Dispatcher:
         rig, pulse = self.rig, command.pulse
         if self._fits(1, pulse.period) <= 0:
             return self._stop_time()
+        if not rig.use_surrogate(False):  # a recorded cycle runs the specimen itself
+            return self._failed()
         res = rig.record_cycle(pulse.deviator, on_time=pulse.on, off_time=pulse.off, shape=pulse.shape, label=command.label)
         for ev in res.events:
             self.event(ev)

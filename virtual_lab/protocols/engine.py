@@ -32,7 +32,7 @@ from ..specimen.factory import make_specimen
 from .commands import SetPermanentLaw, SetPorePressures
 from .dispatcher import Dispatcher
 from .program import Program, compile_protocol
-from .scene import SceneFidelity, scene_fidelity_of
+from .scene import SceneFidelity, scene_fidelity_of, surrogate_calibration, surrogate_to_start
 from .steps import Protocol
 
 
@@ -131,8 +131,7 @@ def run_protocol(protocol: Protocol, rig: RigSpec, out: str | os.PathLike, *, se
     out.parent.mkdir(parents=True, exist_ok=True)
 
     program = compile_protocol(protocol)
-    the_rig = (Rig(spec, make_specimen(**protocol.specimen().factory_options()), program.initial_sigma3, seed=int(seed))
-               if program.needs_rig else None)
+    the_rig = Rig(spec, _specimen(program), program.initial_sigma3, seed=int(seed)) if program.needs_rig else None
     start = start_block(program, spec, the_rig, int(seed), scene)
     if old is not None:
         writer, sink = _reopen(out, old)
@@ -160,6 +159,16 @@ def run_protocol(protocol: Protocol, rig: RigSpec, out: str | os.PathLike, *, se
                       scene)
 
 
+def _specimen(program: Program):
+    """The protocol's specimen; a DEM specimen comes with its surrogate, calibrated at the
+    protocol's stresses (:func:`~.scene.surrogate_calibration`)."""
+    step = program.protocol.specimen()
+    options = step.factory_options()
+    if options["model"] == "dem":
+        options["surrogate"] = surrogate_calibration(program, step)
+    return make_specimen(**options)
+
+
 def start_block(program: Program, spec: RigSpec, rig: Rig | None, seed: int, scene: SceneFidelity) -> Start:
     """The run file's start block: texts, versions, seed, models, the operator's data sheet
     (with a rig) and the scene fidelity."""
@@ -179,6 +188,8 @@ def start_block(program: Program, spec: RigSpec, rig: Rig | None, seed: int, sce
     if rig is not None:  # the operator's data sheet: cell, compliance, σ3 by cycle label, soil
         sheet = rig.operator_sheet(confining=program.confining_by_label)
         start = replace(start, metadata={**start.metadata, **sheet.to_metadata()})
+        if hasattr(rig.specimen, "calibration"):  # a DEM specimen and its surrogate
+            start = surrogate_to_start(start, rig.specimen.record())
     return scene.to_start(start)
 
 

@@ -10,7 +10,11 @@ running anything (``virtual-lab protocol show``); every error names the file and
 Steps
 -----
 ``specimen``  array, formulation, tangential, modulus, poisson, friction, radius — the
-              particulate specimen (or ``model=hypothesis K1= K2= K3=`` for Eq 1.1)
+              particulate specimen (or ``model=hypothesis K1= K2= K3=`` for Eq 1.1, or
+              ``model=dem`` with ``packing=FILE`` | ``lattice=fcc cells=2`` |
+              ``particles=N psd=SPEC seed=K``, ``stress_tol``, ``force_tol``, ``levels``,
+              ``calibrate``, ``held_out``: the DEM specimen on the recorded cycles, its
+              calibrated surrogate on the others)
 ``seat``      sigma3 (3 psi in 1966), air_release=yes|no — seating and air release
 ``confine``   sigma3 — raise or lower the confining pressure hydrostatically
 ``warmup``    cycles, deviator — the dummy cell (steel pipe): the regulator is set, the
@@ -40,7 +44,8 @@ from ..errors import InputError
 from ..units import parse_quantity, registry
 from .commands import FactorialSweep
 from .steps import (
-    PSI, Confine, Factorial, Load, Permanent, Pore, Protocol, Schedule, Seat, SpecimenStep, Step, StepDown, Warmup,
+    PSI, Confine, DemSpecimenStep, Factorial, Load, Permanent, Pore, Protocol, Schedule, Seat, SpecimenStep, Step,
+    StepDown, Warmup,
 )
 
 MAX_CYCLES = 10**9
@@ -220,7 +225,9 @@ class _Line:
 
 # ----------------------------------------------------------------------------- one function per step
 def _specimen(ln):
-    model = ln.choice("model", ("particulate", "hypothesis"), "particulate")
+    model = ln.choice("model", ("particulate", "hypothesis", "dem"), "particulate")
+    if model == "dem":
+        return [_dem_specimen(ln)]
     if model == "hypothesis":
         return [SpecimenStep(ln.lineno, model, K1=ln.number("K1", 0.0, 0.0, 0.5),
                              K2=ln.stress("K2", required=True, lo=1e-6, hi=1e15), K3=ln.number("K3", 0.0, 0.0, 1e9))]
@@ -236,6 +243,51 @@ def _specimen(ln):
         poisson=ln.number("poisson", 0.2, 0.0, 0.4999999),
         friction=ln.number("friction", 0.3, 0.0, 100.0),
         radius=ln.length("radius", SpecimenStep.radius))]
+
+
+def _dem_specimen(ln):
+    """``specimen model=dem``: a packing file or the packing's parameters (steps.DemSpecimenStep)."""
+    from ..specimen.dem.generate import MAX_PARTICLES, MIN_PARTICLES
+    from ..specimen.dem.packing import LATTICES, PSD_NAMES
+
+    packing, lattice, particles = ln.get("packing"), ln.get("lattice"), ln.get("particles")
+    if sum(v is not None for v in (packing, lattice, particles)) != 1:
+        raise ln.err("packing", packing, "exactly one of packing=FILE, lattice=loose-3d|fcc, particles=N")
+    if packing is not None:
+        p = Path(packing)
+        if not p.is_absolute() and ln.path and Path(ln.path).parent.joinpath(p).exists():
+            p = Path(ln.path).parent / p  # relative to the protocol file
+        packing = str(p)
+    if lattice is not None and lattice not in LATTICES:
+        raise ln.err("lattice", lattice, "one of " + ", ".join(LATTICES))
+    psd, seed = ln.get("psd"), ln.integer("seed", None, 0, 2**31 - 1)
+    if particles is not None:
+        particles = ln.integer("particles", None, MIN_PARTICLES, MAX_PARTICLES)
+        if psd is None or seed is None:
+            raise ln.err("psd" if psd is None else "seed", None, "psd=SPEC and seed=K with particles=N")
+        from ..specimen.dem.packing import parse_psd
+
+        try:
+            parse_psd(psd)
+        except InputError:
+            raise ln.err("psd", psd, "one of " + ", ".join(PSD_NAMES) + ", 'uniform:D' or 'D1:M1,D2:M2,...' [m]") from None
+    elif psd is not None or seed is not None:
+        raise ln.err("psd" if psd is not None else "seed", psd if psd is not None else seed, "only with particles=N")
+    material = [ln.get(k) for k in ("modulus", "poisson", "friction")]
+    if packing is None and None in material:
+        defaults = SpecimenStep()
+        modulus, poisson, friction = defaults.modulus, defaults.poisson, defaults.friction
+    else:
+        modulus = poisson = friction = None
+    return DemSpecimenStep(
+        ln.lineno, "dem", packing=packing, lattice=lattice, cells=ln.integer("cells", 2, 2, 40), particles=particles,
+        psd=psd, seed=seed, packing_sigma3=ln.stress("packing_sigma3", 30 * PSI, lo=1e-3, hi=1e8),
+        modulus=ln.stress("modulus", modulus, lo=1.0, hi=1e15), poisson=ln.number("poisson", poisson, 0.0, 0.4999999),
+        friction=ln.number("friction", friction, 0.0, 100.0), radius=ln.length("radius", SpecimenStep.radius),
+        stress_tol=ln.number("stress_tol", None, 1e-12, 0.1), force_tol=ln.number("force_tol", None, 1e-12, 0.1),
+        levels=ln.integer("levels", 3, 2, 50),
+        calibrate=ln.stress_list("calibrate", lo=1e-3) if ln.opts.get("calibrate") else (),
+        held_out=ln.stress_list("held_out", lo=1e-3) if ln.opts.get("held_out") else ())
 
 
 def _seat(ln):

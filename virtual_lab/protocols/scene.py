@@ -131,3 +131,43 @@ class Shakedown:
     @property
     def shaken_down(self) -> bool:
         return self.repeats >= self.needed
+
+
+# ----------------------------------------------------------------------------- the DEM's surrogate
+#: start-block metadata key of the surrogate that carries a DEM specimen's unrecorded cycles
+SURROGATE_KEY = "dem surrogate"
+
+
+def surrogate_calibration(program, step) -> dict:
+    """The ``surrogate`` argument of ``make_specimen`` for a ``specimen model=dem`` line
+    (``steps.DemSpecimenStep``) in ``program``: DEM curves at the step's ``calibrate`` σ3, or at
+    every σ3 the protocol runs load cycles at, up to its largest deviator (cyclic plus seating)."""
+    from .commands import Advance, Record, SetConfining, SetContact
+
+    sigma3, contact, pressures, deviator = program.initial_sigma3, 0.0, set(), 0.0
+    for c in program.commands():
+        if isinstance(c, SetConfining):
+            sigma3 = c.sigma3
+        elif isinstance(c, SetContact):
+            contact = c.contact
+        elif isinstance(c, (Advance, Record)):
+            pressures.add(float(sigma3))
+            deviator = max(deviator, c.pulse.deviator + contact)
+    chosen = tuple(step.calibrate) or tuple(sorted(p for p in pressures if p > 0))
+    if not chosen or deviator <= 0:
+        raise InputError("specimen.calibrate", chosen, "load cycles with a deviator > 0 at a confining pressure > 0 "
+                         "(the DEM's surrogate is calibrated at them)")
+    return {"sigma3": chosen, "deviator": deviator, "levels": step.levels, "held_out_sigma3": tuple(step.held_out)}
+
+
+def surrogate_to_start(start: Start, record: dict) -> Start:
+    """``start`` with the surrogate's calibration and measured error (``DemWithSurrogate.record``)
+    written into it: typed in ``metadata["dem surrogate"]`` and readable in ``Start.fidelity``."""
+    err = record["held_out_error"]
+    k = record["constants"]
+    text = {"specimen.recorded cycles": "DEM specimen (LAMMPS)",
+            "specimen.unrecorded cycles": "deformation hypothesis (Eq 1.1) calibrated on the DEM specimen: "
+                                          f"K1 = {k['K1']:.6g}, K2 = {k['K2']:.6g} Pa, K3 = {k['K3']:.6g}",
+            "specimen.surrogate error": f"held-out DEM points: {err['points']}, largest error eps1 {err['eps1_max']:.3e}, "
+                                        f"eps3 {err['eps3_max']:.3e} (relative to the largest DEM increment)"}
+    return replace(start, fidelity={**start.fidelity, **text}, metadata={**start.metadata, SURROGATE_KEY: record})

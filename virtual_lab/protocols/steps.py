@@ -99,6 +99,66 @@ class SpecimenStep(Step):
 
 
 @dataclass(frozen=True)
+class DemSpecimenStep(SpecimenStep):
+    """``specimen model=dem``: the DEM specimen on LAMMPS where the scene records, its calibrated
+    surrogate elsewhere (:mod:`virtual_lab.specimen.dem.hybrid`).  The packing is a file
+    (``packing``) or its parameters (``lattice``, ``cells``, ``radius``, or ``particles``, ``psd``,
+    ``seed`` compressed to ``packing_sigma3``); ``modulus``, ``poisson``, ``friction`` (None: the
+    packing file's); the servo's ``stress_tol`` and ``force_tol`` (None: its defaults); the
+    surrogate's calibration: DEM curves at the σ3 of ``calibrate`` (empty: every σ3 the protocol
+    cycles at) and ``held_out`` (σ3 held out whole), ``levels`` fitted deviators each (as many
+    held out between them) up to the protocol's largest deviator."""
+
+    model: str = "dem"
+    packing: str | None = None
+    lattice: str | None = None
+    cells: int = 2
+    particles: int | None = None
+    psd: str | None = None
+    seed: int | None = None
+    packing_sigma3: float = 30 * PSI  # [Pa]
+    modulus: float | None = None  # [Pa]
+    poisson: float | None = None
+    friction: float | None = None
+    stress_tol: float | None = None
+    force_tol: float | None = None
+    levels: int = 3
+    calibrate: tuple = ()  # [Pa]
+    held_out: tuple = ()  # [Pa]
+
+    def packing_options(self):
+        """The ``packing`` argument of ``make_specimen``: the file, or the parameters."""
+        if self.packing is not None:
+            return self.packing
+        if self.lattice is not None:
+            return {"lattice": self.lattice, "cells": self.cells, "radius": self.radius, "sigma3": self.packing_sigma3}
+        return {"particles": self.particles, "psd": self.psd, "seed": self.seed, "sigma3": self.packing_sigma3}
+
+    def servo_settings(self):
+        """The servo's settings (``ServoSettings``) when a tolerance is given, else None (the
+        defaults of the packing's kind, ``specimen.dem.model.default_settings``)."""
+        if self.stress_tol is None and self.force_tol is None:
+            return None
+        from ..specimen.dem.servo import ServoSettings
+
+        # one tolerance given: the same for both criteria
+        return ServoSettings(stress_tol=self.stress_tol or self.force_tol, force_tol=self.force_tol or self.stress_tol)
+
+    def factory_options(self) -> dict:
+        """The keyword arguments of ``make_specimen`` (the surrogate's calibration stresses are
+        the engine's to add: they come from the whole protocol)."""
+        return {"model": "dem", "packing": self.packing_options(), "modulus": self.modulus, "poisson": self.poisson,
+                "friction": self.friction, "servo": self.servo_settings()}
+
+    def describe(self):
+        what = (f"packing {self.packing}" if self.packing is not None else
+                f"{self.lattice} lattice, {self.cells}^3 cells" if self.lattice is not None else
+                f"{self.particles} spheres, {self.psd}, seed {self.seed}")
+        mat = "" if self.modulus is None else f", E = {self.modulus / PSI:g} psi, nu = {self.poisson:g}, f = {self.friction:g}"
+        return f"DEM (LAMMPS) on recorded cycles, {what}{mat}; surrogate (Eq 1.1) elsewhere"
+
+
+@dataclass(frozen=True)
 class Seat(Step):
     sigma3: float = 3 * PSI  # [Pa]
     air_release: bool = True

@@ -180,6 +180,16 @@ class Rig:
             done += 1
         return done
 
+    def use_surrogate(self, on: bool) -> bool:
+        """A specimen with a surrogate (``specimen.dem.hybrid.DemWithSurrogate``) runs its surrogate
+        (``on``) or itself on the next cycles; any other specimen is always itself.  False (and
+        the rig failed) if the specimen could not be brought to the present stresses."""
+        switch = getattr(self.specimen, "use_surrogate", None)
+        if switch is None or self.failed or switch(bool(on)):
+            return not self.failed
+        self._fail(self.deviator_rest, None)
+        return False
+
     def jump(self, n):
         """Skip n cycles of a shaken-down specimen in closed form: the contact state repeats
         each cycle, so only the counters and the empirical permanent strain move."""

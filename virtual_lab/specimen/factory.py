@@ -11,8 +11,13 @@ Models (:data:`MODELS`):
 ``hypothesis``   the deformation hypothesis, Eq 1.1 (:mod:`~virtual_lab.specimen.deformation_hypothesis`):
                  ``K1`` [-], ``K2`` [Pa], ``K3`` [-]
 ``dem``          a DEM packing on LAMMPS (:class:`~virtual_lab.specimen.dem.model.DemSpecimen`):
-                 ``packing`` (a packing file or a ``Packing``), ``modulus``, ``poisson``,
-                 ``friction`` (default: the packing's material), ``servo`` (``ServoSettings``)
+                 ``packing`` (a packing file, a ``Packing``, or a dict of the parameters of
+                 :func:`~virtual_lab.specimen.dem.generate.make_packing` without the material),
+                 ``modulus``, ``poisson``, ``friction`` (default: the packing's material),
+                 ``servo`` (``ServoSettings``); ``surrogate`` (a dict of the arguments of
+                 :func:`~virtual_lab.specimen.dem.hybrid.calibrate`: ``sigma3``, ``deviator``,
+                 ``levels``, ``held_out_sigma3``) wraps it with its calibrated surrogate
+                 (:class:`~virtual_lab.specimen.dem.hybrid.DemWithSurrogate`)
 """
 
 from __future__ import annotations
@@ -27,14 +32,28 @@ DEFAULT_RADIUS = 0.00254
 
 def make_specimen(model: str = "particulate", *, array: str = "loose-3d", formulation: str = "consistent",
                   tangential: str = "mindlin-deresiewicz", modulus=None, poisson=None, friction=None,
-                  radius=DEFAULT_RADIUS, K1=None, K2=None, K3=None, packing=None, servo=None) -> SpecimenModel:
+                  radius=DEFAULT_RADIUS, K1=None, K2=None, K3=None, packing=None, servo=None,
+                  surrogate=None) -> SpecimenModel:
     """The specimen model named by ``model`` with its parameters (module docstring)."""
     if model == "dem":
         if packing is None:
             raise InputError("packing", None, "a packing file (virtual-lab packing make) or a Packing")
         from .dem.model import DemSpecimen
 
-        return DemSpecimen(packing, modulus, poisson, friction, settings=servo)
+        if isinstance(packing, dict):
+            from .dem.generate import make_packing
+
+            packing = make_packing(**packing, modulus=modulus, poisson=poisson, friction=friction)
+        dem = DemSpecimen(packing, modulus, poisson, friction, settings=servo)
+        if surrogate is None:
+            return dem
+        from .dem.hybrid import DemWithSurrogate, calibrate
+
+        try:
+            return DemWithSurrogate(dem, calibrate(dem, **surrogate))
+        except BaseException:
+            dem.close()
+            raise
     if model == "hypothesis":
         from .deformation_hypothesis import DeformationHypothesis
 

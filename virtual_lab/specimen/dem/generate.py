@@ -192,3 +192,38 @@ def _packing_of(engine, meta: dict, restart: bytes | None = None) -> Packing:
     pos, rad = engine.gather()
     box = engine.box()
     return Packing(pos, rad, box, box.copy(), meta, restart)
+
+
+def make_packing(*, lattice: str | None = None, cells: int = 2, radius: float = 0.00254, particles: int | None = None,
+                 psd=None, seed: int | None = None, modulus: float, poisson: float, friction: float, sigma3: float,
+                 prep_friction: float | None = None) -> Packing:
+    """A packing from its parameters, as ``virtual-lab packing make`` and a protocol's ``specimen
+    model=dem`` line give them: a regular ``lattice`` (``cells``, ``radius`` [m]; no LAMMPS needed)
+    or a random packing of ``particles`` spheres of the PSD ``psd`` with ``seed`` compressed to
+    ``sigma3`` [Pa]; the material (``modulus`` [Pa], ``poisson``, ``friction``) goes with it."""
+    from .packing import lattice_packing
+
+    if (lattice is None) == (particles is None):
+        raise InputError("packing", {"lattice": lattice, "particles": particles},
+                         "either a lattice or a number of particles (with psd and seed)")
+    for name, value, ok, allowed in (("modulus", modulus, lambda v: v > 0, "E > 0"),
+                                     ("poisson", poisson, lambda v: 0 <= v < 0.5, "0 <= nu < 0.5"),
+                                     ("friction", friction, lambda v: v >= 0, "f >= 0"),
+                                     ("sigma3", sigma3, lambda v: v > 0, "a confining pressure > 0")):
+        if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and ok(value)):
+            raise InputError(name, value, allowed)
+    if lattice is not None:
+        for name, value in (("psd", psd), ("seed", seed), ("prep_friction", prep_friction)):
+            if value is not None:
+                raise InputError(name, value, "only with a random packing (particles)")
+        packing = lattice_packing(lattice, radius, cells)
+        packing.metadata.update({"material": {"modulus": float(modulus), "poisson": float(poisson),
+                                              "friction": float(friction)}, "sigma3": float(sigma3)})
+        packing.metadata["description"] = describe(packing)
+        return packing
+    if psd is None:
+        raise InputError("psd", None, "a particle-size distribution with particles")
+    if seed is None:
+        raise InputError("seed", None, "an integer >= 0 with particles")
+    return random_packing(psd, particles, seed, modulus=modulus, poisson=poisson, friction=friction, sigma3=sigma3,
+                          prep_friction=prep_friction)

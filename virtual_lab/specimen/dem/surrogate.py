@@ -81,20 +81,29 @@ def _arrays(samples):
 
 
 def fit(samples) -> HypothesisFit:
-    """K1, K2, K3 of the hypothesis fitted to DEM samples (module docstring)."""
+    """K1, K2, K3 of the hypothesis fitted to DEM samples (module docstring), within the
+    hypothesis' own bounds (-1 < K1 < 0.5, K2 > 0, K3 >= 0; ``HypothesisConstants``).
+
+    Δε1 depends on K2 and K3 only, so they start from the straight line of the secant axial
+    modulus Δσ1/Δε1 against 2σ3 (Figure 1.1) and K1 from a scan of Δε3 at those; the three are
+    then refined together (bounded least squares: unbounded, K1 ran off to -1e3 on a lattice's
+    small lateral strains, where a large K3 and a large negative K1 nearly cancel)."""
     from scipy.optimize import least_squares
 
     s3, d1, e1, e3 = _arrays(samples)
     w1 = max(float(np.max(np.abs(e1))), 1e-300)
     w3 = max(float(np.max(np.abs(e3))), 1e-300)
-    # start: the secant axial modulus at each σ3, a straight line in σ3 (Figure 1.1), K1 = 0.3
     m = d1 / np.where(e1 != 0, e1, np.nan)
-    ok = np.isfinite(m)
+    ok = np.isfinite(m) & (m > 0)
+    if not np.any(ok):
+        raise InputError("samples", "no positive axial strain", "DEM points with Δε1 of the sign of Δσ1")
     if np.count_nonzero(ok) >= 2 and np.ptp(s3[ok]) > 0:
         slope, icpt = np.polyfit(2.0 * s3[ok], m[ok], 1)
     else:
-        slope, icpt = 0.0, float(np.nanmean(m)) if np.any(ok) else 1e8
-    scale = max(abs(icpt), float(np.nanmax(np.abs(m[ok]))) if np.any(ok) else 1e8)
+        slope, icpt = 0.0, float(np.mean(m[ok]))
+    scale = float(np.max(m[ok]))
+    k2 = max(icpt, 1e-3 * scale) / scale
+    k3 = max(slope, 0.0)
 
     def residual(x):
         K = (x[0], x[1] * scale, x[2])
@@ -104,9 +113,11 @@ def fit(samples) -> HypothesisFit:
             return np.full(2 * s3.size, 1e6)
         return np.concatenate([(p1 - e1) / w1, (p3 - e3) / w3])
 
-    x0 = np.array([0.3, max(icpt, 0.1 * scale) / scale, max(slope, 0.0)])
-    sol = least_squares(residual, x0, x_scale=np.array([0.1, 1.0, max(abs(x0[2]), 1.0)]), xtol=1e-14, ftol=1e-14,
-                        gtol=1e-14, max_nfev=2000)
+    scan = np.linspace(-0.95, 0.49, 145)
+    k1 = float(scan[np.argmin([np.sum(residual((k, k2, k3)) ** 2) for k in scan])])
+    lo, hi = np.array([-1.0 + 1e-9, 1e-9, 0.0]), np.array([0.5 - 1e-9, np.inf, np.inf])
+    sol = least_squares(residual, np.clip([k1, k2, k3], lo, hi), bounds=(lo, hi),
+                        x_scale=np.array([0.1, 1.0, max(k3, 1.0)]), xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=4000)
     r = sol.fun
     n = s3.size
     rms = (float(np.sqrt(np.mean(r[:n] ** 2))), float(np.sqrt(np.mean(r[n:] ** 2))))

@@ -1,0 +1,196 @@
+"""The DEM specimen where the scene records, its surrogate elsewhere (issue 14, item 4;
+DESIGN.md "Scenes and fidelity": an expensive specimen runs only where the scene records).
+
+:func:`calibrate` runs the DEM specimen's own triaxial curves from the hydrostatic state at the
+stresses a protocol uses and fits the deformation hypothesis (Eq 1.1, :mod:`.surrogate`) on
+half of their points; the other half — the deviators between the fitted ones, and any σ3 held
+out whole — measures the surrogate's error against the DEM (:class:`Calibration`).
+
+:class:`DemWithSurrogate` is one specimen model (:class:`~virtual_lab.specimen.base.SpecimenModel`)
+holding both: :meth:`~DemWithSurrogate.use_surrogate` says which one carries the next loads (the rig
+calls it before each cycle: the surrogate on unrecorded cycles, the DEM on recorded ones).  The
+strains stay continuous across a switch: the model taking over is brought to the present
+stresses (the DEM by its servo, from the state it was left in; the surrogate in closed form) and
+its strains are counted on from the strains of the moment, so the strain accumulated on the
+surrogate's cycles is the surrogate's and a recorded cycle's increments are the DEM's.  The
+hypothesis is elastic: it carries no permanent strain and no hysteresis, which the DEM may have.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...errors import InputError
+from ..base import SequentialPath
+from ..models import ELASTIC
+from .surrogate import HypothesisFit, errors, fit
+
+MAX_LEVELS = 50
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """The surrogate's constants and its measured error.
+
+    ``fit``: the :class:`~.surrogate.HypothesisFit`; ``held_out``: :func:`~.surrogate.errors` at
+    the held-out points; ``sigma3`` [Pa] the confining pressures of the DEM curves, ``held_out_sigma3``
+    those held out whole; ``dsigma1`` [Pa] the deviators of each curve (the odd ones held out);
+    ``dem_points`` and ``dem_steps`` the DEM's cost."""
+
+    fit: HypothesisFit
+    held_out: dict
+    sigma3: tuple
+    held_out_sigma3: tuple
+    dsigma1: tuple
+    dem_points: int
+    dem_steps: int
+
+    def to_dict(self) -> dict:
+        return {"constants": self.fit.to_dict(), "held_out_error": dict(self.held_out),
+                "sigma3 [Pa]": list(self.sigma3), "held_out_sigma3 [Pa]": list(self.held_out_sigma3),
+                "dsigma1 [Pa]": list(self.dsigma1), "dem_points": self.dem_points, "dem_steps": self.dem_steps,
+                "model": "deformation hypothesis, Eq 1.1 (specimen.dem.surrogate)",
+                "error measure": "largest |surrogate - DEM| of each strain increment over the held-out points, "
+                                 "relative to the largest |DEM increment| among them"}
+
+
+def calibration_levels(deviator: float, levels: int) -> np.ndarray:
+    """The deviators of a calibration curve: 2·levels equal steps up to ``deviator`` [Pa]; the
+    even ones are fitted, the odd ones held out."""
+    if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or not 2 <= levels <= MAX_LEVELS:
+        raise InputError("levels", levels, f"an integer 2 <= N <= {MAX_LEVELS}")
+    if not (np.isfinite(deviator) and deviator > 0):
+        raise InputError("deviator", deviator, "a largest deviator > 0 [Pa]")
+    return deviator * np.arange(1, 2 * levels + 1) / (2 * levels)
+
+
+def calibrate(dem, sigma3, deviator: float, levels: int = 3, held_out_sigma3=()) -> Calibration:
+    """Fit the surrogate on the DEM specimen ``dem`` (module docstring): a triaxial curve from
+    the hydrostatic state at each σ3 of ``sigma3`` and ``held_out_sigma3`` [Pa] through
+    :func:`calibration_levels`; the model is left at the last curve's end (the rig's
+    ``hydrostatic`` starts it afresh)."""
+    from ..drivers import run_test
+
+    fit_s3 = sorted({float(s) for s in np.atleast_1d(np.asarray(sigma3, float))})
+    held_s3 = sorted({float(s) for s in np.atleast_1d(np.asarray(held_out_sigma3, float))} - set(fit_s3))
+    for s in fit_s3 + held_s3:
+        if not (np.isfinite(s) and s > 0):
+            raise InputError("calibrate", s, "confining pressures > 0 [Pa]")
+    if not fit_s3:
+        raise InputError("calibrate", "[]", "at least one confining pressure")
+    d = calibration_levels(deviator, levels)
+    fitted, held = [], []
+    steps0, points0 = sum(r["steps"] for r in dem.reports), len(dem.reports)
+    for s3 in fit_s3 + held_s3:
+        curve = run_test(dem, "triaxial", s3, d)
+        for k, row in enumerate(curve.rows(0)):
+            if row.get("eps1") is None or row.get("state") == "failed":
+                continue
+            sample = (s3, float(row["dsigma1"]), float(row["eps1"]), float(row["eps3"]))
+            (fitted if k % 2 == 1 and s3 in fit_s3 else held).append(sample)
+    if len(fitted) < 3 or not held:
+        raise InputError("calibrate", f"{len(fitted)} fitted and {len(held)} held-out DEM points",
+                         "a deviator the DEM specimen carries at every calibration pressure (at least 3 fitted "
+                         "points and one held out)")
+    calibration = fit(fitted)
+    return Calibration(calibration, errors(calibration, held), tuple(fit_s3), tuple(held_s3), tuple(float(x) for x in d),
+                       len(dem.reports) - points0, sum(r["steps"] for r in dem.reports) - steps0)
+
+
+class DemWithSurrogate(SequentialPath):
+    """The DEM specimen ``dem`` and its calibrated surrogate (module docstring); starts on the DEM."""
+
+    P = 1
+    can_unload = True
+    formulation = "dem"
+
+    def __init__(self, dem, calibration: Calibration):
+        self.dem = dem
+        self.calibration = calibration
+        self.surrogate = calibration.fit.model()
+        self.mode = "dem"
+        self.eps = np.zeros((1, 2))
+        self._offset = {"dem": np.zeros(2), "surrogate": np.zeros(2)}
+        self._stress = np.zeros((1, 2))
+        self.switches = 0
+
+    @property
+    def active(self):
+        return self.dem if self.mode == "dem" else self.surrogate
+
+    @property
+    def reports(self):
+        return self.dem.reports
+
+    @property
+    def events(self):
+        return self.dem.events
+
+    def _commit(self) -> None:
+        self.eps[0] = self.active.eps[0] + self._offset[self.mode]
+        self._stress[0] = self.active.stress()[0]
+
+    def use_surrogate(self, on: bool) -> bool:
+        """The surrogate (``on``) or the DEM carries the next loads: the model taking over is
+        brought to the present stresses and counts its strains on from the present ones; False
+        (and no switch) if the DEM's servo did not converge there."""
+        mode = "surrogate" if on else "dem"
+        if mode == self.mode:
+            return True
+        model = self.dem if mode == "dem" else self.surrogate
+        s1, s3 = self._stress[0]
+        if not bool(np.all(model.solve_stress(s1, s3))):
+            return False
+        self._offset[mode] = self.eps[0] - model.eps[0]
+        self.mode = mode
+        self.switches += 1
+        return True
+
+    # ------------------------------------------------------------------ SpecimenModel
+    def hydrostatic(self, p) -> np.ndarray:
+        """Both models to σ1 = σ3 = p [Pa] from their stress-free states; the strains are the DEM's."""
+        ok = np.asarray(self.dem.hydrostatic(p), bool) & np.asarray(self.surrogate.hydrostatic(p), bool)
+        self.mode = "dem"
+        self._offset = {"dem": np.zeros(2), "surrogate": self.dem.eps[0] - self.surrogate.eps[0]}
+        self._commit()
+        return ok
+
+    def solve_stress(self, s1, s3, active=None) -> np.ndarray:
+        ok = np.asarray(self.active.solve_stress(s1, s3, active), bool)
+        if ok.all():
+            self._commit()
+        return ok
+
+    def stress(self) -> np.ndarray:
+        return self._stress.copy()
+
+    def status(self) -> np.ndarray:
+        return self.dem.status() if self.mode == "dem" else np.array([ELASTIC])
+
+    def open_contacts(self) -> np.ndarray:
+        return self.dem.open_contacts() if self.mode == "dem" else np.zeros(1, int)
+
+    def snapshot(self):
+        return (self.mode, self.active.snapshot(), self.eps.copy(), self._stress.copy())
+
+    def restore(self, snap, mask) -> None:
+        mode, inner, eps, stress = snap
+        if mode != self.mode:
+            raise InputError("snapshot", mode, f"a snapshot of the model now carrying the loads ({self.mode})")
+        if bool(np.asarray(mask).ravel()[0]):
+            self.active.restore(inner, mask)
+            self.eps[:] = eps
+            self._stress[:] = stress
+
+    def close(self) -> None:
+        self.dem.close()
+
+    def record(self) -> dict:
+        """What the run file keeps of the surrogate: :meth:`Calibration.to_dict` and the DEM's
+        servo totals so far."""
+        reps = self.dem.reports
+        return {**self.calibration.to_dict(), "dem servo points": len(reps),
+                "dem servo steps": int(sum(r["steps"] for r in reps)),
+                "dem servo not converged": int(sum(not r["converged"] for r in reps))}
