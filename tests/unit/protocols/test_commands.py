@@ -168,6 +168,9 @@ class StubRig:
     def set_permanent_law(self, a, b):
         pass
 
+    def use_surrogate(self, on):  # the specimen has no surrogate (Rig.use_surrogate)
+        return True
+
     def set_pore_pressures(self, u_a, u_w, chi):
         pass
 

@@ -34,8 +34,8 @@ from virtual_lab.protocols.summary import describe
 
 ROOT = Path(__file__).resolve().parents[3]
 PROTOCOLS = ROOT / "protocols"
-SHIPPED = ("aashto_t307_base", "aashto_t307_subgrade", "parametric_factorials", "tti_1966_repetitive",
-           "tti_1966_stepdown")
+SHIPPED = ("aashto_t307_base", "aashto_t307_subgrade", "dem_lattice_surrogate", "parametric_factorials",
+           "tti_1966_repetitive", "tti_1966_stepdown")
 PSI = 6894.757293168  # [Pa]
 DAY = 86400.0  # [s]
 REL = 1e-12

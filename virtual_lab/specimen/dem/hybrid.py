@@ -37,7 +37,8 @@ class Calibration:
     ``fit``: the :class:`~.surrogate.HypothesisFit`; ``held_out``: :func:`~.surrogate.errors` at
     the held-out points; ``sigma3`` [Pa] the confining pressures of the DEM curves, ``held_out_sigma3``
     those held out whole; ``dsigma1`` [Pa] the deviators of each curve (the odd ones held out);
-    ``dem_points`` and ``dem_steps`` the DEM's cost."""
+    ``dem_points`` and ``dem_steps`` the DEM's cost; ``fitted`` and ``held`` the DEM samples
+    (σ3, Δσ1, Δε1, Δε3) of the fit and of the error."""
 
     fit: HypothesisFit
     held_out: dict
@@ -46,11 +47,15 @@ class Calibration:
     dsigma1: tuple
     dem_points: int
     dem_steps: int
+    fitted: tuple = ()
+    held: tuple = ()
 
     def to_dict(self) -> dict:
         return {"constants": self.fit.to_dict(), "held_out_error": dict(self.held_out),
                 "sigma3 [Pa]": list(self.sigma3), "held_out_sigma3 [Pa]": list(self.held_out_sigma3),
                 "dsigma1 [Pa]": list(self.dsigma1), "dem_points": self.dem_points, "dem_steps": self.dem_steps,
+                "fitted samples [sigma3 Pa, dsigma1 Pa, deps1, deps3]": [list(x) for x in self.fitted],
+                "held-out samples [sigma3 Pa, dsigma1 Pa, deps1, deps3]": [list(x) for x in self.held],
                 "model": "deformation hypothesis, Eq 1.1 (specimen.dem.surrogate)",
                 "error measure": "largest |surrogate - DEM| of each strain increment over the held-out points, "
                                  "relative to the largest |DEM increment| among them"}
@@ -96,7 +101,8 @@ def calibrate(dem, sigma3, deviator: float, levels: int = 3, held_out_sigma3=())
                          "points and one held out)")
     calibration = fit(fitted)
     return Calibration(calibration, errors(calibration, held), tuple(fit_s3), tuple(held_s3), tuple(float(x) for x in d),
-                       len(dem.reports) - points0, sum(r["steps"] for r in dem.reports) - steps0)
+                       len(dem.reports) - points0, sum(r["steps"] for r in dem.reports) - steps0, tuple(fitted),
+                       tuple(held))
 
 
 class DemWithSurrogate(SequentialPath):
@@ -188,9 +194,5 @@ class DemWithSurrogate(SequentialPath):
         self.dem.close()
 
     def record(self) -> dict:
-        """What the run file keeps of the surrogate: :meth:`Calibration.to_dict` and the DEM's
-        servo totals so far."""
-        reps = self.dem.reports
-        return {**self.calibration.to_dict(), "dem servo points": len(reps),
-                "dem servo steps": int(sum(r["steps"] for r in reps)),
-                "dem servo not converged": int(sum(not r["converged"] for r in reps))}
+        """What the run file's start block keeps of the surrogate (:meth:`Calibration.to_dict`)."""
+        return self.calibration.to_dict()

@@ -1,0 +1,70 @@
+"""protocols/dem_lattice_surrogate.protocol on the ideal rig: the DEM specimen (LAMMPS, a
+32-sphere fcc packing) on the recorded cycles, its calibrated surrogate (Eq 1.1) on the others,
+the surrogate's measured error in the run file (issue 14, item 4).  About 25 s of CPU.
+
+Expectations:
+
+* the scene decisions, counted in DEM servo points: after the calibration, four for the
+  hydrostatic state at 3 psi, the rig's rest deviator there, the seat's and the confinement's
+  pressures (``Rig.set_confining``), then each recorded cycle's ``specimen_points`` solves
+  (``rig.loading``: half on the loading, half on the unloading branch; the ideal hydraulics
+  need no load-path table) and one solve bringing the DEM back to the present stresses before
+  the second record — and none for the eight unrecorded cycles between, which the surrogate
+  carries;
+* the recorded cycles are the DEM's: the resilient modulus reduced from the ideal rig's record
+  equals the DEM's own secant modulus at Δσ1 = 20 psi on the calibration curve at σ3 = 20 psi
+  (held out of the fit) within 1e-3 — the rig's cyclic deviator is 20.005 psi over a rest
+  level of the piston weight (2.5e-4 of it) and the servo's stress tolerance is 1e-4 — and
+  not the surrogate's, which differs from it by the held-out error written in the file.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("lammps")
+
+from virtual_lab.protocols.engine import run_protocol  # noqa: E402
+from virtual_lab.protocols.parser import load_protocol  # noqa: E402
+from virtual_lab.protocols.scene import SURROGATE_KEY  # noqa: E402
+from virtual_lab.records import read_record  # noqa: E402
+from virtual_lab.reduction import reduce_file  # noqa: E402
+from virtual_lab.rig.rigfile import load_rig  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+PSI = 6894.757293168
+
+
+def test_dem_protocol_runs_dem_where_it_records(tmp_path, monkeypatch):
+    from virtual_lab.specimen.dem.model import DemSpecimen
+
+    solves = []
+    original = DemSpecimen._to_target
+
+    def counted(self, s1, s3):
+        solves.append((s1, s3))
+        return original(self, s1, s3)
+
+    monkeypatch.setattr(DemSpecimen, "_to_target", counted)
+    spec = load_rig(ROOT / "rigs" / "ideal.toml")
+    out = tmp_path / "dem.h5"
+    summary = run_protocol(load_protocol(ROOT / "protocols" / "dem_lattice_surrogate.protocol"), spec, out, seed=7)
+    assert summary.exit_status == "success" and summary.recorded == 2 and summary.repetitions == 10
+    rec = read_record(out)
+    sur = rec.start.metadata[SURROGATE_KEY]
+    points = int(spec.params["rig"].specimen_points)
+    assert len(solves) == sur["dem_points"] + 4 + 2 * points + 1
+    err = sur["held_out_error"]
+    assert err["points"] == 2 * 3 + 6  # the odd deviators at 10 and 30 psi, every one at 20 psi
+    for key in ("eps1_max", "eps3_max"):
+        assert 0 < err[key] < 1 and np.isfinite(err[key])
+    assert "specimen.surrogate error" in rec.start.fidelity and "DEM" in rec.start.fidelity["specimen.recorded cycles"]
+    held = np.array(sur["held-out samples [sigma3 Pa, dsigma1 Pa, deps1, deps3]"])
+    at20 = held[np.isclose(held[:, 0], 20 * PSI) & np.isclose(held[:, 1], 20 * PSI)][0]
+    dem_modulus = at20[1] / at20[2]
+    moduli = reduce_file(out).cycles["resilient modulus [Pa]"].to_numpy(float)
+    np.testing.assert_allclose(moduli, dem_modulus, rtol=1e-3)
+    k = sur["constants"]
+    surrogate_modulus = k["K2"] + 2 * k["K3"] * 20 * PSI
+    assert abs(surrogate_modulus / dem_modulus - 1) > 1e-2
