@@ -42,13 +42,14 @@ def add_output_options(parser: argparse.ArgumentParser) -> None:
                         help="output: fixed-width table (default), csv (units in the header) or json")
 
 
-def add_material_options(parser: argparse.ArgumentParser, radius_required: bool) -> None:
-    """Sphere material: --modulus, --poisson, --friction, --radius, --tangential."""
-    parser.add_argument("--modulus", required=True, metavar="E",
+def add_material_options(parser: argparse.ArgumentParser, radius_required: bool, required: bool = True) -> None:
+    """Sphere material: --modulus, --poisson, --friction, --radius, --tangential (``required``
+    False: the command checks them itself, e.g. not needed with a DEM packing file)."""
+    parser.add_argument("--modulus", required=required, metavar="E",
                         help="Young's modulus of the spheres, E > 0 (psi, or Pa with --units si, "
                              "or a quantity such as '10e6 psi')")
-    parser.add_argument("--poisson", required=True, metavar="NU", help="Poisson's ratio, 0 <= nu < 0.5")
-    parser.add_argument("--friction", required=True, metavar="F", help="friction coefficient, f >= 0")
+    parser.add_argument("--poisson", required=required, metavar="NU", help="Poisson's ratio, 0 <= nu < 0.5")
+    parser.add_argument("--friction", required=required, metavar="F", help="friction coefficient, f >= 0")
     if radius_required:
         parser.add_argument("--radius", required=True, metavar="R", help="sphere radius, r > 0 (in, or m)")
     else:

@@ -109,7 +109,7 @@ def run_make(args) -> int:
             packing.metadata.update({"material": {"modulus": E, "poisson": nu, "friction": f}, "sigma3": s3})
             packing.metadata["description"] = pk.describe(packing)
         else:
-            packing = _random(args, opts, E, nu, f, s3)
+            packing = random_from_args(args, opts, E, nu, f, s3)
         pk.save_packing(packing, args.out)
     _print(packing, args, sys.stdout, written=args.out)
     return 0
@@ -124,7 +124,10 @@ def _check_material(E, nu, f) -> None:
         raise InputError("friction", f, "f >= 0")
 
 
-def _random(args, opts: _Options, E, nu, f, s3):
+def random_from_args(args, opts: _Options, E, nu, f, s3):
+    """The random packing of ``--particles``, ``--psd``, ``--seed`` (and ``--prep-friction`` if
+    the command has it) compressed to ``s3`` [Pa] with the material E, ν, f (shared with
+    ``curve --array dem``)."""
     from ..specimen.dem import packing as pk
     from ..specimen.dem.generate import random_packing
 
@@ -135,8 +138,8 @@ def _random(args, opts: _Options, E, nu, f, s3):
     opts.note("particles", "--particles", args.particles)
     opts.note("seed", "--seed", args.seed)
     opts.note("psd", "--psd", args.psd)
-    prep = None if args.prep_friction is None else opts.quantity("prep_friction", args.prep_friction, "dimensionless",
-                                                                 "--prep-friction")
+    prep_text = getattr(args, "prep_friction", None)
+    prep = None if prep_text is None else opts.quantity("prep_friction", prep_text, "dimensionless", "--prep-friction")
     psd = pk.parse_psd(args.psd, length_unit=U.factor("length", args.units))
     _check_material(E, nu, f)
     return random_packing(psd, args.particles, args.seed, modulus=E, poisson=nu, friction=f, sigma3=s3,
@@ -144,49 +147,66 @@ def _random(args, opts: _Options, E, nu, f, s3):
 
 
 # --------------------------------------------------------------------------- curve
-def run_curve(args) -> int:
+def dem_curve_result(opts: _Options, packing_file: str, test: str, sigma3: float, dsigma1, *, ratio=None, ranks=1,
+                     stress_tol=None, force_tol=None, shown_packing: str | None = None) -> dict:
+    """The DEM specimen's curve on ``packing_file`` as the JSON contract of ``curve`` (``rows``,
+    ``events`` in display units) plus ``packing``, ``ranks`` and the servo's report of every
+    point; shared by ``packing curve`` and ``curve --array dem``.  ``stress_tol``/``force_tol``:
+    the option texts (None: the defaults of the packing's kind)."""
     from ..specimen.dem import packing as pk
     from ..specimen.dem.model import default_settings
     from ..specimen.dem.parallel import run_curve as dem_curve
 
+    system = opts.system
+    opts.note("ranks", "--ranks", ranks)
+    with opts.blame():
+        packing = pk.load_packing(packing_file)
+        settings = default_settings(packing.metadata.get("kind"))
+        for name, text in (("stress_tol", stress_tol), ("force_tol", force_tol)):
+            if text is not None:
+                value = opts.quantity(name, text, "dimensionless", "--" + name.replace("_", "-"))
+                settings = type(settings)(**{**settings.to_dict(), name: value})
+        res = dem_curve(packing_file, test, sigma3, dsigma1, ranks=ranks, ratio=ratio, servo=settings)
+    stress = lambda d: {k: (U.to_display(v, "stress", system) if k in ("sigma1", "sigma3", "dsigma1") else v)  # noqa: E731
+                        for k, v in d.items()}
+    return {"array": "dem", "formulation": "dem", "tangential": "no-slip", "test": test,
+            "packing": shown_packing or packing_file, "ranks": res["ranks"],
+            "units": {k: U.unit_label(k, system) for k in ("stress", "length", "strain")},
+            "parameters": {"sigma3": U.to_display(sigma3, "stress", system),
+                           **({"ratio": ratio} if ratio is not None else {}),
+                           "stress_tol": settings.stress_tol, "force_tol": settings.force_tol},
+            "rows": [stress(r) for r in res["rows"]], "events": [stress(e) for e in res["events"]],
+            "servo": [{k: r[k] for k in ("converged", "moves", "steps", "stress_error", "unbalanced", "sliding", "reason")}
+                      for r in res["servo"]]}
+
+
+def write_dem_curve_text(out, res: dict, system: str) -> None:
+    """The table form of :func:`dem_curve_result`."""
+    from .common import write_table
+
+    columns = [("dsigma1", "stress", ".6g"), ("sigma1", "stress", ".6g"), ("sigma3", "stress", ".6g"),
+               ("eps1", "strain", ".6e"), ("eps3", "strain", ".6e"), ("state", "", "")]
+    out.write(f"DEM specimen on {res['packing']}, {res['test']} test, {res['ranks']} rank(s)\n")
+    write_table(out, columns, res["rows"], system)
+    out.write("\nevents:" + ("" if res["events"] else " none") + "\n")
+    for e in res["events"]:
+        out.write(f"  {e['kind']}: dsigma1 = {e.get('dsigma1', float('nan')):.6g}\n")
+    done = sum(r["converged"] for r in res["servo"])
+    out.write(f"servo: {done} of {len(res['servo'])} stress points converged\n")
+
+
+def run_curve(args) -> int:
     opts = _Options(args.units)
     s3 = opts.quantity("sigma3", args.sigma3, "stress")
     dsigma1 = opts.quantities("dsigma1", args.dsigma1, "stress")
     ratio = None if args.ratio is None else opts.quantity("ratio", args.ratio, "dimensionless")
     opts.note("packing", "FILE", args.file)
-    opts.note("ranks", "--ranks", args.ranks)
-    with opts.blame():
-        packing = pk.load_packing(args.file)
-        settings = default_settings(packing.metadata.get("kind"))
-        for name, text in (("stress_tol", args.stress_tol), ("force_tol", args.force_tol)):
-            if text is not None:
-                value = opts.quantity(name, text, "dimensionless", "--" + name.replace("_", "-"))
-                settings = type(settings)(**{**settings.to_dict(), name: value})
-        res = dem_curve(args.file, args.test, s3, dsigma1, ranks=args.ranks, ratio=ratio, servo=settings)
-    system = args.units
-    stress = lambda d: {k: (U.to_display(v, "stress", system) if k in ("sigma1", "sigma3", "dsigma1") else v)  # noqa: E731
-                        for k, v in d.items()}
-    out = {"array": "dem", "test": args.test, "packing": args.file, "ranks": res["ranks"],
-           "units": {k: U.unit_label(k, system) for k in ("stress", "length", "strain")},
-           "parameters": {"sigma3": U.to_display(s3, "stress", system), **({"ratio": ratio} if ratio is not None else {}),
-                          "stress_tol": settings.stress_tol, "force_tol": settings.force_tol},
-           "rows": [stress(r) for r in res["rows"]], "events": [stress(e) for e in res["events"]],
-           "servo": [{k: r[k] for k in ("converged", "moves", "steps", "stress_error", "unbalanced", "sliding", "reason")}
-                     for r in res["servo"]]}
+    out = dem_curve_result(opts, args.file, args.test, s3, dsigma1, ratio=ratio, ranks=args.ranks,
+                           stress_tol=args.stress_tol, force_tol=args.force_tol)
     if args.format == "json":
         write_json(sys.stdout, out)
-        return 0
-    from .common import write_table
-
-    columns = [("dsigma1", "stress", ".6g"), ("sigma1", "stress", ".6g"), ("sigma3", "stress", ".6g"),
-               ("eps1", "strain", ".6e"), ("eps3", "strain", ".6e"), ("state", "", "")]
-    sys.stdout.write(f"DEM specimen on {args.file}, {args.test} test, {res['ranks']} rank(s)\n")
-    write_table(sys.stdout, columns, out["rows"], system)
-    sys.stdout.write("\nevents:" + ("" if out["events"] else " none") + "\n")
-    for e in out["events"]:
-        sys.stdout.write(f"  {e['kind']}: dsigma1 = {e.get('dsigma1', float('nan')):.6g}\n")
-    done = sum(r["converged"] for r in out["servo"])
-    sys.stdout.write(f"servo: {done} of {len(out['servo'])} stress points converged\n")
+    else:
+        write_dem_curve_text(sys.stdout, out, args.units)
     return 0
 
 

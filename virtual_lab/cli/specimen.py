@@ -32,7 +32,9 @@ _STRESS_KEYS = ("sigma1", "sigma3", "dsigma1")  # the stresses in curve rows and
 #: the commands' descriptions (argparse reflows them)
 CURVE_DESCRIPTION = """\
 Stress-strain curve of a regular array of equal elastic spheres from the hydrostatic state
-sigma1 = sigma3 (report 99-1, Chapter III). Strains are increments from the hydrostatic state,
+sigma1 = sigma3 (report 99-1, Chapter III), or of the DEM specimen on LAMMPS (--array dem with
+--packing FILE, or a random packing made on the spot with --particles N --psd SPEC --seed K at
+--sigma3; needs the 'dem' extra). Strains are increments from the hydrostatic state,
 compression positive; a point beyond collapse is a row with state 'failed' and no strains."""
 
 CONTACT_DESCRIPTION = """\
@@ -51,16 +53,30 @@ def add_curve_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "curve", help="stress-strain curve of a regular array of spheres",
         description=CURVE_DESCRIPTION)
-    p.add_argument("--array", required=True, choices=ARRAY_NAMES, help="regular array of spheres")
-    p.add_argument("--formulation", required=True, choices=FORMULATIONS,
+    p.add_argument("--array", required=True, choices=(*ARRAY_NAMES, "dem"),
+                   help="regular array of spheres, or dem: a DEM packing on LAMMPS")
+    p.add_argument("--formulation", default=None, choices=FORMULATIONS,
                    help="published: the report's equations; consistent: affine kinematics and "
-                        "Love-Weber stresses with full contact history")
+                        "Love-Weber stresses with full contact history (required with an array; "
+                        "not with --array dem)")
     p.add_argument("--test", required=True, choices=TESTS,
                    help="triaxial (sigma3 constant), one-dimensional (eps3 = 0) or proportional "
                         "(dsigma3/dsigma1 = --ratio)")
-    add_material_options(p, radius_required=False)
+    add_material_options(p, radius_required=False, required=False)
     p.add_argument("--sigma3", required=True, metavar="S",
                    help="confining pressure of the hydrostatic start, >= 0 (psi, or Pa)")
+    dem = p.add_argument_group("DEM specimen (--array dem; the material defaults to the packing file's)")
+    what = dem.add_mutually_exclusive_group()
+    what.add_argument("--packing", metavar="FILE", help="a packing file written by 'virtual-lab packing make'")
+    what.add_argument("--particles", type=int, metavar="N",
+                      help="a random packing of N spheres made at --sigma3 (with --psd, --seed and the material)")
+    dem.add_argument("--psd", metavar="SPEC", help="particle sizes of --particles (as 'virtual-lab packing make')")
+    dem.add_argument("--seed", type=int, metavar="K", help="seed of --particles (integer >= 0)")
+    dem.add_argument("--ranks", type=int, default=1, metavar="N", help="MPI ranks LAMMPS runs on (default 1)")
+    dem.add_argument("--stress-tol", metavar="X", default=None,
+                     help="servo: stress error allowed, relative (default 1e-4 lattices, 1e-3 random)")
+    dem.add_argument("--force-tol", metavar="X", default=None,
+                     help="servo: unbalanced-force ratio allowed (default 1e-4 lattices, 1e-3 random)")
     p.add_argument("--ratio", metavar="M", default=None,
                    help="stress-path slope m = dsigma3/dsigma1 for --test proportional, 0 <= m <= 1000")
     load = p.add_mutually_exclusive_group(required=True)
@@ -90,8 +106,22 @@ def _increments(opts: _Options, args) -> list[float]:
     return [to * k / args.steps for k in range(1, args.steps + 1)]
 
 
+#: options of the DEM specimen only
+_DEM_OPTIONS = ("packing", "particles", "psd", "seed", "stress_tol", "force_tol")
+
+
 def curve_result(args) -> dict:
     """The ``curve`` command's result as a JSON-ready dict (display units)."""
+    if args.array == "dem":
+        return dem_curve_from_args(args)
+    for option in _DEM_OPTIONS:
+        if getattr(args, option) is not None:
+            raise InputError("--" + option.replace("_", "-"), getattr(args, option), "only with --array dem")
+    if args.ranks != 1:
+        raise InputError("--ranks", args.ranks, "only with --array dem")
+    for option in ("formulation", "modulus", "poisson", "friction"):
+        if getattr(args, option) is None:
+            raise InputError("--" + option, None, "a value (required with --array " + args.array + ")")
     system = args.units
     opts = _Options(system)
     with opts.blame():
@@ -126,6 +156,52 @@ def curve_result(args) -> dict:
     }
 
 
+def dem_curve_from_args(args) -> dict:
+    """``curve --array dem``: the packing file, or a random packing made on the spot (in a
+    temporary file), through ``packing curve``'s code (:func:`~.packing.dem_curve_result`)."""
+    import os
+    import tempfile
+
+    from .packing import dem_curve_result, random_from_args
+
+    if args.formulation is not None:
+        raise InputError("--formulation", args.formulation, "none with --array dem (the DEM's contact law is fixed)")
+    if (args.packing is None) == (args.particles is None):
+        raise InputError("--packing", None, "a packing file, or --particles N --psd SPEC --seed K, with --array dem")
+    opts = _Options(args.units)
+    sigma3 = opts.quantity("sigma3", args.sigma3, "stress")
+    ratio = None
+    if args.ratio is not None:
+        if args.test != "proportional":
+            raise InputError("--ratio", args.ratio, "only with --test proportional")
+        ratio = opts.quantity("ratio", args.ratio, "dimensionless")
+    dsigma1 = _increments(opts, args)
+    if args.packing is not None:
+        for option in ("psd", "seed", "modulus", "poisson", "friction", "radius"):
+            if getattr(args, option) is not None:
+                raise InputError("--" + option, getattr(args, option), "not with --packing (the file has it)")
+        opts.note("packing", "--packing", args.packing)
+        return dem_curve_result(opts, args.packing, args.test, sigma3, dsigma1, ratio=ratio, ranks=args.ranks,
+                                stress_tol=args.stress_tol, force_tol=args.force_tol)
+    for option in ("modulus", "poisson", "friction"):
+        if getattr(args, option) is None:
+            raise InputError("--" + option, None, "a value (required with --particles)")
+    if not sigma3 > 0:
+        raise InputError("--sigma3", args.sigma3, "a confining pressure > 0 (the random packing is made at it)")
+    E = opts.quantity("modulus", args.modulus, "modulus")
+    nu = opts.quantity("poisson", args.poisson, "dimensionless")
+    f = opts.quantity("friction", args.friction, "dimensionless")
+    from ..specimen.dem.packing import save_packing
+
+    with opts.blame():
+        packing = random_from_args(args, opts, E, nu, f, sigma3)
+    with tempfile.TemporaryDirectory(prefix="vl-dem-curve-") as tmp:
+        path = save_packing(packing, os.path.join(tmp, "packing.npz"))
+        shown = f"{args.particles} spheres, psd {args.psd}, seed {args.seed}"
+        return dem_curve_result(opts, path, args.test, sigma3, dsigma1, ratio=ratio, ranks=args.ranks,
+                                stress_tol=args.stress_tol, force_tol=args.force_tol, shown_packing=shown)
+
+
 def _describe_event(e: dict, system: str) -> str:
     unit = units.unit_label("stress", system)
     where = ", ".join(f"{k} = {e[k]:.6g} {unit}" for k in _STRESS_KEYS if k in e)
@@ -152,6 +228,10 @@ def _print_result(args, out, res: dict, columns: list[Column], write_text) -> in
 
 
 def run_curve(args, out=None) -> int:
+    if args.array == "dem":
+        from .packing import write_dem_curve_text
+
+        return _print_result(args, out, curve_result(args), CURVE_COLUMNS, write_dem_curve_text)
     return _print_result(args, out, curve_result(args), CURVE_COLUMNS, _write_curve_text)
 
 
