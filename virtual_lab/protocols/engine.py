@@ -161,7 +161,7 @@ def run_protocol(protocol: Protocol, rig: RigSpec, out: str | os.PathLike, *, se
 
 def _specimen(program: Program):
     """The protocol's specimen; a DEM specimen comes with its surrogate, calibrated at the
-    protocol's stresses (:func:`~.scene.surrogate_calibration`)."""
+    protocol's stresses, when some load cycles are not recorded (:func:`~.scene.surrogate_calibration`)."""
     step = program.protocol.specimen()
     options = step.factory_options()
     if options["model"] == "dem":

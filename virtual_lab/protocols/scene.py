@@ -138,12 +138,15 @@ class Shakedown:
 SURROGATE_KEY = "dem surrogate"
 
 
-def surrogate_calibration(program, step) -> dict:
+def surrogate_calibration(program, step) -> dict | None:
     """The ``surrogate`` argument of ``make_specimen`` for a ``specimen model=dem`` line
     (``steps.DemSpecimenStep``) in ``program``: DEM curves at the step's ``calibrate`` σ3, or at
-    every σ3 the protocol runs load cycles at, up to its largest deviator (cyclic plus seating)."""
+    every σ3 the protocol runs load cycles at, up to its largest deviator (cyclic plus seating).
+    None when every load cycle is recorded: the DEM runs them all, no surrogate is needed."""
     from .commands import Advance, Record, SetConfining, SetContact
 
+    if not any(isinstance(c, Advance) for c in program.commands()):
+        return None
     sigma3, contact, pressures, deviator = program.initial_sigma3, 0.0, set(), 0.0
     for c in program.commands():
         if isinstance(c, SetConfining):

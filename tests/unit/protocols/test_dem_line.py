@@ -63,3 +63,9 @@ def test_bad_dem_lines_name_the_option(line, key):
     with pytest.raises(ProtocolError) as info:
         step(line)
     assert info.value.field.endswith(f"specimen.{key}"), info.value.field
+
+
+def test_no_surrogate_when_every_cycle_is_recorded():
+    proto = parse_protocol("specimen model=dem lattice=fcc\nconfine sigma3=10\nload deviator=5 cycles=2 record=1,2\n",
+                           "t.protocol")
+    assert surrogate_calibration(compile_protocol(proto), proto.specimen()) is None

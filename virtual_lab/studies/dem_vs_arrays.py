@@ -1,0 +1,267 @@
+"""``virtual-lab study dem-vs-arrays``: the resilient modulus against the confining pressure of
+the regular arrays and of random DEM packings, on the ideal and the realistic rig — the first
+answer to the report's Recommendation 1 ("Vary the diameter of the spheres, calculate the number
+of contact points and relate these to experimental conditions", report 99-1, Chapter VII).
+
+Specimens (:data:`SPECIMENS`), one material: E = 10e6 psi, ν = 0.2, f = 0.5 (the shipped
+protocols' fcc specimen)
+
+* ``fcc array``, ``simple cubic array``: the consistent formulation of the face-centred cubic
+  and the loose three-dimensional (simple cubic on [111]) arrays, Mindlin–Deresiewicz contacts;
+* ``random uniform``, ``random graded``: DEM packings on LAMMPS (``specimen model=dem``) of
+  ``particles`` spheres of one size (``uniform``, d = 0.2 in) and of the 20–40 mesh sand PSD
+  (``sand-20-40``, five sizes 0.425–0.85 mm), compressed from a gas at f = 0.5 to the largest σ3
+  and saved in ``packings_dir`` (made once, reused while their parameters match), one packing per
+  seed of ``seeds``.
+
+Scene, every specimen alike (:func:`protocol_text`): seated at 3 psi, then σ3 = 30, 20, 10, 5 psi
+(:data:`SIGMA3`, the step-down order of the 1966 tests: the random packings are made at the
+largest), at each one recorded cycle of a square 0.2 s pulse of cyclic deviator ``ratio``·σ3 (the
+random packings' strength is low: about σ1/σ3 = 1.5 for a 100-sphere packing, docs/dem.md).  All
+cycles are recorded, so the DEM runs every one (no surrogate).  Rigs: ``rigs/ideal.toml`` and
+``rigs/tti-1966.toml`` with ``[rig] specimen_points`` set to ``specimen_points`` (default 16: a
+DEM point costs 10⁴–10⁵ steps; the peak and rest strains the resilient modulus is made of are
+solved levels either way, and the arrays give the effect of the setting: ``points_check``).
+The resilient modulus is the reduction's (``reduce_file``) on every recorded cycle.
+
+Outputs: ``dem_vs_arrays.csv`` (specimen, seed, rig, σ3, M_R, packing e, Z, particles),
+``dem_vs_arrays.png`` (M_R against σ3, log–log, one panel per rig), ``exponents.csv`` (the
+power law M_R ∝ σ3^n fitted per specimen, seed and rig), ``summary.md``.
+
+References: report 99-1 Chapter V (M_z against σ3 of the 3D array, "too high by about one order
+of magnitude", Chapter VI conclusion 5) and Chapter VII; Hertzian effective-medium theory gives
+n = 1/3 at a constant coordination number (Walton 1987, J. Mech. Phys. Solids 35, 213; Goddard
+1990, Proc. R. Soc. A 430, 105, on n ≈ 1/2 when contacts are made with pressure); Makse et al.
+1999, Phys. Rev. Lett. 83, 5070 (DEM: n above 1/3 from the growth of Z).
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..constants import PSI
+from ..errors import InputError
+from .executors import run_tasks
+from .output import StudyOutput, markdown_table
+
+ROOT = Path(__file__).resolve().parents[2]
+RIGS = {"ideal": ROOT / "rigs" / "ideal.toml", "realistic (tti-1966)": ROOT / "rigs" / "tti-1966.toml"}
+MATERIAL = {"modulus": 10e6 * PSI, "poisson": 0.2, "friction": 0.5}
+SIGMA3 = (30.0, 20.0, 10.0, 5.0)  # [psi]
+SPECIMENS = {
+    "fcc array": 'specimen array=fcc formulation=consistent modulus="10e6 psi" poisson=0.2 friction=0.5 radius="0.1 in"',
+    "simple cubic array": 'specimen array=loose-3d formulation=consistent modulus="10e6 psi" poisson=0.2 friction=0.5 '
+                          'radius="0.1 in"',
+    "random uniform": "uniform",
+    "random graded": "sand-20-40",
+}
+DEM_SPECIMENS = ("random uniform", "random graded")
+#: the arrays' coordination and void ratio (closed forms: Z = 12, 6; e = 6/(√2 π) − 1, 6/π − 1)
+ARRAY_FABRIC = {"fcc array": (12.0, 6.0 / (math.sqrt(2.0) * math.pi) - 1.0, "lattice"),
+                "simple cubic array": (6.0, 6.0 / math.pi - 1.0, "lattice")}
+
+
+def protocol_text(specimen_line: str, sigma3=SIGMA3, ratio: float = 0.2) -> str:
+    """The scene (module docstring) for one specimen line; stresses in psi."""
+    lines = [specimen_line, 'seat sigma3="3 psi" air_release=yes']
+    for s3 in sigma3:
+        lines.append(f'confine sigma3="{s3:g} psi"')
+        lines.append(f'load deviator="{ratio * s3:g} psi" on="0.2 s" off="1.8 s" shape=square cycles=1 record=1 '
+                     f'label="sigma3 {s3:g} psi"')
+    return "\n".join(lines) + "\n"
+
+
+def packing_file(folder: Path, psd: str, particles: int, seed: int) -> Path:
+    return Path(folder) / f"{psd}-{particles}-seed{seed}.npz"
+
+
+def packing_task(path: str, psd: str, particles: int, seed: int, sigma3: float) -> dict:
+    """Make (or reuse) the random packing ``path`` [made at σ3 = ``sigma3`` Pa]; its description."""
+    from ..specimen.dem.generate import make_packing
+    from ..specimen.dem.packing import describe, load_packing, save_packing
+
+    p = Path(path)
+    wanted = {"particles": int(particles), "psd": psd, "seed": int(seed)}
+    if p.exists():
+        try:
+            pk = load_packing(p)
+            meta = pk.metadata
+            if (meta.get("seed") == seed and pk.radii.size == particles and meta.get("psd_spec", psd) == psd
+                    and meta.get("material") and abs(meta["material"]["friction"] - MATERIAL["friction"]) < 1e-12
+                    and abs(meta.get("sigma3", 0.0) / sigma3 - 1.0) < 1e-12):
+                return {"path": str(p), "made": False, "seconds": 0.0, **wanted, **_fabric(describe(pk))}
+        except InputError:
+            pass
+    t0 = time.perf_counter()
+    pk = make_packing(particles=int(particles), psd=psd, seed=int(seed), sigma3=float(sigma3), **MATERIAL)
+    pk.metadata["psd_spec"] = psd
+    p.parent.mkdir(parents=True, exist_ok=True)
+    save_packing(pk, p)
+    return {"path": str(p), "made": True, "seconds": time.perf_counter() - t0, **wanted, **_fabric(describe(pk))}
+
+
+def _fabric(d: dict) -> dict:
+    return {"void_ratio": float(d["void_ratio"]), "coordination": float(d["coordination"]),
+            "mechanical_coordination": float(d["mechanical_coordination"]), "rattlers": int(d["rattlers"])}
+
+
+def rig_task(label: str, seed: int, rig_name: str, rig_spec, protocol: str, sigma3) -> dict:
+    """Run the scene of one specimen on one rig; the reduced resilient modulus of each cycle."""
+    from ..protocols.engine import run_protocol
+    from ..protocols.parser import parse_protocol
+    from ..reduction import reduce_file
+
+    folder = Path(tempfile.mkdtemp(prefix="vl-dem-arrays-"))
+    try:
+        t0, c0 = time.perf_counter(), time.process_time()
+        summary = run_protocol(parse_protocol(protocol, str(folder / "scene.protocol")), rig_spec, folder / "run.h5",
+                               seed=7)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        rows = []
+        if summary.exit_status == "success":
+            cyc = reduce_file(folder / "run.h5").cycles
+            moduli = cyc["resilient modulus [Pa]"].to_numpy(float)
+            rows = [{"sigma3 [psi]": float(s), "resilient modulus [psi]": float(m) / PSI} for s, m in zip(sigma3, moduli)]
+        return {"specimen": label, "seed": seed, "rig": rig_name, "rows": rows, "status": summary.exit_status,
+                "reason": summary.reason, "wall": wall, "cpu": cpu}
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def power_law(sigma3, modulus) -> tuple[float, float]:
+    """(n, M at 10 psi [psi]) of M = M10 (σ3/10 psi)^n, least squares in the logarithms."""
+    s, m = np.asarray(sigma3, float), np.asarray(modulus, float)
+    ok = np.isfinite(m) & (m > 0) & (s > 0)
+    if np.count_nonzero(ok) < 2:
+        return math.nan, math.nan
+    n, c = np.polyfit(np.log(s[ok] / 10.0), np.log(m[ok]), 1)
+    return float(n), float(math.exp(c))
+
+
+def _rig_spec(path, specimen_points):
+    from ..rig.rigfile import load_rig
+
+    spec = load_rig(path)
+    if specimen_points is None:
+        return spec
+    return spec.replace_values({"rig.specimen_points": int(specimen_points)}, source="dem-vs-arrays study setting")
+
+
+def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True, particles=250, seeds=(1,),
+        sigma3=SIGMA3, ratio=0.2, specimen_points=16, packings_dir=None, rigs=None, specimens=None,
+        points_check=True):
+    """Run the study (module docstring); returns the file names written.
+
+    particles : spheres of each random packing (>= 50)     seeds : one packing per seed and PSD
+    sigma3    : confining pressures [psi], the first the largest (the packings are made there)
+    ratio     : cyclic deviator / σ3                         specimen_points : the rigs' setting
+    packings_dir : where the packings are kept (default ``out/dem-packings``)
+    rigs, specimens : subsets of :data:`RIGS` and :data:`SPECIMENS` (names)
+    points_check : run the arrays at the rigs' own specimen_points too (the setting's effect)
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pandas as pd
+
+    sigma3 = tuple(float(s) for s in sigma3)
+    if not sigma3 or any(not (math.isfinite(s) and s > 0) for s in sigma3) or max(sigma3) != sigma3[0]:
+        raise InputError("sigma3", sigma3, "confining pressures > 0 [psi], the largest first")
+    if not (isinstance(ratio, (int, float)) and 0 < ratio <= 2):
+        raise InputError("ratio", ratio, "a cyclic deviator / sigma3 in (0, 2]")
+    rig_names = list(RIGS) if rigs is None else list(rigs)
+    spec_names = list(SPECIMENS) if specimens is None else list(specimens)
+    for name in rig_names:
+        if name not in RIGS:
+            raise InputError("rigs", name, "one of " + ", ".join(RIGS))
+    for name in spec_names:
+        if name not in SPECIMENS:
+            raise InputError("specimens", name, "one of " + ", ".join(SPECIMENS))
+    seeds = tuple(int(s) for s in seeds)
+    if not seeds or any(s < 0 for s in seeds):
+        raise InputError("seeds", seeds, "integers >= 0")
+    folder = Path(packings_dir) if packings_dir is not None else Path("out") / "dem-packings"
+    t_start = time.perf_counter()
+
+    # 1. the random packings, made once and kept
+    pk_tasks = [(str(packing_file(folder, SPECIMENS[name], particles, seed)), SPECIMENS[name], int(particles), seed,
+                 sigma3[0] * PSI) for name in spec_names if name in DEM_SPECIMENS for seed in seeds]
+    made = run_tasks(packing_task, pk_tasks, executor=executor, scheduler=scheduler, workers=workers,
+                     desc="packings", quiet=quiet) if pk_tasks else []
+    packings = {(SPECIMENS_BY_PSD[m["psd"]], m["seed"]): m for m in made}
+
+    # 2. every specimen on every rig
+    specs = {name: _rig_spec(RIGS[name], specimen_points) for name in rig_names}
+    tasks = []
+    for name in spec_names:
+        for seed in (seeds if name in DEM_SPECIMENS else (None,)):
+            line = (f"specimen model=dem packing={packings[(name, seed)]['path']}" if name in DEM_SPECIMENS
+                    else SPECIMENS[name])
+            for rig in rig_names:
+                tasks.append((name, seed, rig, specs[rig], protocol_text(line, sigma3, ratio), sigma3))
+                if points_check and name not in DEM_SPECIMENS and specimen_points is not None:
+                    tasks.append((name + " (rig's own specimen_points)", seed, rig, _rig_spec(RIGS[rig], None),
+                                  protocol_text(line, sigma3, ratio), sigma3))
+    results = run_tasks(rig_task, tasks, executor=executor, scheduler=scheduler, workers=workers, desc="dem-vs-arrays",
+                        quiet=quiet)
+    elapsed = time.perf_counter() - t_start
+
+    rows, exps = [], []
+    for res in results:
+        base = res["specimen"].split(" (")[0]
+        if base in DEM_SPECIMENS:
+            m = packings[(base, res["seed"])]
+            fabric = (m["coordination"], m["void_ratio"], m["particles"])
+        else:
+            z, e, _ = ARRAY_FABRIC[base]
+            fabric = (z, e, "lattice")
+        for r in res["rows"]:
+            rows.append({"specimen": res["specimen"], "seed": "" if res["seed"] is None else res["seed"], "rig": res["rig"],
+                         **r, "coordination Z": fabric[0], "void ratio e": fabric[1], "particles": fabric[2]})
+        n, m10 = power_law([r["sigma3 [psi]"] for r in res["rows"]], [r["resilient modulus [psi]"] for r in res["rows"]])
+        exps.append({"specimen": res["specimen"], "seed": "" if res["seed"] is None else res["seed"], "rig": res["rig"],
+                     "exponent n": n, "M_R at 10 psi [psi]": m10, "status": res["status"], "reason": res["reason"],
+                     "wall time [s]": res["wall"], "cpu time [s]": res["cpu"]})
+    df = pd.DataFrame(rows)
+    ex = pd.DataFrame(exps)
+    with StudyOutput(out_dir) as out:
+        out.write_csv("dem_vs_arrays.csv", df)
+        out.write_csv("exponents.csv", ex)
+        fig, axes = plt.subplots(1, len(rig_names), figsize=(6.5 * len(rig_names), 5.0), squeeze=False)
+        for ax, rig in zip(axes[0], rig_names):
+            sub = df[(df["rig"] == rig) & ~df["specimen"].str.contains("own specimen_points")] if len(df) else df
+            for (name, seed), g in (sub.groupby(["specimen", "seed"], sort=False) if len(sub) else []):
+                label = name + (f", seed {seed}" if seed != "" else "")
+                ax.plot(g["sigma3 [psi]"], g["resilient modulus [psi]"] / 1e3, marker="o", label=label)
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_xlabel("confining pressure σ3 [psi]")
+            ax.set_ylabel("resilient modulus M_R [ksi]")
+            ax.set_title(f"{rig} rig")
+            ax.legend(fontsize=7)
+        fig.suptitle(f"resilient modulus against σ3: arrays and random DEM packings ({particles} spheres), "
+                     f"cyclic deviator {ratio:g}·σ3")
+        fig.tight_layout()
+        out.savefig("dem_vs_arrays.png", fig)
+        plt.close(fig)
+        lines = ["# Resilient modulus against confining pressure: arrays and random packings", "",
+                 f"Material E = 10e6 psi, nu = 0.2, f = 0.5; sigma3 = {', '.join(f'{s:g}' for s in sigma3)} psi, one "
+                 f"recorded square pulse of {ratio:g} sigma3 at each; rigs with specimen_points = {specimen_points}; "
+                 f"random packings of {particles} spheres made at {sigma3[0]:g} psi (f = 0.5 during compression), "
+                 f"seeds {', '.join(map(str, seeds))}.", "",
+                 "## Packings", "", markdown_table(pd.DataFrame(made)) if made else "(none)", "",
+                 "## Power law M_R = M10 (sigma3 / 10 psi)^n", "", markdown_table(ex), "",
+                 "## Resilient moduli", "", markdown_table(df) if len(df) else "(none)", "",
+                 f"{len(tasks)} runs and {len(pk_tasks)} packings in {elapsed:.1f} s (executor {executor})."]
+        out.write_text("summary.md", "\n".join(lines) + "\n")
+    return out.files
+
+
+SPECIMENS_BY_PSD = {SPECIMENS[name]: name for name in DEM_SPECIMENS}
