@@ -14,6 +14,7 @@ STUDIES = {
     "reduction-validation": "virtual_lab.studies.reduction_validation",
     "instrument-error": "virtual_lab.studies.instrument_error",
     "speed-error": "virtual_lab.studies.speed_error",
+    "dem-vs-arrays": "virtual_lab.studies.dem_vs_arrays",
 }
 
 
@@ -29,6 +30,8 @@ def add_parser(subparsers):
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: the machine's cores)")
     p.add_argument("--samples", type=int, default=None, help="Monte Carlo samples (instrument-error)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sampling (integer >= 0)")
+    p.add_argument("--dem", action="store_true",
+                   help="speed-error: the DEM specimen's knobs (particles, servo tolerance; needs the 'dem' extra)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(handler=study_cmd)
     return p
@@ -52,6 +55,10 @@ def study_cmd(args) -> int:
         opts["samples"] = args.samples
     if args.name == "instrument-error":
         opts["seed"] = args.seed
+    if args.dem:
+        if args.name != "speed-error":
+            raise InputError("--dem", True, "only with the speed-error study")
+        opts["dem"] = True
     out = args.out or f"out/study-{args.name}"
     t0 = time.perf_counter()
     files = mod.run(out, executor=args.executor, scheduler=args.scheduler, workers=args.workers, quiet=args.quiet, **opts)

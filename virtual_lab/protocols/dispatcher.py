@@ -3,7 +3,9 @@
 One ``match`` over the command types (:meth:`Dispatcher.execute`).  The scene decisions are
 made here, at the fidelity of :class:`~.scene.SceneFidelity`: an ``Advance`` is run cycle by
 cycle, through the specimen only or through the hydraulic pulse, and jumped in closed form once
-the specimen has shaken down; a ``Record`` runs the whole chain.
+the specimen has shaken down; a ``Record`` runs the whole chain.  A specimen with a surrogate
+(the DEM specimen, ``specimen.dem.hybrid``) runs itself on recorded cycles and its surrogate on
+the unrecorded ones moved through the specimen only (``Rig.use_surrogate``).
 
 Stop conditions (``StartLoading.stops``) are checked after every cycle or jump, once the
 readings of that cycle are taken; the time limit before each.  A stop skips the cycles and

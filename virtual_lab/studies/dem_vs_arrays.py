@@ -10,11 +10,14 @@ protocols' fcc specimen)
   and the loose three-dimensional (simple cubic on [111]) arrays, Mindlin–Deresiewicz contacts;
 * ``random uniform``, ``random graded``: DEM packings on LAMMPS (``specimen model=dem``) of
   ``particles`` spheres of one size (``uniform``, d = 0.2 in) and of the 20–40 mesh sand PSD
-  (``sand-20-40``, five sizes 0.425–0.85 mm), compressed from a gas at f = 0.5 to the largest σ3
-  and saved in ``packings_dir`` (made once, reused while their parameters match), one packing per
-  seed of ``seeds``.
+  (``sand-20-40``, five sizes 0.425–0.85 mm), compressed from a gas without friction
+  (``prep_friction`` = 0: dense packings, Z ≈ 6, as a compacted specimen) to the largest σ3, then
+  given f = 0.5, and saved in ``packings_dir`` (made once, reused while their parameters match),
+  one packing per seed of ``seeds``.  (Loose packings compressed at f = 0.5, Z ≈ 4.2, are no
+  specimen for this scene: a 250-sphere one flowed at σ1/σ3 = 1.125 and its servo did not settle
+  the unloading from 30 to 20 psi in 2·10⁵ steps, docs/dem.md.)
 
-Scene, every specimen alike (:func:`protocol_text`): seated at 3 psi, then σ3 = 30, 20, 10, 5 psi
+Scene, every specimen alike (:func:`protocol_text`): confined at σ3 = 30 psi, then 20, 10, 5 psi
 (:data:`SIGMA3`, the step-down order of the 1966 tests: the random packings are made at the
 largest), at each one recorded cycle of a square 0.2 s pulse of cyclic deviator ``ratio``·σ3 (the
 random packings' strength is low: about σ1/σ3 = 1.5 for a 100-sphere packing, docs/dem.md).  All
@@ -69,7 +72,7 @@ ARRAY_FABRIC = {"fcc array": (12.0, 6.0 / (math.sqrt(2.0) * math.pi) - 1.0, "lat
 
 def protocol_text(specimen_line: str, sigma3=SIGMA3, ratio: float = 0.2) -> str:
     """The scene (module docstring) for one specimen line; stresses in psi."""
-    lines = [specimen_line, 'seat sigma3="3 psi" air_release=yes']
+    lines = [specimen_line]
     for s3 in sigma3:
         lines.append(f'confine sigma3="{s3:g} psi"')
         lines.append(f'load deviator="{ratio * s3:g} psi" on="0.2 s" off="1.8 s" shape=square cycles=1 record=1 '
@@ -81,8 +84,9 @@ def packing_file(folder: Path, psd: str, particles: int, seed: int) -> Path:
     return Path(folder) / f"{psd}-{particles}-seed{seed}.npz"
 
 
-def packing_task(path: str, psd: str, particles: int, seed: int, sigma3: float) -> dict:
-    """Make (or reuse) the random packing ``path`` [made at σ3 = ``sigma3`` Pa]; its description."""
+def packing_task(path: str, psd: str, particles: int, seed: int, sigma3: float, prep_friction: float = 0.0) -> dict:
+    """Make (or reuse) the random packing ``path`` [made at σ3 = ``sigma3`` Pa with the
+    preparation friction ``prep_friction``]; its description."""
     from ..specimen.dem.generate import make_packing
     from ..specimen.dem.packing import describe, load_packing, save_packing
 
@@ -94,12 +98,14 @@ def packing_task(path: str, psd: str, particles: int, seed: int, sigma3: float) 
             meta = pk.metadata
             if (meta.get("seed") == seed and pk.radii.size == particles and meta.get("psd_spec", psd) == psd
                     and meta.get("material") and abs(meta["material"]["friction"] - MATERIAL["friction"]) < 1e-12
-                    and abs(meta.get("sigma3", 0.0) / sigma3 - 1.0) < 1e-12):
+                    and abs(meta.get("sigma3", 0.0) / sigma3 - 1.0) < 1e-12
+                    and abs(float(meta.get("prep_friction", -1.0)) - prep_friction) < 1e-12):
                 return {"path": str(p), "made": False, "seconds": 0.0, **wanted, **_fabric(describe(pk))}
         except InputError:
             pass
     t0 = time.perf_counter()
-    pk = make_packing(particles=int(particles), psd=psd, seed=int(seed), sigma3=float(sigma3), **MATERIAL)
+    pk = make_packing(particles=int(particles), psd=psd, seed=int(seed), sigma3=float(sigma3),
+                      prep_friction=float(prep_friction), **MATERIAL)
     pk.metadata["psd_spec"] = psd
     p.parent.mkdir(parents=True, exist_ok=True)
     save_packing(pk, p)
@@ -153,9 +159,9 @@ def _rig_spec(path, specimen_points):
     return spec.replace_values({"rig.specimen_points": int(specimen_points)}, source="dem-vs-arrays study setting")
 
 
-def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True, particles=250, seeds=(1,),
+def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True, particles=200, seeds=(1,),
         sigma3=SIGMA3, ratio=0.2, specimen_points=16, packings_dir=None, rigs=None, specimens=None,
-        points_check=True):
+        points_check=True, prep_friction=0.0):
     """Run the study (module docstring); returns the file names written.
 
     particles : spheres of each random packing (>= 50)     seeds : one packing per seed and PSD
@@ -164,6 +170,7 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
     packings_dir : where the packings are kept (default ``out/dem-packings``)
     rigs, specimens : subsets of :data:`RIGS` and :data:`SPECIMENS` (names)
     points_check : run the arrays at the rigs' own specimen_points too (the setting's effect)
+    prep_friction : friction while the random packings are compressed (0: dense)
     """
     import matplotlib
 
@@ -192,7 +199,7 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
 
     # 1. the random packings, made once and kept
     pk_tasks = [(str(packing_file(folder, SPECIMENS[name], particles, seed)), SPECIMENS[name], int(particles), seed,
-                 sigma3[0] * PSI) for name in spec_names if name in DEM_SPECIMENS for seed in seeds]
+                 sigma3[0] * PSI, float(prep_friction)) for name in spec_names if name in DEM_SPECIMENS for seed in seeds]
     made = run_tasks(packing_task, pk_tasks, executor=executor, scheduler=scheduler, workers=workers,
                      desc="packings", quiet=quiet) if pk_tasks else []
     packings = {(SPECIMENS_BY_PSD[m["psd"]], m["seed"]): m for m in made}
@@ -254,7 +261,8 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
         lines = ["# Resilient modulus against confining pressure: arrays and random packings", "",
                  f"Material E = 10e6 psi, nu = 0.2, f = 0.5; sigma3 = {', '.join(f'{s:g}' for s in sigma3)} psi, one "
                  f"recorded square pulse of {ratio:g} sigma3 at each; rigs with specimen_points = {specimen_points}; "
-                 f"random packings of {particles} spheres made at {sigma3[0]:g} psi (f = 0.5 during compression), "
+                 f"random packings of {particles} spheres made at {sigma3[0]:g} psi (f = {prep_friction:g} during "
+                 "compression, then 0.5), "
                  f"seeds {', '.join(map(str, seeds))}.", "",
                  "## Packings", "", markdown_table(pd.DataFrame(made)) if made else "(none)", "",
                  "## Power law M_R = M10 (sigma3 / 10 psi)^n", "", markdown_table(ex), "",

@@ -223,8 +223,12 @@ def pareto_front(times, errors) -> np.ndarray:
 
 
 def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True, knobs=None, repeats=3, seed=1,
-        protocol_text=None, reference=None, reference_check=None, drift=True):
+        protocol_text=None, reference=None, reference_check=None, drift=True, dem=False):
     """Run the study; returns the file names written (see the module docstring).
+
+    dem     : the DEM specimen's knobs instead (particles, servo tolerance:
+              :mod:`.speed_error_dem`, one run per point; ``knobs``, ``seed`` and ``reference``
+              are then its own)
 
     knobs   : None (all of :data:`KNOBS`), names, or {name: settings}
     repeats : runs per point for its wall time (best of, >= 1)
@@ -233,6 +237,11 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
     reference, reference_check : configurations (default :data:`REFERENCE`, :data:`REFERENCE_CHECK`)
     drift   : the balance units' excitation drift as the rig file has it (True) or off
     """
+    if dem:
+        from . import speed_error_dem
+
+        return speed_error_dem.run(out_dir, executor, scheduler, workers, quiet, knobs=knobs, seed=seed,
+                                   reference=reference)
     import matplotlib
 
     matplotlib.use("Agg")

@@ -105,3 +105,22 @@ def test_defaults_are_the_rig_files():
         SE.DEFAULTS["internal_rate"], SE.DEFAULTS["specimen_points"], SE.DEFAULTS["hydraulic_solver"],
         SE.DEFAULTS["radau_rtol"])
     assert spec.fidelity["galvanometer"] == SE.DEFAULTS["galvanometer"]
+
+
+def test_dem_knobs_place_the_default_on_the_front(tmp_path):
+    """The DEM part, reduced: the default tolerance (1e-4) against 1e-3 and a 1e-6 reference on
+    the 32-sphere packing.  The looser tolerance must be farther from the reference (the servo
+    lets a stress error of its tolerance through, and the strains follow it)."""
+    pytest.importorskip("lammps")
+    from virtual_lab.studies import speed_error_dem as SED
+
+    out = tmp_path / "dem"
+    files = SE.run(out, executor="serial", dem=True, knobs={"tolerance": (1e-3,)},
+                   reference={"particles": 32, "tolerance": 1e-6})
+    assert files == ["dem_speed_error.csv", "dem_speed_error.png", "summary.md"]
+    df = pd.read_csv(out / "dem_speed_error.csv").set_index("point")
+    assert set(df.index) == {"reference", "default", "tolerance=0.001"}
+    assert df.loc["reference", "error [-]"] == 0.0
+    assert df.loc["tolerance=0.001", "error [-]"] > df.loc["default", "error [-]"] > 0
+    assert bool(df.loc["default", "pareto (cpu)"])
+    assert SED.DEFAULTS == {"particles": 32, "tolerance": 1e-4}

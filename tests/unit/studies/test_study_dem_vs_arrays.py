@@ -1,0 +1,50 @@
+"""dem-vs-arrays study, reduced: the simple cubic array and one 50-sphere dense random packing on
+the ideal rig at σ3 = 30 and 10 psi (about 30 s of CPU, most of it making the packing).
+
+Physics of the expectations:
+
+* a regular array of Hertz–Mindlin contacts under a deviator proportional to σ3 keeps every
+  contact's T/fN, so all its compliances scale as N^(-1/3) (Hertz: a ∝ N^(1/3); Mindlin's
+  tangential stiffness 8Ga/(2−ν) times a function of T/fN; K. L. Johnson, Contact Mechanics,
+  1985, §3.4 and §7.2): M_R ∝ σ3^(1/3).  The ideal rig adds a rest deviator of the piston
+  (0.005 psi, not proportional), so n = 1/3 within 1e-2;
+* a random packing gains contacts with pressure: its exponent lies above the constant-coordination
+  1/3 and, in the DEM literature for frictional spheres, below 2/3 (Makse et al. 1999, Phys. Rev.
+  Lett. 83, 5070: n ≈ 1/2 at low pressure; Goddard 1990).
+"""
+
+import math
+
+import pandas as pd
+import pytest
+
+pytest.importorskip("lammps")
+
+from virtual_lab.errors import InputError  # noqa: E402
+from virtual_lab.studies import dem_vs_arrays as DVA  # noqa: E402
+
+
+def test_reduced_study(tmp_path):
+    out = tmp_path / "study"
+    files = DVA.run(out, executor="serial", particles=50, seeds=(2,), sigma3=(30.0, 10.0), rigs=["ideal"],
+                    specimens=["simple cubic array", "random uniform"], packings_dir=tmp_path / "packings",
+                    points_check=False)
+    assert files == ["dem_vs_arrays.csv", "exponents.csv", "dem_vs_arrays.png", "summary.md"]
+    df = pd.read_csv(out / "dem_vs_arrays.csv")
+    assert len(df) == 4 and (df["resilient modulus [psi]"] > 0).all()
+    ex = pd.read_csv(out / "exponents.csv").set_index("specimen")
+    assert ex.loc["simple cubic array", "exponent n"] == pytest.approx(1 / 3, abs=1e-2)
+    n = ex.loc["random uniform", "exponent n"]
+    assert 1 / 3 < n < 2 / 3, n
+    # the packing is kept: a second run reuses it
+    assert (tmp_path / "packings" / "uniform-50-seed2.npz").exists()
+    made = DVA.packing_task(str(tmp_path / "packings" / "uniform-50-seed2.npz"), "uniform", 50, 2, 30 * 6894.757293168)
+    assert made["made"] is False and made["particles"] == 50 and 4 < made["coordination"] < 8
+    assert "Power law" in (out / "summary.md").read_text() and math.isfinite(n)
+
+
+@pytest.mark.parametrize("kwargs", [{"sigma3": (10.0, 30.0)}, {"ratio": 0.0}, {"rigs": ["moon"]},
+                                    {"specimens": ["bcc array"]}, {"seeds": ()}])
+def test_bad_input(kwargs, tmp_path):
+    with pytest.raises(InputError):
+        DVA.run(tmp_path / "x", executor="serial", **kwargs)
