@@ -23,7 +23,7 @@ def add_parser(subparsers):
                               description="Studies: " + ", ".join(STUDIES) + ". Results (CSV, Markdown, PNG) "
                               "appear in --out only when the whole study succeeded.")
     p.add_argument("name", metavar="NAME", help="one of " + ", ".join(STUDIES))
-    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: out/study-NAME)")
+    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: out/study-NAME, -dem added with --dem)")
     p.add_argument("--executor", default="processes", choices=EXECUTORS, help="where the tasks run (default: processes)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="address of a running Dask distributed scheduler (with --executor dask); without it a local cluster is started")
@@ -58,8 +58,8 @@ def study_cmd(args) -> int:
     if args.dem:
         if args.name != "speed-error":
             raise InputError("--dem", True, "only with the speed-error study")
-        opts["dem"] = True
-    out = args.out or f"out/study-{args.name}"
+        mod = importlib.import_module("virtual_lab.studies.speed_error_dem")
+    out = args.out or f"out/study-{args.name}" + ("-dem" if args.dem else "")
     t0 = time.perf_counter()
     files = mod.run(out, executor=args.executor, scheduler=args.scheduler, workers=args.workers, quiet=args.quiet, **opts)
     print(f"study {args.name}: {len(files)} files in {out} ({time.perf_counter() - t0:.1f} s, executor {args.executor})")

@@ -223,12 +223,11 @@ def pareto_front(times, errors) -> np.ndarray:
 
 
 def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True, knobs=None, repeats=3, seed=1,
-        protocol_text=None, reference=None, reference_check=None, drift=True, dem=False):
+        protocol_text=None, reference=None, reference_check=None, drift=True):
     """Run the study; returns the file names written (see the module docstring).
 
-    dem     : the DEM specimen's knobs instead (particles, servo tolerance:
-              :mod:`.speed_error_dem`, one run per point; ``knobs``, ``seed`` and ``reference``
-              are then its own)
+    The DEM specimen's knobs (particles, servo tolerance) are :mod:`.speed_error_dem`
+    (``virtual-lab study speed-error --dem``).
 
     knobs   : None (all of :data:`KNOBS`), names, or {name: settings}
     repeats : runs per point for its wall time (best of, >= 1)
@@ -237,11 +236,6 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
     reference, reference_check : configurations (default :data:`REFERENCE`, :data:`REFERENCE_CHECK`)
     drift   : the balance units' excitation drift as the rig file has it (True) or off
     """
-    if dem:
-        from . import speed_error_dem
-
-        return speed_error_dem.run(out_dir, executor, scheduler, workers, quiet, knobs=knobs, seed=seed,
-                                   reference=reference)
     import matplotlib
 
     matplotlib.use("Agg")
