@@ -106,6 +106,15 @@ def _increments(opts: _Options, args) -> list[float]:
     return [to * k / args.steps for k in range(1, args.steps + 1)]
 
 
+def _ratio(opts: _Options, args):
+    """``--ratio`` [-] (only with --test proportional), or None."""
+    if args.ratio is None:
+        return None
+    if args.test != "proportional":
+        raise InputError("--ratio", args.ratio, "only with --test proportional")
+    return opts.quantity("ratio", args.ratio, "dimensionless")
+
+
 #: options of the DEM specimen only
 _DEM_OPTIONS = ("packing", "particles", "psd", "seed", "stress_tol", "force_tol")
 
@@ -129,11 +138,7 @@ def curve_result(args) -> dict:
         mat = _material(opts, args, radius)
         sigma3 = opts.quantity("sigma3", args.sigma3, "stress")
         opts.note("ratio", "--ratio", args.ratio)  # the driver blames "ratio" when it is missing
-        ratio = None
-        if args.ratio is not None:
-            if args.test != "proportional":
-                raise InputError("--ratio", args.ratio, "only with --test proportional")
-            ratio = opts.quantity("ratio", args.ratio, "dimensionless")
+        ratio = _ratio(opts, args)
         dsigma1 = _increments(opts, args)
         for field in ("array", "formulation", "tangential", "test"):
             opts.note(field, "--" + field, getattr(args, field))
@@ -170,11 +175,7 @@ def dem_curve_from_args(args) -> dict:
         raise InputError("--packing", None, "a packing file, or --particles N --psd SPEC --seed K, with --array dem")
     opts = _Options(args.units)
     sigma3 = opts.quantity("sigma3", args.sigma3, "stress")
-    ratio = None
-    if args.ratio is not None:
-        if args.test != "proportional":
-            raise InputError("--ratio", args.ratio, "only with --test proportional")
-        ratio = opts.quantity("ratio", args.ratio, "dimensionless")
+    ratio = _ratio(opts, args)
     dsigma1 = _increments(opts, args)
     if args.packing is not None:
         for option in ("psd", "seed", "modulus", "poisson", "friction", "radius"):

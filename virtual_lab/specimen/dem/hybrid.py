@@ -126,14 +126,6 @@ class DemWithSurrogate(SequentialPath):
     def active(self):
         return self.dem if self.mode == "dem" else self.surrogate
 
-    @property
-    def reports(self):
-        return self.dem.reports
-
-    @property
-    def events(self):
-        return self.dem.events
-
     def _commit(self) -> None:
         self.eps[0] = self.active.eps[0] + self._offset[self.mode]
         self._stress[0] = self.active.stress()[0]
