@@ -159,7 +159,7 @@ def _rig_spec(path, specimen_points):
     return spec.replace_values({"rig.specimen_points": int(specimen_points)}, source="dem-vs-arrays study setting")
 
 
-def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True, particles=200, seeds=(1,),
+def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True, particles=250, seeds=(1,),
         sigma3=SIGMA3, ratio=0.2, specimen_points=16, packings_dir=None, rigs=None, specimens=None,
         points_check=True, prep_friction=0.0):
     """Run the study (module docstring); returns the file names written.

@@ -1,5 +1,7 @@
-"""dem-vs-arrays study, reduced: the simple cubic array and one 50-sphere dense random packing on
-the ideal rig at σ3 = 30 and 10 psi (about 30 s of CPU, most of it making the packing).
+"""dem-vs-arrays study, reduced: the simple cubic array and one dense random packing (200 spheres
+of the 20-40 mesh sand PSD, seed 1, prepared without friction at 30 psi: the file in data/, made
+by the study itself and kept, so the test does not pay the minutes a packing takes to make) on the
+ideal rig at σ3 = 30 and 10 psi.
 
 Physics of the expectations:
 
@@ -14,6 +16,8 @@ Physics of the expectations:
 """
 
 import math
+import shutil
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -24,22 +28,27 @@ from virtual_lab.errors import InputError  # noqa: E402
 from virtual_lab.studies import dem_vs_arrays as DVA  # noqa: E402
 
 
+DATA = Path(__file__).parent / "data"
+PACKING = "sand-20-40-200-seed1.npz"
+
+
 def test_reduced_study(tmp_path):
+    (tmp_path / "packings").mkdir()
+    shutil.copy(DATA / PACKING, tmp_path / "packings" / PACKING)
     out = tmp_path / "study"
-    files = DVA.run(out, executor="serial", particles=50, seeds=(2,), sigma3=(30.0, 10.0), rigs=["ideal"],
-                    specimens=["simple cubic array", "random uniform"], packings_dir=tmp_path / "packings",
+    files = DVA.run(out, executor="serial", particles=200, seeds=(1,), sigma3=(30.0, 10.0), rigs=["ideal"],
+                    specimens=["simple cubic array", "random graded"], packings_dir=tmp_path / "packings",
                     points_check=False)
     assert files == ["dem_vs_arrays.csv", "exponents.csv", "dem_vs_arrays.png", "summary.md"]
     df = pd.read_csv(out / "dem_vs_arrays.csv")
     assert len(df) == 4 and (df["resilient modulus [psi]"] > 0).all()
     ex = pd.read_csv(out / "exponents.csv").set_index("specimen")
     assert ex.loc["simple cubic array", "exponent n"] == pytest.approx(1 / 3, abs=1e-2)
-    n = ex.loc["random uniform", "exponent n"]
+    n = ex.loc["random graded", "exponent n"]
     assert 1 / 3 < n < 2 / 3, n
-    # the packing is kept: a second run reuses it
-    assert (tmp_path / "packings" / "uniform-50-seed2.npz").exists()
-    made = DVA.packing_task(str(tmp_path / "packings" / "uniform-50-seed2.npz"), "uniform", 50, 2, 30 * 6894.757293168)
-    assert made["made"] is False and made["particles"] == 50 and 4 < made["coordination"] < 8
+    # the packing kept is reused, not made again
+    made = DVA.packing_task(str(tmp_path / "packings" / PACKING), "sand-20-40", 200, 1, 30 * 6894.757293168)
+    assert made["made"] is False and made["particles"] == 200 and 5 < made["coordination"] < 7
     assert "Power law" in (out / "summary.md").read_text() and math.isfinite(n)
 
 
