@@ -9,7 +9,7 @@ protocols' fcc specimen)
 * ``fcc array``, ``simple cubic array``: the consistent formulation of the face-centred cubic
   and the loose three-dimensional (simple cubic on [111]) arrays, Mindlin–Deresiewicz contacts;
 * ``random uniform``, ``random graded``: DEM packings on LAMMPS (``specimen model=dem``) of
-  ``particles`` spheres of one size (``uniform``, d = 0.2 in) and of the 20–40 mesh sand PSD
+  ``particles`` spheres (:data:`PARTICLES`) of one size (``uniform``, d = 0.2 in) and of the 20–40 mesh sand PSD
   (``sand-20-40``, five sizes 0.425–0.85 mm), compressed from a gas without friction
   (``prep_friction`` = 0: dense packings, Z ≈ 6, as a compacted specimen) to the largest σ3, then
   given f = 0.5, and saved in ``packings_dir`` (made once, reused while their parameters match),
@@ -159,12 +159,18 @@ def _rig_spec(path, specimen_points):
     return spec.replace_values({"rig.specimen_points": int(specimen_points)}, source="dem-vs-arrays study setting")
 
 
-def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True, particles=250, seeds=(1,),
+#: spheres of the default packings: 250 of one size, 200 of the sand (their frictionless compression
+#: took 53 s and 73 s of CPU here; the 200-sphere uniform one of seed 1 had not settled after 330 s)
+PARTICLES = {"uniform": 250, "sand-20-40": 200}
+
+
+def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True, particles=None, seeds=(1,),
         sigma3=SIGMA3, ratio=0.2, specimen_points=16, packings_dir=None, rigs=None, specimens=None,
         points_check=True, prep_friction=0.0):
     """Run the study (module docstring); returns the file names written.
 
-    particles : spheres of each random packing (>= 50)     seeds : one packing per seed and PSD
+    particles : spheres of each random packing (>= 50), a number or {psd: number}
+                (default :data:`PARTICLES`)                 seeds : one packing per seed and PSD
     sigma3    : confining pressures [psi], the first the largest (the packings are made there)
     ratio     : cyclic deviator / σ3                         specimen_points : the rigs' setting
     packings_dir : where the packings are kept (default ``out/dem-packings``)
@@ -195,10 +201,16 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
     if not seeds or any(s < 0 for s in seeds):
         raise InputError("seeds", seeds, "integers >= 0")
     folder = Path(packings_dir) if packings_dir is not None else Path("out") / "dem-packings"
+    sizes = dict(PARTICLES) if particles is None else (
+        dict(particles) if isinstance(particles, dict) else {psd: particles for psd in PARTICLES})
+    for psd, n in sizes.items():
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 50:
+            raise InputError("particles", n, "an integer >= 50 spheres per packing")
     t_start = time.perf_counter()
 
     # 1. the random packings, made once and kept
-    pk_tasks = [(str(packing_file(folder, SPECIMENS[name], particles, seed)), SPECIMENS[name], int(particles), seed,
+    pk_tasks = [(str(packing_file(folder, SPECIMENS[name], sizes[SPECIMENS[name]], seed)), SPECIMENS[name],
+                 int(sizes[SPECIMENS[name]]), seed,
                  sigma3[0] * PSI, float(prep_friction)) for name in spec_names if name in DEM_SPECIMENS for seed in seeds]
     made = run_tasks(packing_task, pk_tasks, executor=executor, scheduler=scheduler, workers=workers,
                      desc="packings", quiet=quiet) if pk_tasks else []
@@ -253,7 +265,8 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
             ax.set_ylabel("resilient modulus M_R [ksi]")
             ax.set_title(f"{rig} rig")
             ax.legend(fontsize=7)
-        fig.suptitle(f"resilient modulus against σ3: arrays and random DEM packings ({particles} spheres), "
+        fig.suptitle(f"resilient modulus against σ3: arrays and random DEM packings "
+                     f"({', '.join(f'{k} {v}' for k, v in sizes.items())} spheres), "
                      f"cyclic deviator {ratio:g}·σ3")
         fig.tight_layout()
         out.savefig("dem_vs_arrays.png", fig)
@@ -261,7 +274,7 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
         lines = ["# Resilient modulus against confining pressure: arrays and random packings", "",
                  f"Material E = 10e6 psi, nu = 0.2, f = 0.5; sigma3 = {', '.join(f'{s:g}' for s in sigma3)} psi, one "
                  f"recorded square pulse of {ratio:g} sigma3 at each; rigs with specimen_points = {specimen_points}; "
-                 f"random packings of {particles} spheres made at {sigma3[0]:g} psi (f = {prep_friction:g} during "
+                 f"random packings of {', '.join(f'{v} {k}' for k, v in sizes.items())} spheres made at {sigma3[0]:g} psi (f = {prep_friction:g} during "
                  "compression, then 0.5), "
                  f"seeds {', '.join(map(str, seeds))}.", "",
                  "## Packings", "", markdown_table(pd.DataFrame(made)) if made else "(none)", "",
