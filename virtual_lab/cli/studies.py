@@ -15,6 +15,7 @@ STUDIES = {
     "reduction-validation": "virtual_lab.studies.reduction_validation",
     "instrument-error": "virtual_lab.studies.instrument_error",
     "speed-error": "virtual_lab.studies.speed_error",
+    "dem-vs-arrays": "virtual_lab.studies.dem_vs_arrays",
 }
 
 
@@ -23,13 +24,15 @@ def add_parser(subparsers):
                               description="Studies: " + ", ".join(STUDIES) + ". Results (CSV, Markdown, PNG) "
                               "appear in --out only when the whole study succeeded.")
     p.add_argument("name", metavar="NAME", help="one of " + ", ".join(STUDIES))
-    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: out/study-NAME)")
+    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: out/study-NAME, -dem added with --dem)")
     p.add_argument("--executor", default="processes", choices=EXECUTORS, help="where the tasks run (default: processes)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="address of a running Dask distributed scheduler (with --executor dask); without it a local cluster is started")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: the machine's cores)")
     p.add_argument("--samples", type=int, default=None, help="Monte Carlo samples (instrument-error)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sampling (integer >= 0)")
+    p.add_argument("--dem", action="store_true",
+                   help="speed-error: the DEM specimen's knobs (particles, servo tolerance; needs the 'dem' extra)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--overwrite", action="store_true", help="write into an --out folder that already holds files "
                    "(each file the study writes is replaced) instead of refusing")
@@ -55,7 +58,11 @@ def study_cmd(args) -> int:
         opts["samples"] = args.samples
     if args.name == "instrument-error":
         opts["seed"] = args.seed
-    out = args.out or f"out/study-{args.name}"
+    if args.dem:
+        if args.name != "speed-error":
+            raise InputError("--dem", True, "only with the speed-error study")
+        mod = importlib.import_module("virtual_lab.studies.speed_error_dem")
+    out = args.out or f"out/study-{args.name}" + ("-dem" if args.dem else "")
     check_output_folder(out, "--out", any_file=True, overwrite=args.overwrite)  # before the study runs
     t0 = time.perf_counter()
     files = mod.run(out, executor=args.executor, scheduler=args.scheduler, workers=args.workers, quiet=args.quiet, **opts)

@@ -3,7 +3,9 @@
 One ``match`` over the command types (:meth:`Dispatcher.execute`).  The scene decisions are
 made here, at the fidelity of :class:`~.scene.SceneFidelity`: an ``Advance`` is run cycle by
 cycle, through the specimen only or through the hydraulic pulse, and jumped in closed form once
-the specimen has shaken down; a ``Record`` runs the whole chain.
+the specimen has shaken down; a ``Record`` runs the whole chain.  A specimen with a surrogate
+(the DEM specimen, ``specimen.dem.hybrid``) runs itself on recorded cycles and its surrogate on
+the unrecorded ones moved through the specimen only (``Rig.use_surrogate``).
 
 Stop conditions (``StartLoading.stops``) are checked after every cycle or jump, once the
 readings of that cycle are taken; the time limit before each.  A stop skips the cycles and
@@ -126,7 +128,10 @@ class Dispatcher:
         return self.stops.cycles_within(n, self.time - self.started, period)
 
     def _cycle(self, pulse) -> bool:
-        """One unrecorded cycle at the scene's fidelity; False if the specimen failed."""
+        """One unrecorded cycle at the scene's fidelity; False if the specimen failed.  A specimen
+        with a surrogate (the DEM) runs it where unrecorded cycles move the specimen only."""
+        if not self.rig.use_surrogate(self.scene.specimen_only_unrecorded):
+            return False
         if self.scene.specimen_only_unrecorded:
             return self.rig.advance(pulse.deviator, 1) == 1
         return not self.rig.record_cycle(pulse.deviator, record=False, on_time=pulse.on, off_time=pulse.off,
@@ -162,6 +167,8 @@ class Dispatcher:
         rig, pulse = self.rig, command.pulse
         if self._fits(1, pulse.period) <= 0:
             return self._stop_time()
+        if not rig.use_surrogate(False):  # a recorded cycle runs the specimen itself
+            return self._failed()
         res = rig.record_cycle(pulse.deviator, on_time=pulse.on, off_time=pulse.off, shape=pulse.shape, label=command.label)
         for ev in res.events:
             self.event(ev)

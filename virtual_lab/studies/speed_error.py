@@ -226,6 +226,9 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
         protocol_text=None, reference=None, reference_check=None, drift=True):
     """Run the study; returns the file names written (see the module docstring).
 
+    The DEM specimen's knobs (particles, servo tolerance) are :mod:`.speed_error_dem`
+    (``virtual-lab study speed-error --dem``).
+
     knobs   : None (all of :data:`KNOBS`), names, or {name: settings}
     repeats : runs per point for its wall time (best of, >= 1)
     seed    : seed of the runs (>= 0)
