@@ -115,7 +115,8 @@ def test_dem_knobs_place_the_default_on_the_front(tmp_path):
     from virtual_lab.studies import speed_error_dem as SED
 
     out = tmp_path / "dem"
-    files = SED.run(out, executor="serial", knobs={"tolerance": (1e-3,)}, reference={"particles": 32, "tolerance": 1e-6})
+    files = SED.run(out, executor="processes", workers=2, knobs={"tolerance": (1e-3,)},
+                    reference={"particles": 32, "tolerance": 1e-6})  # three runs on the two cores
     assert files == ["dem_speed_error.csv", "dem_speed_error.png", "summary.md"]
     df = pd.read_csv(out / "dem_speed_error.csv").set_index("point")
     assert set(df.index) == {"reference", "default", "tolerance=0.001"}
