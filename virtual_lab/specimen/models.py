@@ -51,7 +51,7 @@ class ConsistentModel:
         C = self.lattice.n_contacts
         self.C = C
         # (mat checked its values: the per-set and per-contact copies need no second check)
-        self.set_material = Material._checked(*(np.ascontiguousarray(a.ravel(), dtype=float) for a in (E, nu, f, r)))
+        self.set_material = Material._checked(*(np.array(a, dtype=float).ravel() for a in (E, nu, f, r)))
         rep = lambda a: np.repeat(np.ravel(a), C)  # noqa: E731  (per-contact copy of a per-set value)
         self.mat = Material._checked(rep(E), rep(nu), rep(f), rep(r))
         self.law = make_law(tangential, self.mat)
@@ -421,7 +421,8 @@ class PublishedModel(SequentialPath):
         self.array = array
         self.tangential = tangential
         E, nu, f, r = np.broadcast_arrays(mat.E, mat.nu, mat.f, mat.r)
-        self.mat = Material(E.ravel(), nu.ravel(), f.ravel(), r.ravel())
+        # copies: views of broadcast_arrays warn (FutureWarning) when numba reads their flags
+        self.mat = Material(*(np.array(a, dtype=float).ravel() for a in (E, nu, f, r)))
         self.P = self.mat.E.size
         self.c = self.COEFFS[array]
         self.eps = np.zeros((self.P, 2))
