@@ -30,6 +30,7 @@ import numpy as np
 
 from ..errors import InputError
 from . import _kernels as K
+from ._libm import cbrt, expm1, log1p
 from .names import TANGENTIAL_LAWS  # (also contact.TANGENTIAL_LAWS)
 
 STATE_NAMES = {K.STICK: "stick", K.SLIP: "slip", K.SLIDING: "sliding", K.OPEN: "open"}
@@ -114,7 +115,7 @@ class Material:
 def hertz_radius(N, mat: Material):
     """Contact radius a = [3(1 − ν²) N r / 4E]^{1/3} [m] (Eq 2.1); 0 for N <= 0."""
     N = np.maximum(np.asarray(N, float), 0.0)
-    return np.cbrt(3.0 * (1.0 - mat.nu**2) * N * mat.r / (4.0 * mat.E))
+    return cbrt(3.0 * (1.0 - mat.nu**2) * N * mat.r / (4.0 * mat.E))
 
 
 def hertz_approach(N, mat: Material):
@@ -133,7 +134,7 @@ def _one_minus_pow(x, p):
     """1 − (1 − x)^p without cancellation for small x: −expm1(p log1p(−x))."""
     x = np.asarray(x, float)
     with np.errstate(divide="ignore"):
-        return np.where(x >= 1.0, 1.0, -np.expm1(p * np.log1p(-np.minimum(x, 1.0))))
+        return np.where(x >= 1.0, 1.0, -expm1(p * log1p(-np.minimum(x, 1.0))))
 
 
 def _md_scale(N, mat):
@@ -162,7 +163,7 @@ def md_first_loading(N, T, mat: Material):
 def md_stick_radius(N, T, mat: Material):
     """c = a (1 − |T|/fN)^{1/3} [m] (Eq 2.3)."""
     x = np.abs(np.asarray(T, float)) / (mat.f * np.asarray(N, float))
-    return hertz_radius(N, mat) * np.cbrt(np.clip(1.0 - x, 0.0, 1.0))
+    return hertz_radius(N, mat) * cbrt(np.clip(1.0 - x, 0.0, 1.0))
 
 
 def md_unloading(N, T_star, T, mat: Material):

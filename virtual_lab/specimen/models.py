@@ -23,6 +23,7 @@ import numpy as np
 from ..errors import InputError
 from . import _kernels as K
 from . import _path_kernels as PK
+from ._libm import power
 from .arrays import Lattice, contact_families, get_lattice
 from .base import SequentialPath, path_targets
 from .contact import Material, MindlinDeresiewicz, _one_minus_pow, hertz_approach, hertz_force, make_law, md_first_loading
@@ -353,7 +354,7 @@ class ConsistentModel:
         x0 = self.eps.copy()
         x0[:, 1] = eps3
         s_now = self.stress()[:, 0]
-        x0[:, 0] = np.where(s_now > 0, self.eps[:, 0] * (np.maximum(s1, 1e-300) / np.where(s_now > 0, s_now, 1.0)) ** (2 / 3), self.eps[:, 0])
+        x0[:, 0] = np.where(s_now > 0, self.eps[:, 0] * power(np.maximum(s1, 1e-300) / np.where(s_now > 0, s_now, 1.0), 2 / 3), self.eps[:, 0])
         return self._run_sets(True, np.stack([s1, s1], axis=1), eps3, x0, active)
 
     def _solve_oned_python(self, s1, eps3, active=None):
@@ -372,7 +373,7 @@ class ConsistentModel:
         x0 = self.eps.copy()
         x0[:, 1] = eps3
         s_now = self.stress()[:, 0]
-        x0[:, 0] = np.where(s_now > 0, self.eps[:, 0] * (np.maximum(s1, 1e-300) / np.where(s_now > 0, s_now, 1.0)) ** (2 / 3), self.eps[:, 0])
+        x0[:, 0] = np.where(s_now > 0, self.eps[:, 0] * power(np.maximum(s1, 1e-300) / np.where(s_now > 0, s_now, 1.0), 2 / 3), self.eps[:, 0])
         x, ok, _ = self._newton(residual, x0, scale, active)
         self._commit(x, ok)
         return ok
@@ -382,7 +383,7 @@ class ConsistentModel:
         # Hertzian scaling of the current strain toward the target's mean stress
         m_now = s_now.mean(axis=1)
         m_t = target.mean(axis=1)
-        fac = np.where((m_now > 0) & (m_t > 0), (np.maximum(m_t, 1e-300) / np.where(m_now > 0, m_now, 1.0)) ** (2 / 3), 1.0)
+        fac = np.where((m_now > 0) & (m_t > 0), power(np.maximum(m_t, 1e-300) / np.where(m_now > 0, m_now, 1.0), 2 / 3), 1.0)
         return x0 * fac[:, None]
 
     def _equilibrium_ok(self, x, target, scale):
