@@ -158,6 +158,7 @@ def surrogate(root: str, n: int, seed: int) -> dict:
     2/30: below the yield that the 500-sphere packing showed between Δσ1/σ3 = 2/30 and 4/30),
     measured against the curve at 30 psi (Δσ1 = :data:`DSIGMA1`, held out)."""
     from virtual_lab.specimen.dem.surrogate import errors, fit, samples_from_curve
+    from virtual_lab.specimen.dem.table import fit_table
 
     out_path = result_path(root, "surrogate", n, seed)
     calib = {}
@@ -168,8 +169,9 @@ def surrogate(root: str, n: int, seed: int) -> dict:
     samples = [s for s3, c in calib.items() for s in samples_from_curve(c["sigma3"], c["rows"])]
     held_samples = samples_from_curve(held["sigma3"], held["rows"])
     f = fit(samples)
+    table = fit_table(samples)
     out = {"particles": n, "seed": seed, "fit": f.to_dict(), "fit_on_psi": list(calib),
-           "held_out_psi": 30.0, "held_out": errors(f, held_samples),
+           "held_out_psi": 30.0, "held_out": errors(f, held_samples), "table_held_out": errors(table, held_samples),
            "held_out_points": [[s[1] / PSI, s[2], s[3]] for s in held_samples]}
     _write(out_path, out)
     return out

@@ -2,9 +2,14 @@
 DESIGN.md "Scenes and fidelity": an expensive specimen runs only where the scene records).
 
 :func:`calibrate` runs the DEM specimen's own triaxial curves from the hydrostatic state at the
-stresses a protocol uses and fits the deformation hypothesis (Eq 1.1, :mod:`.surrogate`) on
-half of their points; the other half — the deviators between the fitted ones, and any σ3 held
-out whole — measures the surrogate's error against the DEM (:class:`Calibration`).
+stresses a protocol uses and builds the surrogate on half of their points; the other half — the
+deviators between the fitted ones, and any σ3 held out whole — measures the surrogate's error
+against the DEM (:class:`Calibration`).  Two surrogates (:data:`SURROGATES`): ``"table"``
+(default; :mod:`.table`, the DEM points interpolated in σ3 and the deviator) and
+``"hypothesis"`` (the deformation hypothesis, Eq 1.1, :mod:`.surrogate`).  The default is the
+one of smaller measured held-out error: on the shipped fcc scene 0.6 % against 14 % (docs/dem.md
+"Surrogate"); the calibration measures the other one's error on the same points too
+(``Calibration.alternatives``, no DEM cost).
 
 :class:`DemWithSurrogate` is one specimen model (:class:`~virtual_lab.specimen.base.SpecimenModel`)
 holding both: :meth:`~DemWithSurrogate.use_surrogate` says which one carries the next loads (the rig
@@ -12,8 +17,8 @@ calls it before each cycle: the surrogate on unrecorded cycles, the DEM on recor
 strains stay continuous across a switch: the model taking over is brought to the present
 stresses (the DEM by its servo, from the state it was left in; the surrogate in closed form) and
 its strains are counted on from the strains of the moment, so the strain accumulated on the
-surrogate's cycles is the surrogate's and a recorded cycle's increments are the DEM's.  The
-hypothesis is elastic: it carries no permanent strain and no hysteresis, which the DEM may have.
+surrogate's cycles is the surrogate's and a recorded cycle's increments are the DEM's.  Both
+surrogates are elastic: they carry no permanent strain and no hysteresis, which the DEM may have.
 """
 
 from __future__ import annotations
@@ -26,21 +31,28 @@ from ...errors import InputError
 from ..base import SequentialPath
 from ..models import ELASTIC
 from .surrogate import HypothesisFit, errors, fit
+from .table import OUTSIDE, TableFit, fit_table
 
 MAX_LEVELS = 50
+#: the surrogates of the DEM specimen; the first is the default (the smaller measured held-out error)
+SURROGATES = ("table", "hypothesis")
+_NAMES = {"table": "interpolation table over sigma3 and the deviator (specimen.dem.table)",
+          "hypothesis": "deformation hypothesis, Eq 1.1 (specimen.dem.surrogate)"}
 
 
 @dataclass(frozen=True)
 class Calibration:
     """The surrogate's constants and its measured error.
 
-    ``fit``: the :class:`~.surrogate.HypothesisFit`; ``held_out``: :func:`~.surrogate.errors` at
+    ``fit``: the :class:`~.surrogate.HypothesisFit` or the :class:`~.table.TableFit`; ``held_out``: :func:`~.surrogate.errors` at
     the held-out points; ``sigma3`` [Pa] the confining pressures of the DEM curves, ``held_out_sigma3``
     those held out whole; ``dsigma1`` [Pa] the deviators of each curve (the odd ones held out);
     ``dem_points`` and ``dem_steps`` the DEM's cost; ``fitted`` and ``held`` the DEM samples
-    (σ3, Δσ1, Δε1, Δε3) of the fit and of the error."""
+    (σ3, Δσ1, Δε1, Δε3) of the fit and of the error; ``hydrostatic`` ((σ3, ε1, ε3), ...) the DEM's
+    hydrostatic strains at the calibration pressures; ``alternatives`` {surrogate: held-out error}
+    of the surrogates not chosen, fitted on the same points."""
 
-    fit: HypothesisFit
+    fit: HypothesisFit | TableFit
     held_out: dict
     sigma3: tuple
     held_out_sigma3: tuple
@@ -49,14 +61,22 @@ class Calibration:
     dem_steps: int
     fitted: tuple = ()
     held: tuple = ()
+    hydrostatic: tuple = ()
+    alternatives: tuple = ()
+
+    @property
+    def kind(self) -> str:
+        return "table" if isinstance(self.fit, TableFit) else "hypothesis"
 
     def to_dict(self) -> dict:
-        return {"constants": self.fit.to_dict(), "held_out_error": dict(self.held_out),
+        return {"surrogate": self.kind, "constants": self.fit.to_dict(), "held_out_error": dict(self.held_out),
+                "other surrogates' held-out error": {k: dict(v) for k, v in self.alternatives},
                 "sigma3 [Pa]": list(self.sigma3), "held_out_sigma3 [Pa]": list(self.held_out_sigma3),
                 "dsigma1 [Pa]": list(self.dsigma1), "dem_points": self.dem_points, "dem_steps": self.dem_steps,
                 "fitted samples [sigma3 Pa, dsigma1 Pa, deps1, deps3]": [list(x) for x in self.fitted],
                 "held-out samples [sigma3 Pa, dsigma1 Pa, deps1, deps3]": [list(x) for x in self.held],
-                "model": "deformation hypothesis, Eq 1.1 (specimen.dem.surrogate)",
+                "hydrostatic [sigma3 Pa, eps1, eps3]": [list(x) for x in self.hydrostatic],
+                "model": _NAMES[self.kind],
                 "error measure": "largest |surrogate - DEM| of each strain increment over the held-out points, "
                                  "relative to the largest |DEM increment| among them"}
 
@@ -71,13 +91,43 @@ def calibration_levels(deviator: float, levels: int) -> np.ndarray:
     return deviator * np.arange(1, 2 * levels + 1) / (2 * levels)
 
 
-def calibrate(dem, sigma3, deviator: float, levels: int = 3, held_out_sigma3=()) -> Calibration:
-    """Fit the surrogate on the DEM specimen ``dem`` (module docstring): a triaxial curve from
-    the hydrostatic state at each σ3 of ``sigma3`` and ``held_out_sigma3`` [Pa] through
-    :func:`calibration_levels`; the model is left at the last curve's end (the rig's
-    ``hydrostatic`` starts it afresh)."""
+class _Hydrostatic:
+    """The model, keeping the strains of its last hydrostatic state (the table's H(σ3))."""
+
+    def __init__(self, model):
+        self.model, self.strains = model, None
+
+    def hydrostatic(self, p):
+        ok = self.model.hydrostatic(p)
+        self.strains = self.model.eps[0].copy() if bool(np.all(ok)) else None
+        return ok
+
+    def __getattr__(self, name):
+        return getattr(self.model, name)
+
+
+def check_surrogate(surrogate, outside="extend") -> None:
+    """The usual one-line error for a surrogate or an extrapolation policy not known."""
+    if surrogate not in SURROGATES:
+        raise InputError("surrogate", surrogate, "one of " + ", ".join(SURROGATES))
+    if outside not in OUTSIDE:
+        raise InputError("outside", outside, "one of " + ", ".join(OUTSIDE))
+
+
+def _build(kind, fitted, hydro, outside):
+    return fit_table(fitted, hydro, outside=outside) if kind == "table" else fit(fitted)
+
+
+def calibrate(dem, sigma3, deviator: float, levels: int = 3, held_out_sigma3=(), surrogate: str = SURROGATES[0],
+              outside: str = "extend") -> Calibration:
+    """Build the surrogate ``surrogate`` (:data:`SURROGATES`; ``outside`` the table's
+    extrapolation policy, :mod:`.table`) on the DEM specimen ``dem`` (module docstring): a
+    triaxial curve from the hydrostatic state at each σ3 of ``sigma3`` and ``held_out_sigma3``
+    [Pa] through :func:`calibration_levels`; the model is left at the last curve's end (the
+    rig's ``hydrostatic`` starts it afresh)."""
     from ..drivers import run_test
 
+    check_surrogate(surrogate, outside)
     fit_s3 = sorted({float(s) for s in np.atleast_1d(np.asarray(sigma3, float))})
     held_s3 = sorted({float(s) for s in np.atleast_1d(np.asarray(held_out_sigma3, float))} - set(fit_s3))
     for s in fit_s3 + held_s3:
@@ -86,10 +136,13 @@ def calibrate(dem, sigma3, deviator: float, levels: int = 3, held_out_sigma3=())
     if not fit_s3:
         raise InputError("calibrate", "[]", "at least one confining pressure")
     d = calibration_levels(deviator, levels)
-    fitted, held = [], []
+    fitted, held, hydro = [], [], {}
     steps0, points0 = sum(r["steps"] for r in dem.reports), len(dem.reports)
+    watched = _Hydrostatic(dem)
     for s3 in fit_s3 + held_s3:
-        curve = run_test(dem, "triaxial", s3, d)
+        curve = run_test(watched, "triaxial", s3, d)
+        if watched.strains is not None:
+            hydro[s3] = tuple(float(e) for e in watched.strains)
         for k, row in enumerate(curve.rows(0)):
             if row.get("eps1") is None or row.get("state") == "failed":
                 continue
@@ -99,10 +152,11 @@ def calibrate(dem, sigma3, deviator: float, levels: int = 3, held_out_sigma3=())
         raise InputError("calibrate", f"{len(fitted)} fitted and {len(held)} held-out DEM points",
                          "a deviator the DEM specimen carries at every calibration pressure (at least 3 fitted "
                          "points and one held out)")
-    calibration = fit(fitted)
-    return Calibration(calibration, errors(calibration, held), tuple(fit_s3), tuple(held_s3), tuple(float(x) for x in d),
+    chosen = _build(surrogate, fitted, hydro, outside)
+    others = tuple((k, errors(_build(k, fitted, hydro, outside), held)) for k in SURROGATES if k != surrogate)
+    return Calibration(chosen, errors(chosen, held), tuple(fit_s3), tuple(held_s3), tuple(float(x) for x in d),
                        len(dem.reports) - points0, sum(r["steps"] for r in dem.reports) - steps0, tuple(fitted),
-                       tuple(held))
+                       tuple(held), tuple((s, *h) for s, h in sorted(hydro.items())), others)
 
 
 class DemWithSurrogate(SequentialPath):
@@ -117,6 +171,7 @@ class DemWithSurrogate(SequentialPath):
         self.calibration = calibration
         self.surrogate = calibration.fit.model()
         self.mode = "dem"
+        self._drained = {"dem": 0, "surrogate": 0}
         self.eps = np.zeros((1, 2))
         self._offset = {"dem": np.zeros(2), "surrogate": np.zeros(2)}
         self._stress = np.zeros((1, 2))
@@ -148,10 +203,11 @@ class DemWithSurrogate(SequentialPath):
 
     # ------------------------------------------------------------------ SpecimenModel
     def hydrostatic(self, p) -> np.ndarray:
-        """Both models to σ1 = σ3 = p [Pa] from their stress-free states; the strains are the DEM's."""
-        ok = np.asarray(self.dem.hydrostatic(p), bool) & np.asarray(self.surrogate.hydrostatic(p), bool)
+        """The DEM to σ1 = σ3 = p [Pa] from its packing as made; the strains are the DEM's (the
+        surrogate is brought to the stresses of the moment when it takes over)."""
+        ok = np.asarray(self.dem.hydrostatic(p), bool)
         self.mode = "dem"
-        self._offset = {"dem": np.zeros(2), "surrogate": self.dem.eps[0] - self.surrogate.eps[0]}
+        self._offset = {"dem": np.zeros(2), "surrogate": np.zeros(2)}
         self._commit()
         return ok
 
@@ -184,6 +240,16 @@ class DemWithSurrogate(SequentialPath):
 
     def close(self) -> None:
         self.dem.close()
+
+    def drain_events(self) -> list:
+        """The Events of both models since the last call (the DEM servo's ``servo_not_converged``,
+        the table's ``surrogate_extrapolated`` and ``surrogate_refused``); the rig writes them."""
+        out = []
+        for name, model in (("dem", self.dem), ("surrogate", self.surrogate)):
+            events = getattr(model, "events", [])
+            out += events[self._drained[name]:]
+            self._drained[name] = len(events)
+        return out
 
     def record(self) -> dict:
         """What the run file's start block keeps of the surrogate (:meth:`Calibration.to_dict`)."""

@@ -62,13 +62,18 @@ class HypothesisFit:
     def K(self):
         return (self.K1, self.K2, self.K3)
 
+    def predict(self, sigma3, dsigma1):
+        """(Δε1, Δε3) of the calibrated hypothesis at σ3, Δσ1 [Pa] (:func:`predict`)."""
+        return predict(self.K, sigma3, dsigma1)
+
     def model(self):
         from ..deformation_hypothesis import DeformationHypothesis
 
         return DeformationHypothesis(self.K1, self.K2, self.K3)
 
     def to_dict(self) -> dict:
-        return {"K1": self.K1, "K2": self.K2, "K3": self.K3, "samples": self.samples, "rms": list(self.rms)}
+        return {"kind": "hypothesis", "K1": self.K1, "K2": self.K2, "K3": self.K3, "samples": self.samples,
+                "rms": list(self.rms)}
 
 
 def _arrays(samples):
@@ -124,11 +129,12 @@ def fit(samples) -> HypothesisFit:
     return HypothesisFit(float(sol.x[0]), float(sol.x[1] * scale), float(sol.x[2]), n, rms)
 
 
-def errors(calibration: HypothesisFit, samples) -> dict:
-    """The surrogate against DEM ``samples`` (held out of the fit): largest and RMS error of
-    Δε1 and Δε3, each relative to the largest |Δε| of that strain among the samples."""
+def errors(calibration, samples) -> dict:
+    """The surrogate ``calibration`` (a :class:`HypothesisFit` or a table, anything with
+    ``predict(sigma3, dsigma1)``) against DEM ``samples`` (held out of the fit): largest and RMS
+    error of Δε1 and Δε3, each relative to the largest |Δε| of that strain among the samples."""
     s3, d1, e1, e3 = _arrays(samples) if len(samples) >= 3 else tuple(np.asarray(samples, float).reshape(-1, 4).T)
-    p1, p3 = predict(calibration.K, s3, d1)
+    p1, p3 = calibration.predict(s3, d1)
     w1 = max(float(np.max(np.abs(e1))), 1e-300)
     w3 = max(float(np.max(np.abs(e3))), 1e-300)
     r1, r3 = (p1 - e1) / w1, (p3 - e3) / w3

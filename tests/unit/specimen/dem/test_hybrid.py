@@ -31,8 +31,9 @@ class StandIn(DeformationHypothesis):
 
 
 def test_calibration_recovers_the_stand_in_and_measures_its_error():
-    cal = calibrate(StandIn(K_TRUE), [10 * PSI, 30 * PSI], 20 * PSI, levels=3, held_out_sigma3=[20 * PSI])
-    assert cal.fit.K == pytest.approx(K_TRUE, rel=1e-6)
+    cal = calibrate(StandIn(K_TRUE), [10 * PSI, 30 * PSI], 20 * PSI, levels=3, held_out_sigma3=[20 * PSI],
+                    surrogate="hypothesis")
+    assert cal.kind == "hypothesis" and cal.fit.K == pytest.approx(K_TRUE, rel=1e-6)
     # fitted: the 2nd, 4th, 6th deviator at 10 and 30 psi; held out: the others and all of 20 psi
     assert len(cal.fitted) == 6 and len(cal.held) == 12
     assert cal.held_out["eps1_max"] < 1e-8 and cal.held_out["eps3_max"] < 1e-8
@@ -42,7 +43,7 @@ def test_calibration_recovers_the_stand_in_and_measures_its_error():
 
 def test_switching_keeps_the_strains_continuous():
     dem = StandIn(K_TRUE)
-    cal = calibrate(dem, [10 * PSI, 30 * PSI], 20 * PSI)
+    cal = calibrate(dem, [10 * PSI, 30 * PSI], 20 * PSI, surrogate="hypothesis")
     # a surrogate that differs from the "DEM": the strains it adds are its own
     off = type(cal)(type(cal.fit)(0.25, 12000 * PSI, 500.0, 6, (0.0, 0.0)), cal.held_out, cal.sigma3, (),
                     cal.dsigma1, 0, 0)

@@ -1,0 +1,303 @@
+"""An interpolation-table surrogate of the DEM specimen (issue 14, item 4): the DEM's own strain
+increments, tabulated on its calibration curves and interpolated in σ3 and the deviator.
+
+**Table.**  At each calibration pressure σ_i (a *level*) the fitted DEM points (Δσ1, Δε1, Δε3),
+counted from the hydrostatic state at σ_i, and the origin (0, 0, 0) are the knots of a
+monotone, shape-preserving cubic in Δσ1 (PCHIP, Fritsch & Carlson 1980, SIAM J. Numer. Anal.
+17(2) 238–246: no overshoot, a monotone strain stays monotone).  The level's hydrostatic strain
+H_i (from the packing's reference state to σ_i) is kept with it.
+
+**Between levels** σ_a < σ3 < σ_b the table is interpolated linearly in log σ3 after scaling with
+the Hertzian homogeneity of a packing of elastic spheres: Hertz contacts (force ∝ overlap^(3/2))
+with the no-slip Mindlin stiffness (∝ contact radius) and Coulomb friction make the stress–strain
+law homogeneous, so that scaling every stress by λ scales every strain by λ^(1−n), n = 1/3
+(:data:`HERTZ_EXPONENT`; the small-strain modulus ∝ p^(1/3) at constant coordination, Goddard 1990,
+Proc. R. Soc. Lond. A 430, 105–131; Makse et al. 1999, PRL 83, 5070).  The query deviator Δσ1 is
+read at level i at Δσ1·(σ_i/σ3)^β and scaled by (σ3/σ_i)^(β−n):
+
+* β = 1 (the same stress ratio Δσ1/σ3 at both levels) whenever both levels' curves reach it:
+  a homogeneous (Hertzian) packing is then reproduced exactly up to the PCHIP's error in Δσ1;
+* otherwise β is lowered towards 0 (the same Δσ1 at both levels, scaled by (σ3/σ_i)^(−n): exact
+  for a power-law modulus in the linear range) just enough for the higher level's curve to reach
+  it (β = log(R_b/Δσ1)/log(σ_b/σ3), R_b its largest knot).  The calibration curves of a protocol
+  run to the same deviator at every σ3, so the higher level reaches a smaller stress ratio.
+
+Either way the linear weights in log σ3 make a power law in σ3 between levels (any exponent) exact
+in the linear range.  Hydrostatic strains: H(σ3) = Σ w_i H_i (σ3/σ_i)^(1−n).
+
+**Outside the table** (σ3 beyond the levels, Δσ1 < 0 or beyond what the levels' curves reach) the
+policy ``outside`` decides, never a silent NaN: ``"extend"`` (default) continues the table
+linearly (the end tangents of the PCHIPs in Δσ1, the linear weights in log σ3 beyond the end
+levels) as long as the *excursion* — how far outside, relative to the range (Δσ1/R − 1, or
+σ_min/σ3 − 1, or σ3/σ_max − 1) — is at most ``reach`` (default 0.25), and refuses beyond; each new
+largest excursion is reported as an Event ``surrogate_extrapolated`` (:attr:`TableSurrogate.events`;
+the rig writes them into the run file); ``"refuse"`` refuses any point outside.  A refused point is
+a failed solve (``solve_stress`` returns False, status ``failed``, an Event ``surrogate_refused``),
+as a DEM point past the strength is.
+
+The table is elastic: the strains are a function of the present stresses only (a secant law, as
+the deformation hypothesis), so unloading retraces loading and the specimen shakes down at once.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...errors import InputError
+from ...events import Event
+from ..base import SequentialPath
+from ..models import ELASTIC, FAILED
+
+#: n of the Hertzian modulus ∝ σ^n (strains ∝ σ^(1−n)) the table's σ3-scaling uses
+HERTZ_EXPONENT = 1.0 / 3.0
+OUTSIDE = ("extend", "refuse")
+#: how far outside its range (relative) the "extend" policy continues the table
+REACH = 0.25
+#: relative round-off below which a point counts as inside the table
+_TOL = 1e-9
+
+
+def _pchip(x, y):
+    from scipy.interpolate import PchipInterpolator
+
+    if x.size == 2:  # one DEM point and the origin: a straight line
+        return lambda q, nu=0: (y[0] + (y[1] - y[0]) * (q - x[0]) / (x[1] - x[0])) if nu == 0 else \
+            np.full_like(np.asarray(q, float), (y[1] - y[0]) / (x[1] - x[0]))
+    return PchipInterpolator(x, y, extrapolate=False)
+
+
+class _Level:
+    """One calibration curve: PCHIPs of Δε1 and Δε3 in Δσ1 through the origin, extended linearly."""
+
+    def __init__(self, sigma3, d, e1, e3, hydro):
+        self.sigma3 = float(sigma3)
+        order = np.argsort(d)
+        self.x = np.concatenate([[0.0], np.asarray(d, float)[order]])
+        self.y = np.stack([np.concatenate([[0.0], np.asarray(e, float)[order]]) for e in (e1, e3)])
+        self.top = float(self.x[-1])
+        self.hydro = np.asarray(hydro, float)
+        self._f = [_pchip(self.x, y) for y in self.y]
+        self._slope0 = np.array([float(f(0.0, 1)) for f in self._f])
+        self._slope1 = np.array([float(f(self.top, 1)) for f in self._f])
+
+    def __call__(self, q: float) -> np.ndarray:
+        if q < 0.0:
+            return self._slope0 * q
+        if q > self.top:
+            return self.y[:, -1] + self._slope1 * (q - self.top)
+        return np.array([float(f(q)) for f in self._f])
+
+
+@dataclass(frozen=True)
+class TableFit:
+    """The table: ``levels`` [(σ3 Pa, [[Δσ1 Pa, Δε1, Δε3], ...], [H1, H3]), ...] (the fitted DEM
+    points of each calibration pressure and its hydrostatic strain), the σ3-scaling ``exponent``,
+    the extrapolation policy ``outside`` and its ``reach``; ``samples`` the DEM points tabulated."""
+
+    levels: tuple
+    exponent: float = HERTZ_EXPONENT
+    outside: str = "extend"
+    reach: float = REACH
+
+    def __post_init__(self):
+        if self.outside not in OUTSIDE:
+            raise InputError("surrogate.outside", self.outside, "one of " + ", ".join(OUTSIDE))
+        if not (isinstance(self.reach, float) and math.isfinite(self.reach) and 0.0 <= self.reach <= 10.0):
+            raise InputError("surrogate.reach", self.reach, "a number 0 <= reach <= 10 (relative excursion)")
+        if not (math.isfinite(self.exponent) and 0.0 <= self.exponent < 1.0):
+            raise InputError("surrogate.exponent", self.exponent, "a number 0 <= n < 1 (modulus ∝ sigma3^n)")
+        if not self.levels:
+            raise InputError("samples", 0, "DEM points at one confining pressure at least")
+        built = []
+        for s3, pts, hydro in self.levels:
+            pts = np.asarray(pts, float).reshape(-1, 3)
+            if not (np.isfinite(s3) and s3 > 0):
+                raise InputError("samples", s3, "confining pressures > 0 [Pa]")
+            if not (np.all(np.isfinite(pts)) and np.all(np.isfinite(hydro))):
+                raise InputError("samples", "non-finite", "finite stresses and strains")
+            if np.any(pts[:, 0] <= 0) or np.unique(pts[:, 0]).size != pts.shape[0]:
+                raise InputError("samples", f"deviators {pts[:, 0].tolist()} at sigma3 = {s3}",
+                                 "distinct deviators > 0 at each confining pressure")
+            built.append(_Level(s3, pts[:, 0], pts[:, 1], pts[:, 2], hydro))
+        object.__setattr__(self, "_levels", sorted(built, key=lambda lv: lv.sigma3))
+
+    # ------------------------------------------------------------------ the table's closed form
+    @property
+    def samples(self) -> int:
+        return sum(np.asarray(p).reshape(-1, 3).shape[0] for _, p, _ in self.levels)
+
+    @property
+    def sigma3_range(self) -> tuple:
+        return self._levels[0].sigma3, self._levels[-1].sigma3
+
+    def _weights(self, s3: float):
+        lv = self._levels
+        if len(lv) == 1:
+            return [(lv[0], 1.0)]
+        j = int(np.clip(np.searchsorted([x.sigma3 for x in lv], s3), 1, len(lv) - 1))
+        a, b = lv[j - 1], lv[j]
+        t = (math.log(s3) - math.log(a.sigma3)) / (math.log(b.sigma3) - math.log(a.sigma3))
+        return [(a, 1.0 - t), (b, t)]
+
+    def _sigma3_excursion(self, s3: float) -> float:
+        lo, hi = self.sigma3_range
+        return max(0.0, lo / s3 - 1.0, s3 / hi - 1.0)
+
+    def evaluate(self, s3: float, d: float) -> tuple[np.ndarray, float]:
+        """(Δε1, Δε3) from the hydrostatic state at σ3 = ``s3`` under Δσ1 = ``d`` [Pa] and the
+        excursion (0 inside the table; module docstring), the table continued where outside."""
+        if not (math.isfinite(s3) and math.isfinite(d)):
+            raise InputError("stress", (s3, d), "finite stresses [Pa]")
+        if s3 <= 0.0:
+            return np.zeros(2), math.inf
+        n = self.exponent
+        pairs = self._weights(s3)
+        beta = 1.0
+        if d > 0.0:
+            upper = 1.0
+            for lv, _ in pairs:
+                rho = math.log(lv.sigma3 / s3)
+                if rho > 0.0:  # a higher level reaches a smaller stress ratio
+                    upper = min(upper, math.log(lv.top / d) / rho)
+            beta = min(1.0, max(0.0, upper))
+        out, excursion = np.zeros(2), self._sigma3_excursion(s3)
+        for lv, w in pairs:
+            q = d * (lv.sigma3 / s3) ** beta
+            excursion = max(excursion, q / lv.top - 1.0, -q / lv.top)
+            out += w * (s3 / lv.sigma3) ** (beta - n) * lv(q)
+        return out, (0.0 if excursion <= _TOL else excursion)
+
+    def hydrostatic(self, s3: float) -> tuple[np.ndarray, float]:
+        """The hydrostatic strain (ε1, ε3) at σ3 [Pa] and the excursion in σ3."""
+        if not (math.isfinite(s3) and s3 > 0.0):
+            return np.zeros(2), math.inf
+        out = np.zeros(2)
+        for lv, w in self._weights(s3):
+            out += w * (s3 / lv.sigma3) ** (1.0 - self.exponent) * lv.hydro
+        exc = self._sigma3_excursion(s3)
+        return out, (0.0 if exc <= _TOL else exc)
+
+    def predict(self, sigma3, dsigma1):
+        """(Δε1, Δε3) arrays at the points σ3, Δσ1 [Pa] (the table continued where outside)."""
+        s3, d1 = np.broadcast_arrays(np.asarray(sigma3, float), np.asarray(dsigma1, float))
+        res = np.array([self.evaluate(float(a), float(b))[0] for a, b in zip(s3.ravel(), d1.ravel())]).reshape(-1, 2)
+        return res[:, 0].reshape(s3.shape), res[:, 1].reshape(s3.shape)
+
+    def allowed(self, excursion: float) -> bool:
+        return excursion == 0.0 or (self.outside == "extend" and excursion <= self.reach)
+
+    def model(self) -> TableSurrogate:
+        return TableSurrogate(self)
+
+    def to_dict(self) -> dict:
+        lo, hi = self.sigma3_range
+        return {"kind": "table", "samples": self.samples, "rms": [0.0, 0.0],
+                "levels [sigma3 Pa, [[dsigma1 Pa, deps1, deps3], ...], hydrostatic [eps1, eps3]]":
+                    [[float(s3), np.asarray(p, float).reshape(-1, 3).tolist(), [float(h) for h in hydro]]
+                     for s3, p, hydro in self.levels],
+                "exponent": self.exponent, "outside": self.outside, "reach": self.reach,
+                "sigma3 range [Pa]": [lo, hi],
+                "interpolation": "PCHIP in dsigma1 through the origin at each sigma3; linear in log sigma3 "
+                                 "between levels after the Hertzian scaling (specimen.dem.table)"}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> TableFit:
+        key = "levels [sigma3 Pa, [[dsigma1 Pa, deps1, deps3], ...], hydrostatic [eps1, eps3]]"
+        return cls(tuple((float(s3), tuple(map(tuple, p)), tuple(h)) for s3, p, h in d[key]),
+                   float(d.get("exponent", HERTZ_EXPONENT)), d.get("outside", "extend"), float(d.get("reach", REACH)))
+
+
+def fit_table(samples, hydrostatic=None, *, outside: str = "extend", reach: float = REACH,
+              exponent: float = HERTZ_EXPONENT) -> TableFit:
+    """The table of the DEM ``samples`` (σ3, Δσ1, Δε1, Δε3) [Pa, -]; ``hydrostatic`` {σ3: (H1, H3)}
+    the hydrostatic strains of the levels (None or missing: 0, the table then gives strains
+    from the hydrostatic state at every σ3)."""
+    arr = np.asarray(samples, float).reshape(-1, 4)
+    if arr.shape[0] < 1:
+        raise InputError("samples", 0, "at least one DEM point (sigma3, dsigma1, deps1, deps3)")
+    if not np.all(np.isfinite(arr)):
+        raise InputError("samples", "non-finite", "finite stresses and strains")
+    hydro = dict(hydrostatic or {})
+    levels = []
+    for s3 in sorted(set(arr[:, 0].tolist())):
+        pts = arr[arr[:, 0] == s3][:, 1:]
+        levels.append((float(s3), tuple(map(tuple, pts.tolist())), tuple(float(h) for h in hydro.get(s3, (0.0, 0.0)))))
+    return TableFit(tuple(levels), float(exponent), outside, float(reach))
+
+
+class TableSurrogate(SequentialPath):
+    """The table as a specimen model (P = 1; the interface of ``DeformationHypothesis``):
+    strains ε = H(σ3) + Δε(σ3, σ1 − σ3) of the present stresses (module docstring)."""
+
+    P = 1
+    can_unload = True  # a secant law: unloading retraces loading
+    formulation = "dem-table"
+    tangential = None
+
+    def __init__(self, table: TableFit):
+        self.table = table
+        self.eps = np.zeros((1, 2))
+        self.s = np.zeros((1, 2))
+        self._status = np.array([ELASTIC])
+        self.events: list[Event] = []
+        self.largest_excursion = 0.0
+        self.extrapolated = 0
+
+    def _commit(self, s1: float, s3: float) -> bool:
+        if not (math.isfinite(s1) and math.isfinite(s3)):
+            raise InputError("stress", (s1, s3), "finite stresses [Pa]")
+        h, ex_h = self.table.hydrostatic(s3)
+        d, ex_d = self.table.evaluate(s3, s1 - s3) if s3 > 0 else (np.zeros(2), math.inf)
+        excursion = max(ex_h, ex_d)
+        values = {"sigma1": float(s1), "sigma3": float(s3), "excursion": excursion if math.isfinite(excursion) else -1.0,
+                  "reach": self.table.reach}
+        lo, hi = self.table.sigma3_range
+        where = (f"table: sigma3 {lo:.6g}..{hi:.6g} Pa, deviators up to each level's largest DEM point; "
+                 f"policy {self.table.outside}, reach {self.table.reach:g}")
+        if not self.table.allowed(excursion):
+            self._status[0] = FAILED
+            self.events.append(Event("surrogate_refused", values=values, detail="outside the DEM calibration " + where))
+            return False
+        if excursion > 0.0:
+            self.extrapolated += 1
+            if excursion > self.largest_excursion:
+                self.largest_excursion = excursion
+                self.events.append(Event("surrogate_extrapolated", values=values,
+                                         detail="the table continued linearly outside its " + where))
+        self.eps[0] = h + d
+        self.s[0] = (s1, s3)
+        self._status[0] = ELASTIC
+        return True
+
+    def hydrostatic(self, p) -> np.ndarray:
+        p = float(np.broadcast_to(np.asarray(p, float), (1,))[0])
+        if not (math.isfinite(p) and p >= 0):
+            raise InputError("sigma3", p, "a confining pressure >= 0")
+        return np.array([self._commit(p, p)])
+
+    def solve_stress(self, s1, s3, active=None) -> np.ndarray:
+        if active is not None and not bool(np.asarray(active).ravel()[0]):
+            return np.zeros(1, bool)
+        s1 = float(np.broadcast_to(np.asarray(s1, float), (1,))[0])
+        s3 = float(np.broadcast_to(np.asarray(s3, float), (1,))[0])
+        return np.array([self._commit(s1, s3)])
+
+    def stress(self) -> np.ndarray:
+        return self.s.copy()
+
+    def status(self) -> np.ndarray:
+        return self._status.copy()
+
+    def open_contacts(self) -> np.ndarray:
+        return np.zeros(1, int)
+
+    def snapshot(self):
+        return self.eps.copy(), self.s.copy(), self._status.copy()
+
+    def restore(self, snap, mask) -> None:
+        if bool(np.asarray(mask).ravel()[0]):
+            for cur, val in zip((self.eps, self.s, self._status), snap):
+                cur[:] = val
