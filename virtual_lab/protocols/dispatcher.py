@@ -22,7 +22,7 @@ from .commands import (
     CYCLE_COMMANDS, Advance, Emit, FactorialSweep, Read, Record, SetConfining, SetContact, SetPermanentLaw,
     SetPorePressures, StartLoading, Stops, Wait,
 )
-from .scene import SceneFidelity, Shakedown
+from .scene import SceneFidelity, Shakedown, servo_events, servo_log
 from .steps import PSI
 from .summary import summarise
 
@@ -61,6 +61,12 @@ class Dispatcher:
     def pending_events(self):
         out, self._pending = self._pending, []
         return out
+
+    def specimen_events(self):
+        """The specimen's own events since the last call (a DEM servo point that did not converge,
+        the DEM surrogate's extrapolations and refusals: ``Rig.specimen_events``)."""
+        for ev in self.rig.specimen_events():
+            self.event(ev)
 
     def tick(self, n, period):
         self.repetitions += n
@@ -130,12 +136,15 @@ class Dispatcher:
     def _cycle(self, pulse) -> bool:
         """One unrecorded cycle at the scene's fidelity; False if the specimen failed.  A specimen
         with a surrogate (the DEM) runs it where unrecorded cycles move the specimen only."""
-        if not self.rig.use_surrogate(self.scene.specimen_only_unrecorded):
-            return False
-        if self.scene.specimen_only_unrecorded:
-            return self.rig.advance(pulse.deviator, 1) == 1
-        return not self.rig.record_cycle(pulse.deviator, record=False, on_time=pulse.on, off_time=pulse.off,
-                                         shape=pulse.shape).failed
+        try:
+            if not self.rig.use_surrogate(self.scene.specimen_only_unrecorded):
+                return False
+            if self.scene.specimen_only_unrecorded:
+                return self.rig.advance(pulse.deviator, 1) == 1
+            return not self.rig.record_cycle(pulse.deviator, record=False, on_time=pulse.on, off_time=pulse.off,
+                                             shape=pulse.shape).failed
+        finally:
+            self.specimen_events()
 
     def advance(self, command: Advance) -> Outcome:
         pulse, done = command.pulse, 0
@@ -167,11 +176,19 @@ class Dispatcher:
         rig, pulse = self.rig, command.pulse
         if self._fits(1, pulse.period) <= 0:
             return self._stop_time()
+        specimen = getattr(rig, "specimen", None)  # (a stand-in rig may have none)
+        log = servo_log(specimen)
+        mark = len(log) if log is not None else 0
         if not rig.use_surrogate(False):  # a recorded cycle runs the specimen itself
+            self.specimen_events()
+            self._pending += servo_events(specimen, mark, rig.repetition + 1, command.label)
             return self._failed()
         res = rig.record_cycle(pulse.deviator, on_time=pulse.on, off_time=pulse.off, shape=pulse.shape, label=command.label)
         for ev in res.events:
             self.event(ev)
+        self.specimen_events()
+        # the DEM servo's report of every point of the cycle, written with it (not in the summary's events)
+        self._pending += servo_events(specimen, mark, rig.repetition, command.label)
         if res.failed:
             self.tick(1, pulse.period)
             return self._failed()

@@ -13,7 +13,7 @@ Steps
               particulate specimen (or ``model=hypothesis K1= K2= K3=`` for Eq 1.1, or
               ``model=dem`` with ``packing=FILE`` | ``lattice=fcc cells=2`` |
               ``particles=N psd=SPEC seed=K``, ``stress_tol``, ``force_tol``, ``levels``,
-              ``calibrate``, ``held_out``: the DEM specimen on the recorded cycles, its
+              ``calibrate``, ``held_out``, ``surrogate=table|hypothesis``, ``outside=extend|refuse``: the DEM specimen on the recorded cycles, its
               calibrated surrogate on the others)
 ``seat``      sigma3 (3 psi in 1966), air_release=yes|no — seating and air release
 ``confine``   sigma3 — raise or lower the confining pressure hydrostatically
@@ -256,7 +256,9 @@ def _specimen(ln):
 def _dem_specimen(ln):
     """``specimen model=dem``: a packing file or the packing's parameters (steps.DemSpecimenStep)."""
     from ..specimen.dem.generate import MAX_PARTICLES, MIN_PARTICLES
+    from ..specimen.dem.hybrid import SURROGATES
     from ..specimen.dem.packing import LATTICES, PSD_NAMES
+    from ..specimen.dem.table import OUTSIDE
 
     packing, lattice, particles = ln.get("packing"), ln.get("lattice"), ln.get("particles")
     if sum(v is not None for v in (packing, lattice, particles)) != 1:
@@ -295,7 +297,8 @@ def _dem_specimen(ln):
         stress_tol=ln.number("stress_tol", None, 1e-12, 0.1), force_tol=ln.number("force_tol", None, 1e-12, 0.1),
         levels=ln.integer("levels", 3, 2, 50),
         calibrate=ln.stress_list("calibrate", lo=1e-3) if ln.opts.get("calibrate") else (),
-        held_out=ln.stress_list("held_out", lo=1e-3) if ln.opts.get("held_out") else ())
+        held_out=ln.stress_list("held_out", lo=1e-3) if ln.opts.get("held_out") else (),
+        surrogate=ln.choice("surrogate", SURROGATES, SURROGATES[0]), outside=ln.choice("outside", OUTSIDE, OUTSIDE[0]))
 
 
 def _seat(ln):

@@ -26,6 +26,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from ..errors import InputError
+from ..events import Event
 from ..records import Start
 
 POLICIES = ("auto", "full")
@@ -160,7 +161,8 @@ def surrogate_calibration(program, step) -> dict | None:
     if not chosen or deviator <= 0:
         raise InputError("specimen.calibrate", chosen, "load cycles with a deviator > 0 at a confining pressure > 0 "
                          "(the DEM's surrogate is calibrated at them)")
-    return {"sigma3": chosen, "deviator": deviator, "levels": step.levels, "held_out_sigma3": tuple(step.held_out)}
+    return {"sigma3": chosen, "deviator": deviator, "levels": step.levels, "held_out_sigma3": tuple(step.held_out),
+            "surrogate": step.surrogate, "outside": step.outside}
 
 
 def surrogate_to_start(start: Start, record: dict) -> Start:
@@ -168,9 +170,53 @@ def surrogate_to_start(start: Start, record: dict) -> Start:
     written into it: typed in ``metadata["dem surrogate"]`` and readable in ``Start.fidelity``."""
     err = record["held_out_error"]
     k = record["constants"]
+    if record.get("surrogate", "hypothesis") == "table":
+        lo, hi = k["sigma3 range [Pa]"]
+        what = (f"interpolation table over sigma3 and the deviator of {k['samples']} DEM points, sigma3 {lo:.6g} to "
+                f"{hi:.6g} Pa; outside it: {k['outside']} (reach {k['reach']:g})")
+    else:
+        what = f"deformation hypothesis (Eq 1.1): K1 = {k['K1']:.6g}, K2 = {k['K2']:.6g} Pa, K3 = {k['K3']:.6g}"
+    other = "; ".join(f"{name} would give eps1 {e['eps1_max']:.3e}, eps3 {e['eps3_max']:.3e}"
+                      for name, e in record.get("other surrogates' held-out error", {}).items())
     text = {"specimen.recorded cycles": "DEM specimen (LAMMPS)",
-            "specimen.unrecorded cycles": "deformation hypothesis (Eq 1.1) calibrated on the DEM specimen: "
-                                          f"K1 = {k['K1']:.6g}, K2 = {k['K2']:.6g} Pa, K3 = {k['K3']:.6g}",
-            "specimen.surrogate error": f"held-out DEM points: {err['points']}, largest error eps1 {err['eps1_max']:.3e}, "
-                                        f"eps3 {err['eps3_max']:.3e} (relative to the largest DEM increment)"}
+            "specimen.unrecorded cycles": f"surrogate calibrated on the DEM specimen: {what}",
+            "specimen.surrogate": record.get("surrogate", "hypothesis"),
+            "specimen.surrogate error": f"{record.get('surrogate', 'hypothesis')}: held-out DEM points: {err['points']}, "
+                                        f"largest error eps1 {err['eps1_max']:.3e}, eps3 {err['eps3_max']:.3e} "
+                                        "(relative to the largest DEM increment)" + (f"; {other}" if other else "")}
     return replace(start, fidelity={**start.fidelity, **text}, metadata={**start.metadata, SURROGATE_KEY: record})
+
+
+# ----------------------------------------------------------------------------- the DEM servo's reports
+#: event kind of one DEM servo point of a recorded cycle (the run file's events table)
+SERVO_POINT = "dem_servo_point"
+_SERVO_FIELDS = ("stress_error", "unbalanced", "steps", "moves", "sliding", "contacts", "target_sigma1", "target_sigma3")
+
+
+def servo_log(specimen) -> list | None:
+    """The DEM servo's per-point reports of ``specimen`` (a ``DemSpecimen`` or the DEM of a
+    ``DemWithSurrogate``), None for a specimen without a servo."""
+    log = getattr(getattr(specimen, "dem", specimen), "reports", None)
+    return log if isinstance(log, list) else None
+
+
+def servo_events(specimen, since: int, repetition: int, label: str = "") -> list:
+    """One Event :data:`SERVO_POINT` per DEM servo point of ``specimen`` from report ``since`` on
+    (the points of a recorded cycle: the one bringing the DEM back to the present stresses and the
+    cycle's own), ``step`` the cycle's repetition; the values are the convergence report's
+    (stress error and unbalanced-force ratio, relative; time steps; servo moves; sliding fraction;
+    contacts; target stresses [Pa]) and ``converged``; ``detail`` why a point did not converge."""
+    log = servo_log(specimen) or []
+    out = []
+    for i in range(since, len(log)):
+        r = log[i]
+        values = {"point": i, "cycle label": label, "converged": bool(r.get("converged", False))}
+        values.update({k: r[k] for k in _SERVO_FIELDS if isinstance(r.get(k), (int, float)) and not isinstance(r.get(k), bool)})
+        out.append(Event(SERVO_POINT, step=int(repetition), values=values, detail=str(r.get("reason", ""))))
+    return out
+
+
+def servo_points(record) -> list[dict]:
+    """The DEM servo's per-point reports of a run file's recorded cycles (:func:`servo_events`), as
+    rows: ``repetition`` and the event's values (the reader's view of what the rig wrote)."""
+    return [{"repetition": e.step, **e.values, "detail": e.detail} for e in record.events if e.kind == SERVO_POINT]

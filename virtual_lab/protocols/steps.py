@@ -107,7 +107,9 @@ class DemSpecimenStep(SpecimenStep):
     packing file's); the servo's ``stress_tol`` and ``force_tol`` (None: its defaults); the
     surrogate's calibration: DEM curves at the σ3 of ``calibrate`` (empty: every σ3 the protocol
     cycles at) and ``held_out`` (σ3 held out whole), ``levels`` fitted deviators each (as many
-    held out between them) up to the protocol's largest deviator."""
+    held out between them) up to the protocol's largest deviator; ``surrogate`` which one
+    (``table`` | ``hypothesis``, :data:`virtual_lab.specimen.dem.hybrid.SURROGATES`) and
+    ``outside`` the table's extrapolation policy (``extend`` | ``refuse``)."""
 
     model: str = "dem"
     packing: str | None = None
@@ -125,6 +127,8 @@ class DemSpecimenStep(SpecimenStep):
     levels: int = 3
     calibrate: tuple = ()  # [Pa]
     held_out: tuple = ()  # [Pa]
+    surrogate: str = "table"
+    outside: str = "extend"
 
     def packing_options(self):
         """The ``packing`` argument of ``make_specimen``: the file, or the parameters."""
@@ -155,7 +159,8 @@ class DemSpecimenStep(SpecimenStep):
                 f"{self.lattice} lattice, {self.cells}^3 cells" if self.lattice is not None else
                 f"{self.particles} spheres, {self.psd}, seed {self.seed}")
         mat = "" if self.modulus is None else f", E = {self.modulus / PSI:g} psi, nu = {self.poisson:g}, f = {self.friction:g}"
-        return f"DEM (LAMMPS) on recorded cycles, {what}{mat}; surrogate (Eq 1.1) elsewhere"
+        sur = "interpolation table" if self.surrogate == "table" else "Eq 1.1"
+        return f"DEM (LAMMPS) on recorded cycles, {what}{mat}; surrogate ({sur}) elsewhere"
 
 
 @dataclass(frozen=True)

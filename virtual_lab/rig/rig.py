@@ -20,7 +20,7 @@ stream ``numpy.random.default_rng([seed, repetition, stream])`` (:data:`STREAMS`
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -200,6 +200,14 @@ class Rig:
             return not self.failed
         self._fail(self.deviator_rest, None)
         return False
+
+    def specimen_events(self) -> list:
+        """The specimen's own events since the last call (``drain_events`` of a DEM specimen with a
+        surrogate), each without a step given the present repetition; [] for other specimens."""
+        drain = getattr(self.specimen, "drain_events", None)
+        if drain is None:
+            return []
+        return [ev if ev.step is not None else replace(ev, step=self.repetition) for ev in drain()]
 
     def jump(self, n):
         """Skip n cycles of a shaken-down specimen in closed form: the contact state repeats

@@ -16,7 +16,8 @@ Models (:data:`MODELS`):
                  ``modulus``, ``poisson``, ``friction`` (default: the packing's material),
                  ``servo`` (``ServoSettings``); ``surrogate`` (a dict of the arguments of
                  :func:`~virtual_lab.specimen.dem.hybrid.calibrate`: ``sigma3``, ``deviator``,
-                 ``levels``, ``held_out_sigma3``) wraps it with its calibrated surrogate
+                 ``levels``, ``held_out_sigma3``, ``surrogate`` = ``"table"`` | ``"hypothesis"``,
+                 ``outside`` = ``"extend"`` | ``"refuse"``) wraps it with its calibrated surrogate
                  (:class:`~virtual_lab.specimen.dem.hybrid.DemWithSurrogate`)
 """
 
@@ -38,6 +39,12 @@ def make_specimen(model: str = "particulate", *, array: str = "loose-3d", formul
     if model == "dem":
         if packing is None:
             raise InputError("packing", None, "a packing file (virtual-lab packing make) or a Packing")
+        if surrogate is not None:  # checked before LAMMPS starts
+            from .dem.hybrid import check_surrogate
+
+            if not isinstance(surrogate, dict):
+                raise InputError("surrogate", surrogate, "None or a dict of the arguments of specimen.dem.hybrid.calibrate")
+            check_surrogate(surrogate.get("surrogate", "table"), surrogate.get("outside", "extend"))
         from .dem.model import DemSpecimen
 
         if isinstance(packing, dict):

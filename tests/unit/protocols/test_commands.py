@@ -171,6 +171,9 @@ class StubRig:
     def use_surrogate(self, on):  # the specimen has no surrogate (Rig.use_surrogate)
         return True
 
+    def specimen_events(self):  # nor events of its own (Rig.specimen_events)
+        return []
+
     def set_pore_pressures(self, u_a, u_w, chi):
         pass
 
