@@ -1,6 +1,7 @@
 """protocols/dem_lattice_surrogate.protocol on the ideal rig: the DEM specimen (LAMMPS, a
-32-sphere fcc packing) on the recorded cycles, its calibrated surrogate (Eq 1.1) on the others,
-the surrogate's measured error in the run file (issue 14, item 4).  About 25 s of CPU.
+32-sphere fcc packing) on the recorded cycles, its calibrated surrogate (the interpolation table,
+the default) on the others, the surrogate's measured error in the run file (issue 14, item 4).
+About 10 s of CPU.
 
 Expectations:
 
@@ -15,7 +16,15 @@ Expectations:
   equals the DEM's own secant modulus at Δσ1 = 20 psi on the calibration curve at σ3 = 20 psi
   (held out of the fit) within 1e-3 — the rig's cyclic deviator is 20.005 psi over a rest
   level of the piston weight (2.5e-4 of it) and the servo's stress tolerance is 1e-4 — and
-  not the surrogate's, which differs from it by the held-out error written in the file.
+  not the surrogate's, which differs from it by the held-out error written in the file;
+* the held-out errors are the measured ones (docs/dem.md "Surrogate"): the table's largest
+  6.08e-3 (eps1) and 4.64e-3 (eps3), the hypothesis' (measured on the same points) 0.1297 and
+  0.1409.  The run is deterministic (the same figures on every run here); the tolerance 1e-3
+  (absolute, on errors relative to the largest strain) allows the servo's own tolerance (1e-4 of
+  stress, so about 1e-4 of each strain) on another build of LAMMPS, twice over;
+* the DEM servo's report of every point of the recorded cycles is in the run file's events
+  (``dem_servo_point``): the one bringing the DEM back before cycle 10 and each cycle's
+  ``specimen_points``, all converged within the lattice criterion (1e-4, ``ServoSettings``).
 """
 
 from pathlib import Path
@@ -27,7 +36,7 @@ pytest.importorskip("lammps")
 
 from virtual_lab.protocols.engine import run_protocol  # noqa: E402
 from virtual_lab.protocols.parser import load_protocol  # noqa: E402
-from virtual_lab.protocols.scene import SURROGATE_KEY  # noqa: E402
+from virtual_lab.protocols.scene import SURROGATE_KEY, servo_points  # noqa: E402
 from virtual_lab.records import read_record  # noqa: E402
 from virtual_lab.reduction import reduce_file  # noqa: E402
 from virtual_lab.rig.rigfile import load_rig  # noqa: E402
@@ -56,15 +65,25 @@ def test_dem_protocol_runs_dem_where_it_records(tmp_path, monkeypatch):
     points = int(spec.params["rig"].specimen_points)
     assert len(solves) == sur["dem_points"] + 4 + 2 * points + 1
     err = sur["held_out_error"]
+    assert sur["surrogate"] == "table" and rec.start.fidelity["specimen.surrogate"] == "table"
     assert err["points"] == 2 * 3 + 6  # the odd deviators at 10 and 30 psi, every one at 20 psi
-    for key in ("eps1_max", "eps3_max"):
-        assert 0 < err[key] < 1 and np.isfinite(err[key])
+    assert err["eps1_max"] == pytest.approx(6.08e-3, abs=1e-3) and err["eps3_max"] == pytest.approx(4.64e-3, abs=1e-3)
+    other = sur["other surrogates' held-out error"]["hypothesis"]
+    assert other["eps1_max"] == pytest.approx(0.1297, abs=1e-3) and other["eps3_max"] == pytest.approx(0.1409, abs=1e-3)
     assert "specimen.surrogate error" in rec.start.fidelity and "DEM" in rec.start.fidelity["specimen.recorded cycles"]
+    assert not [e for e in rec.events if e.kind.startswith("surrogate_")]  # the table was never left
+    servo = servo_points(rec)
+    assert len(servo) == 2 * points + 1 and {p["repetition"] for p in servo} == {1, 10}
+    assert all(p["converged"] and p["stress_error"] <= 1e-4 and p["unbalanced"] <= 1e-4 and p["steps"] >= 0
+               for p in servo)
     held = np.array(sur["held-out samples [sigma3 Pa, dsigma1 Pa, deps1, deps3]"])
     at20 = held[np.isclose(held[:, 0], 20 * PSI) & np.isclose(held[:, 1], 20 * PSI)][0]
     dem_modulus = at20[1] / at20[2]
     moduli = reduce_file(out).cycles["resilient modulus [Pa]"].to_numpy(float)
     np.testing.assert_allclose(moduli, dem_modulus, rtol=1e-3)
-    k = sur["constants"]
-    surrogate_modulus = k["K2"] + 2 * k["K3"] * 20 * PSI
-    assert abs(surrogate_modulus / dem_modulus - 1) > 1e-2
+    # the surrogate's own modulus there: the table's, within its held-out error of the DEM's
+    from virtual_lab.specimen.dem.table import TableFit
+
+    table = TableFit.from_dict(sur["constants"])
+    d1, _ = table.predict(20 * PSI, 20 * PSI)
+    assert abs((20 * PSI / d1) / dem_modulus - 1) < 2 * err["eps1_max"]
