@@ -18,10 +18,11 @@ Expectations:
   level of the piston weight (2.5e-4 of it) and the servo's stress tolerance is 1e-4 — and
   not the surrogate's, which differs from it by the held-out error written in the file;
 * the held-out errors are the measured ones (docs/dem.md "Surrogate"): the table's largest
-  6.08e-3 (eps1) and 4.64e-3 (eps3), the hypothesis' (measured on the same points) 0.1297 and
-  0.1409.  The run is deterministic (the same figures on every run here); the tolerance 1e-3
+  7.14e-4 (eps1) and 4.64e-3 (eps3), the hypothesis' (measured on the same points) 0.1297 and
+  0.1409.  The run is deterministic (the same figures on every run here); the tolerance 2e-4
   (absolute, on errors relative to the largest strain) allows the servo's own tolerance (1e-4 of
-  stress, so about 1e-4 of each strain) on another build of LAMMPS, twice over;
+  stress, so about 1e-4 of each strain) on another build of LAMMPS, twice over; the table's
+  hydrostatic strain at the held-out 20 psi is the DEM's within 1e-3;
 * the DEM servo's report of every point of the recorded cycles is in the run file's events
   (``dem_servo_point``): the one bringing the DEM back before cycle 10 and each cycle's
   ``specimen_points``, all converged within the lattice criterion (1e-4, ``ServoSettings``).
@@ -67,9 +68,10 @@ def test_dem_protocol_runs_dem_where_it_records(tmp_path, monkeypatch):
     err = sur["held_out_error"]
     assert sur["surrogate"] == "table" and rec.start.fidelity["specimen.surrogate"] == "table"
     assert err["points"] == 2 * 3 + 6  # the odd deviators at 10 and 30 psi, every one at 20 psi
-    assert err["eps1_max"] == pytest.approx(6.08e-3, abs=1e-3) and err["eps3_max"] == pytest.approx(4.64e-3, abs=1e-3)
+    assert err["eps1_max"] == pytest.approx(7.14e-4, abs=2e-4) and err["eps3_max"] == pytest.approx(4.64e-3, abs=2e-4)
     other = sur["other surrogates' held-out error"]["hypothesis"]
-    assert other["eps1_max"] == pytest.approx(0.1297, abs=1e-3) and other["eps3_max"] == pytest.approx(0.1409, abs=1e-3)
+    assert other["eps1_max"] == pytest.approx(0.1297, abs=2e-4) and other["eps3_max"] == pytest.approx(0.1409, abs=2e-4)
+    assert sur["hydrostatic held-out error"] < 1e-3
     assert "specimen.surrogate error" in rec.start.fidelity and "DEM" in rec.start.fidelity["specimen.recorded cycles"]
     assert not [e for e in rec.events if e.kind.startswith("surrogate_")]  # the table was never left
     servo = servo_points(rec)

@@ -68,6 +68,19 @@ class Calibration:
     def kind(self) -> str:
         return "table" if isinstance(self.fit, TableFit) else "hypothesis"
 
+    def hydrostatic_error(self) -> float | None:
+        """The table's hydrostatic strains against the DEM's at the σ3 held out whole: the largest
+        |table − DEM| / |DEM| of ε1 and ε3 (None for the hypothesis, or with none held out)."""
+        if self.kind != "table":
+            return None
+        worst = None
+        for s3, *dem in self.hydrostatic:
+            if s3 in self.held_out_sigma3:
+                h, _ = self.fit.hydrostatic(s3)
+                dem = np.asarray(dem, float)
+                worst = max(worst or 0.0, float(np.max(np.abs(h - dem) / np.maximum(np.abs(dem), 1e-300))))
+        return worst
+
     def to_dict(self) -> dict:
         return {"surrogate": self.kind, "constants": self.fit.to_dict(), "held_out_error": dict(self.held_out),
                 "other surrogates' held-out error": {k: dict(v) for k, v in self.alternatives},
@@ -76,6 +89,7 @@ class Calibration:
                 "fitted samples [sigma3 Pa, dsigma1 Pa, deps1, deps3]": [list(x) for x in self.fitted],
                 "held-out samples [sigma3 Pa, dsigma1 Pa, deps1, deps3]": [list(x) for x in self.held],
                 "hydrostatic [sigma3 Pa, eps1, eps3]": [list(x) for x in self.hydrostatic],
+                "hydrostatic held-out error": self.hydrostatic_error(),
                 "model": _NAMES[self.kind],
                 "error measure": "largest |surrogate - DEM| of each strain increment over the held-out points, "
                                  "relative to the largest |DEM increment| among them"}

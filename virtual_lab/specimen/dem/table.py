@@ -91,6 +91,22 @@ class _Level:
         return np.array([float(f(q)) for f in self._f])
 
 
+def _combine(values) -> np.ndarray:
+    """Σ over the levels of the scaled strains with weights w (linear in log σ3), per component:
+    geometric (exp Σ w log|v|: a power law in σ3 between the levels) where the levels' values have
+    one strict sign, arithmetic (Σ w v) where they do not (a zero or a change of sign)."""
+    w = np.array([x[0] for x in values])
+    v = np.array([x[1] for x in values])
+    out = np.empty(v.shape[1])
+    for k in range(v.shape[1]):
+        col = v[:, k]
+        if np.all(col > 0) or np.all(col < 0):
+            out[k] = math.copysign(math.exp(float(np.dot(w, np.log(np.abs(col))))), col[0])
+        else:
+            out[k] = float(np.dot(w, col))
+    return out
+
+
 @dataclass(frozen=True)
 class TableFit:
     """The table: ``levels`` [(σ3 Pa, [[Δσ1 Pa, Δε1, Δε3], ...], [H1, H3]), ...] (the fitted DEM
@@ -153,30 +169,34 @@ class TableFit:
             raise InputError("stress", (s3, d), "finite stresses [Pa]")
         if s3 <= 0.0:
             return np.zeros(2), math.inf
-        n = self.exponent
+        n, r = self.exponent, d / s3
         pairs = self._weights(s3)
-        beta = 1.0
-        if d > 0.0:
-            upper = 1.0
-            for lv, _ in pairs:
-                rho = math.log(lv.sigma3 / s3)
-                if rho > 0.0:  # a higher level reaches a smaller stress ratio
-                    upper = min(upper, math.log(lv.top / d) / rho)
-            beta = min(1.0, max(0.0, upper))
-        out, excursion = np.zeros(2), self._sigma3_excursion(s3)
-        for lv, w in pairs:
-            q = d * (lv.sigma3 / s3) ** beta
-            excursion = max(excursion, q / lv.top - 1.0, -q / lv.top)
-            out += w * (s3 / lv.sigma3) ** (beta - n) * lv(q)
-        return out, (0.0 if excursion <= _TOL else excursion)
+        excursion = self._sigma3_excursion(s3)
+
+        def scaled(lv, ratio):  # the level's strains at the stress ratio, scaled to σ3 (Hertz)
+            return (s3 / lv.sigma3) ** (1.0 - n) * lv(ratio * lv.sigma3)
+
+        reach = [lv.top / lv.sigma3 for lv, _ in pairs]
+        longest = int(np.argmax(reach))
+        top = math.exp(sum(w * math.log(lv.top) for lv, w in pairs))  # the DEM curves' end, in log σ3
+        excursion = max(excursion, d / top - 1.0, -d / top)
+        values = []
+        for k, (lv, w) in enumerate(pairs):
+            if r <= reach[k] or k == longest:
+                values.append((w, scaled(lv, r)))
+            else:  # this level's curve stops short: its ratio to the longest one's, held from its end
+                long_lv = pairs[longest][0]
+                end, long_end = scaled(lv, reach[k]), scaled(long_lv, reach[k])
+                ok = (end * long_end) > 0
+                held = np.where(ok, end / np.where(ok, long_end, 1.0), 1.0)
+                values.append((w, held * scaled(long_lv, r)))
+        return _combine(values), (0.0 if excursion <= _TOL else excursion)
 
     def hydrostatic(self, s3: float) -> tuple[np.ndarray, float]:
         """The hydrostatic strain (ε1, ε3) at σ3 [Pa] and the excursion in σ3."""
         if not (math.isfinite(s3) and s3 > 0.0):
             return np.zeros(2), math.inf
-        out = np.zeros(2)
-        for lv, w in self._weights(s3):
-            out += w * (s3 / lv.sigma3) ** (1.0 - self.exponent) * lv.hydro
+        out = _combine([(w, (s3 / lv.sigma3) ** (1.0 - self.exponent) * lv.hydro) for lv, w in self._weights(s3)])
         exc = self._sigma3_excursion(s3)
         return out, (0.0 if exc <= _TOL else exc)
 
