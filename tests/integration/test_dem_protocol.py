@@ -22,7 +22,7 @@ Expectations:
   0.1409.  The run is deterministic (the same figures on every run here); the tolerance 2e-4
   (absolute, on errors relative to the largest strain) allows the servo's own tolerance (1e-4 of
   stress, so about 1e-4 of each strain) on another build of LAMMPS, twice over; the table's
-  hydrostatic strain at the held-out 20 psi is the DEM's within 1e-3;
+  hydrostatic strain at the held-out 20 psi is the DEM's within 2e-4 (measured 1.3e-5);
 * the DEM servo's report of every point of the recorded cycles is in the run file's events
   (``dem_servo_point``): the one bringing the DEM back before cycle 10 and each cycle's
   ``specimen_points``, all converged within the lattice criterion (1e-4, ``ServoSettings``).
@@ -71,7 +71,7 @@ def test_dem_protocol_runs_dem_where_it_records(tmp_path, monkeypatch):
     assert err["eps1_max"] == pytest.approx(7.14e-4, abs=2e-4) and err["eps3_max"] == pytest.approx(4.64e-3, abs=2e-4)
     other = sur["other surrogates' held-out error"]["hypothesis"]
     assert other["eps1_max"] == pytest.approx(0.1297, abs=2e-4) and other["eps3_max"] == pytest.approx(0.1409, abs=2e-4)
-    assert sur["hydrostatic held-out error"] < 1e-3
+    assert sur["hydrostatic held-out error"] < 2e-4  # measured 1.3e-5; the servo: 1e-4 of stress
     assert "specimen.surrogate error" in rec.start.fidelity and "DEM" in rec.start.fidelity["specimen.recorded cycles"]
     assert not [e for e in rec.events if e.kind.startswith("surrogate_")]  # the table was never left
     servo = servo_points(rec)

@@ -28,6 +28,16 @@ def test_a_lattice_line():
     cal = surrogate_calibration(compile_protocol(proto), s)
     assert cal["sigma3"] == pytest.approx((10 * PSI, 30 * PSI), rel=1e-12)
     assert cal["deviator"] == pytest.approx(20 * PSI, rel=1e-12) and cal["levels"] == 3 and cal["held_out_sigma3"] == ()
+    # the default surrogate: the interpolation table (the smaller measured held-out error), extended outside
+    assert (cal["surrogate"], cal["outside"]) == ("table", "extend") and "interpolation table" in s.describe()
+
+
+def test_the_surrogate_is_chosen_on_the_line():
+    proto, s = step("specimen model=dem lattice=fcc surrogate=hypothesis")
+    cal = surrogate_calibration(compile_protocol(proto), s)
+    assert cal["surrogate"] == "hypothesis" and "Eq 1.1" in s.describe()
+    proto, s = step("specimen model=dem lattice=fcc surrogate=table outside=refuse")
+    assert surrogate_calibration(compile_protocol(proto), s)["outside"] == "refuse"
 
 
 def test_a_packing_file_keeps_its_material(tmp_path):
@@ -58,11 +68,20 @@ def test_random_packing_parameters():
     ("specimen model=dem lattice=fcc levels=1", "levels"),
     ("specimen model=dem lattice=fcc cells=1", "cells"),
     ("specimen model=dem lattice=fcc array=fcc", "array"),
+    ("specimen model=dem lattice=fcc surrogate=spline", "surrogate"),
+    ("specimen model=dem lattice=fcc outside=clamp", "outside"),
 ])
 def test_bad_dem_lines_name_the_option(line, key):
     with pytest.raises(ProtocolError) as info:
         step(line)
     assert info.value.field.endswith(f"specimen.{key}"), info.value.field
+
+
+def test_a_bad_surrogate_is_one_line_naming_the_allowed_values():
+    with pytest.raises(ProtocolError) as info:
+        step("specimen model=dem lattice=fcc surrogate=spline")
+    text = str(info.value)
+    assert "\n" not in text and "spline" in text and "table, hypothesis" in text
 
 
 def test_no_surrogate_when_every_cycle_is_recorded():
