@@ -7,29 +7,31 @@ monotone, shape-preserving cubic in Δσ1 (PCHIP, Fritsch & Carlson 1980, SIAM J
 17(2) 238–246: no overshoot, a monotone strain stays monotone).  The level's hydrostatic strain
 H_i (from the packing's reference state to σ_i) is kept with it.
 
-**Between levels** σ_a < σ3 < σ_b the table is interpolated linearly in log σ3 after scaling with
-the Hertzian homogeneity of a packing of elastic spheres: Hertz contacts (force ∝ overlap^(3/2))
-with the no-slip Mindlin stiffness (∝ contact radius) and Coulomb friction make the stress–strain
-law homogeneous, so that scaling every stress by λ scales every strain by λ^(1−n), n = 1/3
-(:data:`HERTZ_EXPONENT`; the small-strain modulus ∝ p^(1/3) at constant coordination, Goddard 1990,
-Proc. R. Soc. Lond. A 430, 105–131; Makse et al. 1999, PRL 83, 5070).  The query deviator Δσ1 is
-read at level i at Δσ1·(σ_i/σ3)^β and scaled by (σ3/σ_i)^(β−n):
+**Between levels** σ_a < σ3 < σ_b the table uses the Hertzian homogeneity of a packing of
+elastic spheres: Hertz contacts (force ∝ overlap^(3/2)) with the no-slip Mindlin stiffness
+(∝ contact radius) and Coulomb friction make the stress–strain law homogeneous, so that scaling
+every stress by λ scales every strain by λ^(1−n), n = 1/3 (:data:`HERTZ_EXPONENT`; the
+small-strain modulus ∝ p^(1/3) at constant coordination, Goddard 1990, Proc. R. Soc. Lond. A 430,
+105–131; Makse et al. 1999, PRL 83, 5070).  Each level i is read at the query's stress ratio
+r = Δσ1/σ3 (Δσ1_i = r σ_i) and scaled by (σ3/σ_i)^(1−n); the two are combined with weights
+w = (1 − t, t) linear in log σ3, geometrically (exp Σ w log|v| per strain, where the two have one
+strict sign; Σ w v otherwise), so that
 
-* β = 1 (the same stress ratio Δσ1/σ3 at both levels) whenever both levels' curves reach it:
-  a homogeneous (Hertzian) packing is then reproduced exactly up to the PCHIP's error in Δσ1;
-* otherwise β is lowered towards 0 (the same Δσ1 at both levels, scaled by (σ3/σ_i)^(−n): exact
-  for a power-law modulus in the linear range) just enough for the higher level's curve to reach
-  it (β = log(R_b/Δσ1)/log(σ_b/σ3), R_b its largest knot).  The calibration curves of a protocol
-  run to the same deviator at every σ3, so the higher level reaches a smaller stress ratio.
+* a homogeneous (Hertzian) packing is reproduced exactly up to the PCHIP's error in Δσ1, and
+* a power law in σ3 between the levels (any exponent) is exact in the linear range.
 
-Either way the linear weights in log σ3 make a power law in σ3 between levels (any exponent) exact
-in the linear range.  Hydrostatic strains: H(σ3) = Σ w_i H_i (σ3/σ_i)^(1−n).
+A level whose curve stops short of r (the calibration curves of a protocol run to the same Δσ1 at
+every σ3, so a higher σ3 reaches a smaller ratio) is carried on by its ratio to the longer
+curve, held from its last point: continuous in Δσ1, and exact for a homogeneous packing and for a
+power law.  Hydrostatic strains: H(σ3) the same way from the levels' H_i (scaled by
+(σ3/σ_i)^(1−n)).
 
 **Outside the table** (σ3 beyond the levels, Δσ1 < 0 or beyond what the levels' curves reach) the
 policy ``outside`` decides, never a silent NaN: ``"extend"`` (default) continues the table
-linearly (the end tangents of the PCHIPs in Δσ1, the linear weights in log σ3 beyond the end
-levels) as long as the *excursion* — how far outside, relative to the range (Δσ1/R − 1, or
-σ_min/σ3 − 1, or σ3/σ_max − 1) — is at most ``reach`` (default 0.25), and refuses beyond; each new
+(linearly beyond the longest curve: the end tangents of the PCHIPs; the weights in log σ3 beyond
+the end levels) as long as the *excursion* — how far outside, relative to the range (Δσ1/top − 1
+with ``top`` the curves' ends interpolated in log σ3, −Δσ1/top, σ_min/σ3 − 1, or σ3/σ_max − 1) —
+is at most ``reach`` (default 0.25), and refuses beyond; each new
 largest excursion is reported as an Event ``surrogate_extrapolated`` (:attr:`TableSurrogate.events`;
 the rig writes them into the run file); ``"refuse"`` refuses any point outside.  A refused point is
 a failed solve (``solve_stress`` returns False, status ``failed``, an Event ``surrogate_refused``),
@@ -164,11 +166,20 @@ class TableFit:
 
     def evaluate(self, s3: float, d: float) -> tuple[np.ndarray, float]:
         """(Δε1, Δε3) from the hydrostatic state at σ3 = ``s3`` under Δσ1 = ``d`` [Pa] and the
-        excursion (0 inside the table; module docstring), the table continued where outside."""
+        excursion (0 inside the table; module docstring), the table continued where outside;
+        (0, 0) and an infinite excursion where no finite continuation exists (σ3 <= 0, or
+        stresses so far off that a power overflows)."""
         if not (math.isfinite(s3) and math.isfinite(d)):
             raise InputError("stress", (s3, d), "finite stresses [Pa]")
         if s3 <= 0.0:
             return np.zeros(2), math.inf
+        try:
+            with np.errstate(all="ignore"):
+                return self._evaluate(s3, d)
+        except (OverflowError, ZeroDivisionError):
+            return np.zeros(2), math.inf
+
+    def _evaluate(self, s3: float, d: float) -> tuple[np.ndarray, float]:
         n, r = self.exponent, d / s3
         pairs = self._weights(s3)
         excursion = self._sigma3_excursion(s3)
@@ -190,13 +201,23 @@ class TableFit:
                 ok = (end * long_end) > 0
                 held = np.where(ok, end / np.where(ok, long_end, 1.0), 1.0)
                 values.append((w, held * scaled(long_lv, r)))
-        return _combine(values), (0.0 if excursion <= _TOL else excursion)
+        out = _combine(values)
+        if not np.all(np.isfinite(out)):  # (stresses many decades off the table) refused, not inf
+            return np.zeros(2), math.inf
+        return out, (0.0 if excursion <= _TOL else excursion)
 
     def hydrostatic(self, s3: float) -> tuple[np.ndarray, float]:
         """The hydrostatic strain (ε1, ε3) at σ3 [Pa] and the excursion in σ3."""
         if not (math.isfinite(s3) and s3 > 0.0):
             return np.zeros(2), math.inf
-        out = _combine([(w, (s3 / lv.sigma3) ** (1.0 - self.exponent) * lv.hydro) for lv, w in self._weights(s3)])
+        try:
+            with np.errstate(all="ignore"):
+                out = _combine([(w, (s3 / lv.sigma3) ** (1.0 - self.exponent) * lv.hydro)
+                                for lv, w in self._weights(s3)])
+        except (OverflowError, ZeroDivisionError):
+            return np.zeros(2), math.inf
+        if not np.all(np.isfinite(out)):
+            return np.zeros(2), math.inf
         exc = self._sigma3_excursion(s3)
         return out, (0.0 if exc <= _TOL else exc)
 
@@ -272,7 +293,7 @@ class TableSurrogate(SequentialPath):
         h, ex_h = self.table.hydrostatic(s3)
         d, ex_d = self.table.evaluate(s3, s1 - s3) if s3 > 0 else (np.zeros(2), math.inf)
         excursion = max(ex_h, ex_d)
-        values = {"sigma1": float(s1), "sigma3": float(s3), "excursion": excursion if math.isfinite(excursion) else -1.0,
+        values = {"sigma1": float(s1), "sigma3": float(s3), "excursion": excursion if math.isfinite(excursion) else None,
                   "reach": self.table.reach}
         lo, hi = self.table.sigma3_range
         where = (f"table: sigma3 {lo:.6g}..{hi:.6g} Pa, deviators up to each level's largest DEM point; "

@@ -128,6 +128,9 @@ def test_outside_the_table_extends_with_an_event_then_refuses():
     assert model.solve_stress(9.5 * PSI + 5 * PSI, 9.5 * PSI)[0] and model.status()[0] == ELASTIC
     assert not model.solve_stress(3 * PSI, 3 * PSI)[0]
     assert not model.solve_stress(0.0, 0.0)[0] and np.all(np.isfinite(model.eps))
+    assert not model.solve_stress(1e300, 1e-300)[0] and np.all(np.isfinite(model.eps))
+    e, ex = table.evaluate(1e-300, 1e300)
+    assert ex == math.inf and np.all(np.isfinite(e))
     # the strict policy refuses any point outside
     strict = fit_table(hertz_samples(LEVELS, D[1::2]), hydro(LEVELS), outside="refuse").model()
     assert strict.solve_stress(30 * PSI + 20 * PSI, 30 * PSI)[0]
