@@ -203,11 +203,13 @@ class Rig:
 
     def specimen_events(self) -> list:
         """The specimen's own events since the last call (``drain_events`` of a DEM specimen with a
-        surrogate), each without a step given the present repetition; [] for other specimens."""
+        surrogate), with the present repetition as their step (a step of the specimen's own — the
+        DEM servo's point index — kept as ``values["point"]``); [] for other specimens."""
         drain = getattr(self.specimen, "drain_events", None)
         if drain is None:
             return []
-        return [ev if ev.step is not None else replace(ev, step=self.repetition) for ev in drain()]
+        return [replace(ev, step=self.repetition, values=ev.values if ev.step is None else {**ev.values, "point": ev.step})
+                for ev in drain()]
 
     def jump(self, n):
         """Skip n cycles of a shaken-down specimen in closed form: the contact state repeats
