@@ -177,7 +177,7 @@ def surrogate_to_start(start: Start, record: dict) -> Start:
     else:
         what = f"deformation hypothesis (Eq 1.1): K1 = {k['K1']:.6g}, K2 = {k['K2']:.6g} Pa, K3 = {k['K3']:.6g}"
     other = "; ".join(f"{name} would give eps1 {e['eps1_max']:.3e}, eps3 {e['eps3_max']:.3e}"
-                      for name, e in record.get("other surrogates' held-out error", {}).items())
+                      for name, e in record.get("other surrogates' held-out error", {}).items() if "eps1_max" in e)
     text = {"specimen.recorded cycles": "DEM specimen (LAMMPS)",
             "specimen.unrecorded cycles": f"surrogate calibrated on the DEM specimen: {what}",
             "specimen.surrogate": record.get("surrogate", "hypothesis"),

@@ -7,7 +7,7 @@ deviators between the fitted ones, and any σ3 held out whole — measures the s
 against the DEM (:class:`Calibration`).  Two surrogates (:data:`SURROGATES`): ``"table"``
 (default; :mod:`.table`, the DEM points interpolated in σ3 and the deviator) and
 ``"hypothesis"`` (the deformation hypothesis, Eq 1.1, :mod:`.surrogate`).  The default is the
-one of smaller measured held-out error: on the shipped fcc scene 0.6 % against 14 % (docs/dem.md
+one of smaller measured held-out error: on the shipped fcc scene 0.46 % against 14 % (docs/dem.md
 "Surrogate"); the calibration measures the other one's error on the same points too
 (``Calibration.alternatives``, no DEM cost).
 
@@ -167,7 +167,14 @@ def calibrate(dem, sigma3, deviator: float, levels: int = 3, held_out_sigma3=(),
                          "a deviator the DEM specimen carries at every calibration pressure (at least 3 fitted "
                          "points and one held out)")
     chosen = _build(surrogate, fitted, hydro, outside)
-    others = tuple((k, errors(_build(k, fitted, hydro, outside), held)) for k in SURROGATES if k != surrogate)
+    others = []
+    for k in SURROGATES:
+        if k != surrogate:
+            try:
+                others.append((k, errors(_build(k, fitted, hydro, outside), held)))
+            except InputError as exc:  # the other one cannot be built on these points: say so
+                others.append((k, {"not built": str(exc)}))
+    others = tuple(others)
     return Calibration(chosen, errors(chosen, held), tuple(fit_s3), tuple(held_s3), tuple(float(x) for x in d),
                        len(dem.reports) - points0, sum(r["steps"] for r in dem.reports) - steps0, tuple(fitted),
                        tuple(held), tuple((s, *h) for s, h in sorted(hydro.items())), others)
