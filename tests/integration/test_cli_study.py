@@ -12,6 +12,8 @@ from virtual_lab.cli import main
     ["study", "instrument-error", "--samples", "0"],
     ["study", "factorial", "--executor", "serial", "--scheduler", "tcp://127.0.0.1:8786"],
     ["study", "factorial", "--seed", "-1"],
+    ["study", "factorial", "--repeats", "2"],
+    ["study", "speed-error", "--dem", "--repeats", "0"],
 ])
 def test_bad_study_input_exits_2(argv, tmp_path, capsys):
     out = tmp_path / "o"

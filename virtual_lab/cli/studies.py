@@ -33,6 +33,8 @@ def add_parser(subparsers):
     p.add_argument("--seed", type=int, default=0, help="seed of the sampling (integer >= 0)")
     p.add_argument("--dem", action="store_true",
                    help="speed-error: the DEM specimen's knobs (particles, servo tolerance; needs the 'dem' extra)")
+    p.add_argument("--repeats", type=int, default=None,
+                   help="speed-error: runs per point, its times the best of them (default 3; with --dem 1)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--overwrite", action="store_true", help="write into an --out folder that already holds files "
                    "(each file the study writes is replaced) instead of refusing")
@@ -56,6 +58,12 @@ def study_cmd(args) -> int:
         if args.samples < 1:
             raise InputError("--samples", args.samples, "an integer >= 1 (an empty sweep has no result)")
         opts["samples"] = args.samples
+    if args.repeats is not None:
+        if args.name != "speed-error":
+            raise InputError("--repeats", args.repeats, "only with the speed-error study")
+        if args.repeats < 1:
+            raise InputError("--repeats", args.repeats, "an integer >= 1")
+        opts["repeats"] = args.repeats
     if args.name == "instrument-error":
         opts["seed"] = args.seed
     if args.dem:

@@ -27,9 +27,21 @@ DEM point costs 10⁴–10⁵ steps; the peak and rest strains the resilient mod
 solved levels either way, and the arrays give the effect of the setting: ``points_check``).
 The resilient modulus is the reduction's (``reduce_file``) on every recorded cycle.
 
-Outputs: ``dem_vs_arrays.csv`` (specimen, seed, rig, σ3, M_R, packing e, Z, particles),
-``dem_vs_arrays.png`` (M_R against σ3, log–log, one panel per rig), ``exponents.csv`` (the
-power law M_R ∝ σ3^n fitted per specimen, seed and rig), ``summary.md``.
+The random packings' coordination at each σ3 (:func:`fabric_task`, ``fabric=True``): the DEM
+specimen alone, outside the rig, along the scene's stress path (hydrostatic at the first σ3,
+then at each σ3 the confining state and the peak of the pulse, σ1 = (1 + ``ratio``) σ3, and back),
+each state relaxed by the specimen's own servo; the contacts, coordination number Z = 2 N_c / N,
+the mechanical coordination (rattlers, spheres with fewer than two contacts, left out; Thornton
+2000) and the void ratio of every state (:func:`~virtual_lab.specimen.dem.packing.describe`).
+The rig's path between these states is finer (``specimen_points``); the states are the same.
+
+Outputs: ``dem_vs_arrays.csv`` (specimen, seed, rig, σ3, M_R, particles; Z, Z_mech, rattlers and
+e at that σ3 — the arrays' closed forms, the random packings' confining state of the fabric
+path, or the packing as made with ``fabric=False``), ``dem_vs_arrays.png`` (M_R against σ3,
+log–log, one panel per rig), ``exponents.csv`` (the power law M_R ∝ σ3^n fitted per specimen,
+seed and rig, with Z at the smallest and largest σ3), ``fabric.csv`` (every state of the fabric
+paths), ``summary.md`` (with M_R mean ± sample standard deviation over the seeds per σ3,
+:func:`seed_scatter`).
 
 References: report 99-1 Chapter V (M_z against σ3 of the 3D array, "too high by about one order
 of magnitude", Chapter VI conclusion 5) and Chapter VII; Hertzian effective-medium theory gives
@@ -150,6 +162,62 @@ def power_law(sigma3, modulus) -> tuple[float, float]:
     return float(n), float(math.exp(c))
 
 
+def fabric_task(path: str, sigma3, ratio: float) -> list[dict]:
+    """The fabric path of the random packing ``path`` (module docstring): one row per state,
+    ``sigma3 [psi]``, ``state`` (``confined`` or ``peak``), ``converged``, and for a converged
+    state ``contacts``, ``coordination Z``, ``mechanical coordination Z_m``, ``rattlers``,
+    ``void ratio e``, ``steps`` (time steps to reach it); the specimen's servo settings are those
+    of the rig runs (the packing kind's defaults)."""
+    from ..specimen.dem.model import DemSpecimen
+    from ..specimen.dem.packing import Packing, describe
+
+    model = DemSpecimen(path)
+    rows = []
+    try:
+        def state(s3, label, ok, steps0):
+            row = {"sigma3 [psi]": float(s3), "state": label, "converged": bool(ok),
+                   "steps": int(model.engine.steps - steps0)}
+            if ok:
+                pos, rad = model.engine.gather()
+                box = model.engine.box()
+                d = describe(Packing(pos, rad, box, box.copy()))
+                row.update({"contacts": int(d["contacts"]), "coordination Z": float(d["coordination"]),
+                            "mechanical coordination Z_m": float(d["mechanical_coordination"]),
+                            "rattlers": int(d["rattlers"]), "void ratio e": float(d["void_ratio"])})
+            rows.append(row)
+            return ok
+
+        for k, s3 in enumerate(sigma3):
+            p = float(s3) * PSI
+            steps0 = model.engine.steps
+            ok = bool(model.hydrostatic(p)[0]) if k == 0 else bool(model.solve_stress(p, p)[0])
+            if not state(s3, "confined", ok, steps0):
+                break  # the rest of the path starts from a state the servo did not reach
+            steps0 = model.engine.steps
+            state(s3, "peak", bool(model.solve_stress((1.0 + ratio) * p, p)[0]), steps0)
+            if not bool(model.solve_stress(p, p)[0]):
+                break
+    finally:
+        model.close()
+    return rows
+
+
+def seed_scatter(df):
+    """M_R mean, sample standard deviation (ddof 1; 0 with one seed) and count over the seeds,
+    per specimen, rig and σ3, of the rows of ``dem_vs_arrays.csv`` that carry a seed."""
+    import pandas as pd
+
+    cols = ["specimen", "rig", "sigma3 [psi]", "seeds", "M_R mean [psi]", "M_R sd [psi]", "sd / mean [-]"]
+    sub = df[df["seed"] != ""] if len(df) else df
+    if not len(sub):
+        return pd.DataFrame(columns=cols)
+    g = sub.groupby(["specimen", "rig", "sigma3 [psi]"], sort=False)["resilient modulus [psi]"]
+    out = g.agg(["count", "mean", lambda m: float(np.std(m, ddof=1)) if len(m) > 1 else 0.0]).reset_index()
+    out.columns = cols[:-1]
+    out["sd / mean [-]"] = out["M_R sd [psi]"] / out["M_R mean [psi]"]
+    return out
+
+
 def _rig_spec(path, specimen_points):
     from ..rig.rigfile import load_rig
 
@@ -166,7 +234,7 @@ PARTICLES = {"uniform": 250, "sand-20-40": 200}
 
 def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True, particles=None, seeds=(1,),
         sigma3=SIGMA3, ratio=0.2, specimen_points=16, packings_dir=None, rigs=None, specimens=None,
-        points_check=True, prep_friction=0.0):
+        points_check=True, prep_friction=0.0, fabric=True):
     """Run the study (module docstring); returns the file names written.
 
     particles : spheres of each random packing (>= 50), a number or {psd: number}
@@ -177,6 +245,7 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
     rigs, specimens : subsets of :data:`RIGS` and :data:`SPECIMENS` (names)
     points_check : run the arrays at the rigs' own specimen_points too (the setting's effect)
     prep_friction : friction while the random packings are compressed (0: dense)
+    fabric    : measure the random packings' coordination at each σ3 (:func:`fabric_task`)
     """
     import matplotlib
 
@@ -230,29 +299,35 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
                                   protocol_text(line, sigma3, ratio), sigma3))
     results = run_tasks(rig_task, tasks, executor=executor, scheduler=scheduler, workers=workers, desc="dem-vs-arrays",
                         quiet=quiet)
+    fab_keys = [(name, seed) for name in spec_names if name in DEM_SPECIMENS for seed in seeds] if fabric else []
+    fab_rows = run_tasks(fabric_task, [(packings[k]["path"], sigma3, ratio) for k in fab_keys], executor=executor,
+                         scheduler=scheduler, workers=workers, desc="fabric paths", quiet=quiet) if fab_keys else []
+    fabric_at = {(k, r["sigma3 [psi]"]): r for k, rs in zip(fab_keys, fab_rows) for r in rs if r["state"] == "confined"}
     elapsed = time.perf_counter() - t_start
 
     rows, exps = [], []
     for res in results:
         base = res["specimen"].split(" (")[0]
-        if base in DEM_SPECIMENS:
-            m = packings[(base, res["seed"])]
-            fabric = (m["coordination"], m["void_ratio"], m["particles"])
-        else:
-            z, e, _ = ARRAY_FABRIC[base]
-            fabric = (z, e, "lattice")
+        zs = []
         for r in res["rows"]:
+            fab = _point_fabric(base, res["seed"], r["sigma3 [psi]"], packings, fabric_at, fabric)
+            zs.append(fab["coordination Z"])
             rows.append({"specimen": res["specimen"], "seed": "" if res["seed"] is None else res["seed"], "rig": res["rig"],
-                         **r, "coordination Z": fabric[0], "void ratio e": fabric[1], "particles": fabric[2]})
+                         **r, **fab})
         n, m10 = power_law([r["sigma3 [psi]"] for r in res["rows"]], [r["resilient modulus [psi]"] for r in res["rows"]])
         exps.append({"specimen": res["specimen"], "seed": "" if res["seed"] is None else res["seed"], "rig": res["rig"],
-                     "exponent n": n, "M_R at 10 psi [psi]": m10, "status": res["status"], "reason": res["reason"],
+                     "exponent n": n, "M_R at 10 psi [psi]": m10,
+                     "Z at largest sigma3": zs[0] if zs else None, "Z at smallest sigma3": zs[-1] if zs else None,
+                     "status": res["status"], "reason": res["reason"],
                      "wall time [s]": res["wall"], "cpu time [s]": res["cpu"]})
     df = pd.DataFrame(rows)
     ex = pd.DataFrame(exps)
     with StudyOutput(out_dir) as out:
         out.write_csv("dem_vs_arrays.csv", df)
         out.write_csv("exponents.csv", ex)
+        fab_df = pd.DataFrame([{"specimen": k[0], "seed": k[1], **r} for k, rs in zip(fab_keys, fab_rows) for r in rs])
+        if fabric:
+            out.write_csv("fabric.csv", fab_df)
         fig, axes = plt.subplots(1, len(rig_names), figsize=(6.5 * len(rig_names), 5.0), squeeze=False)
         for ax, rig in zip(axes[0], rig_names):
             sub = df[(df["rig"] == rig) & ~df["specimen"].str.contains("own specimen_points")] if len(df) else df
@@ -279,10 +354,29 @@ def run(out_dir, executor="processes", scheduler=None, workers=None, quiet=True,
                  f"seeds {', '.join(map(str, seeds))}.", "",
                  "## Packings", "", markdown_table(pd.DataFrame(made)) if made else "(none)", "",
                  "## Power law M_R = M10 (sigma3 / 10 psi)^n", "", markdown_table(ex), "",
+                 "## Seed scatter of M_R (mean, sample sd over the seeds)", "",
+                 markdown_table(seed_scatter(df)) if len(df) else "(none)", "",
+                 "## Fabric paths of the random packings (confined and peak states, outside the rig)", "",
+                 markdown_table(fab_df) if len(fab_df) else "(not measured)", "",
                  "## Resilient moduli", "", markdown_table(df) if len(df) else "(none)", "",
                  f"{len(tasks)} runs and {len(pk_tasks)} packings in {elapsed:.1f} s (executor {executor})."]
         out.write_text("summary.md", "\n".join(lines) + "\n")
     return out.files
+
+
+def _point_fabric(base, seed, s3, packings, fabric_at, fabric) -> dict:
+    """Z, Z_m, rattlers, e and particles of a specimen at σ3 = ``s3`` [psi] (module docstring)."""
+    if base not in DEM_SPECIMENS:
+        z, e, _ = ARRAY_FABRIC[base]
+        return {"coordination Z": z, "mechanical coordination Z_m": z, "rattlers": 0, "void ratio e": e,
+                "particles": "lattice"}
+    m = packings[(base, seed)]
+    if not fabric:  # the packing as made, at the first σ3
+        return {"coordination Z": m["coordination"], "mechanical coordination Z_m": m["mechanical_coordination"],
+                "rattlers": m["rattlers"], "void ratio e": m["void_ratio"], "particles": m["particles"]}
+    f = fabric_at.get(((base, seed), s3), {})
+    return {k: f.get(k) for k in ("coordination Z", "mechanical coordination Z_m", "rattlers",
+                                            "void ratio e")} | {"particles": m["particles"]}
 
 
 SPECIMENS_BY_PSD = {SPECIMENS[name]: name for name in DEM_SPECIMENS}

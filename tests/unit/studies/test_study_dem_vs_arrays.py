@@ -42,17 +42,45 @@ def test_reduced_study(tmp_path):
     files = DVA.run(out, executor="serial", particles=200, seeds=(1,), sigma3=(30.0, 10.0), rigs=["ideal"],
                     specimens=["simple cubic array", "random graded"], packings_dir=tmp_path / "packings",
                     points_check=False)
-    assert files == ["dem_vs_arrays.csv", "exponents.csv", "dem_vs_arrays.png", "summary.md"]
+    assert files == ["dem_vs_arrays.csv", "exponents.csv", "fabric.csv", "dem_vs_arrays.png", "summary.md"]
     df = pd.read_csv(out / "dem_vs_arrays.csv")
     assert len(df) == 4 and (df["resilient modulus [psi]"] > 0).all()
+    # the coordination at each sigma3 is the fabric path's confined state, not the packing as made
+    fab = pd.read_csv(out / "fabric.csv")
+    assert list(fab["state"]) == ["confined", "peak", "confined", "peak"] and fab["converged"].all()
+    conf = fab[fab["state"] == "confined"].set_index("sigma3 [psi]")
+    rnd = df[df["specimen"] == "random graded"].set_index("sigma3 [psi]")
+    for s3 in (30.0, 10.0):
+        assert rnd.loc[s3, "coordination Z"] == conf.loc[s3, "coordination Z"]
+        assert conf.loc[s3, "coordination Z"] == pytest.approx(2 * conf.loc[s3, "contacts"] / 200, rel=1e-12)
+    # at the pressure it was made at, the confined state is the packing as made (already at 30 psi)
+    made = DVA.packing_task(str(tmp_path / "packings" / PACKING), "sand-20-40", 200, 1, 30 * 6894.757293168)
+    assert conf.loc[30.0, "coordination Z"] == pytest.approx(made["coordination"], abs=0.05)
+    # unloaded to a third of the pressure, Hertzian overlaps shrink to 0.48 of theirs: contacts open
+    assert conf.loc[10.0, "contacts"] < conf.loc[30.0, "contacts"]
+    sc = df[df["specimen"] == "simple cubic array"]
+    assert (sc["coordination Z"] == 6.0).all() and (sc["rattlers"] == 0).all()
     ex = pd.read_csv(out / "exponents.csv").set_index("specimen")
     assert ex.loc["simple cubic array", "exponent n"] == pytest.approx(1 / 3, abs=1e-2)
     n = ex.loc["random graded", "exponent n"]
     assert 0.4 < n < 1.0, n
     # the packing kept is reused, not made again
-    made = DVA.packing_task(str(tmp_path / "packings" / PACKING), "sand-20-40", 200, 1, 30 * 6894.757293168)
     assert made["made"] is False and made["particles"] == 200 and 5 < made["coordination"] < 7
     assert "Power law" in (out / "summary.md").read_text() and math.isfinite(n)
+
+
+def test_seed_scatter():
+    """Mean and sample standard deviation over the seeds, per specimen, rig and sigma3; the arrays
+    (no seed) are left out, one seed gives sd 0."""
+    df = pd.DataFrame({"specimen": ["r"] * 6 + ["fcc array", "q"], "seed": [1, 2, 3, 1, 2, 3, "", 1],
+                       "rig": ["ideal"] * 8, "sigma3 [psi]": [30.0, 30.0, 30.0, 5.0, 5.0, 5.0, 30.0, 30.0],
+                       "resilient modulus [psi]": [90.0, 100.0, 110.0, 20.0, 24.0, 28.0, 200.0, 50.0]})
+    sc = DVA.seed_scatter(df).set_index(["specimen", "sigma3 [psi]"])
+    assert len(sc) == 3
+    assert sc.loc[("r", 30.0), "M_R mean [psi]"] == pytest.approx(100.0)
+    assert sc.loc[("r", 30.0), "M_R sd [psi]"] == pytest.approx(10.0)
+    assert sc.loc[("r", 5.0), "sd / mean [-]"] == pytest.approx(4.0 / 24.0)
+    assert sc.loc[("q", 30.0), "seeds"] == 1 and sc.loc[("q", 30.0), "M_R sd [psi]"] == 0.0
 
 
 @pytest.mark.parametrize("kwargs", [{"sigma3": (10.0, 30.0)}, {"ratio": 0.0}, {"rigs": ["moon"]},
