@@ -52,18 +52,17 @@ def study_cmd(args) -> int:
     if args.seed < 0:
         raise InputError("--seed", args.seed, "an integer >= 0")
     opts = {}
-    if args.samples is not None:
-        if args.name != "instrument-error":
-            raise InputError("--samples", args.samples, "only with the instrument-error study")
-        if args.samples < 1:
-            raise InputError("--samples", args.samples, "an integer >= 1 (an empty sweep has no result)")
-        opts["samples"] = args.samples
-    if args.repeats is not None:
-        if args.name != "speed-error":
-            raise InputError("--repeats", args.repeats, "only with the speed-error study")
-        if args.repeats < 1:
-            raise InputError("--repeats", args.repeats, "an integer >= 1")
-        opts["repeats"] = args.repeats
+    # (option, value, the study it belongs to, what a valid value is)
+    for option, value, study, allowed in (
+            ("--samples", args.samples, "instrument-error", "an integer >= 1 (an empty sweep has no result)"),
+            ("--repeats", args.repeats, "speed-error", "an integer >= 1")):
+        if value is None:
+            continue
+        if args.name != study:
+            raise InputError(option, value, f"only with the {study} study")
+        if value < 1:
+            raise InputError(option, value, allowed)
+        opts[option[2:]] = value
     if args.name == "instrument-error":
         opts["seed"] = args.seed
     if args.dem:
