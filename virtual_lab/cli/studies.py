@@ -33,6 +33,8 @@ def add_parser(subparsers):
     p.add_argument("--seed", type=int, default=0, help="seed of the sampling (integer >= 0)")
     p.add_argument("--dem", action="store_true",
                    help="speed-error: the DEM specimen's knobs (particles, servo tolerance; needs the 'dem' extra)")
+    p.add_argument("--repeats", type=int, default=None,
+                   help="speed-error: runs per point, its times the best of them (default 3; with --dem 1)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--overwrite", action="store_true", help="write into an --out folder that already holds files "
                    "(each file the study writes is replaced) instead of refusing")
@@ -50,12 +52,17 @@ def study_cmd(args) -> int:
     if args.seed < 0:
         raise InputError("--seed", args.seed, "an integer >= 0")
     opts = {}
-    if args.samples is not None:
-        if args.name != "instrument-error":
-            raise InputError("--samples", args.samples, "only with the instrument-error study")
-        if args.samples < 1:
-            raise InputError("--samples", args.samples, "an integer >= 1 (an empty sweep has no result)")
-        opts["samples"] = args.samples
+    # (option, value, the study it belongs to, what a valid value is)
+    for option, value, study, allowed in (
+            ("--samples", args.samples, "instrument-error", "an integer >= 1 (an empty sweep has no result)"),
+            ("--repeats", args.repeats, "speed-error", "an integer >= 1")):
+        if value is None:
+            continue
+        if args.name != study:
+            raise InputError(option, value, f"only with the {study} study")
+        if value < 1:
+            raise InputError(option, value, allowed)
+        opts[option[2:]] = value
     if args.name == "instrument-error":
         opts["seed"] = args.seed
     if args.dem:
