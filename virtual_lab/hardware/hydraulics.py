@@ -551,52 +551,7 @@ def _rate_on_path(x, s, prm, xb, c, spl):
     return ram_velocity(x, s, F, k, prm)
 
 
-@nb.njit(cache=True)
-def _piece(x, xb, j):
-    """The index j of :func:`_spline`'s piece at x (np.searchsorted(xb, x) - 1, clamped to the
-    pieces) found from the piece ``j`` of the previous call: x in (xb[j], xb[j+1]] keeps it."""
-    last = xb.size - 2
-    if j < 0 or j > last or not (xb[j] < x <= xb[j + 1]):
-        j = np.searchsorted(xb, x) - 1
-    if j < 0:
-        j = 0
-    if j > last:
-        j = last
-    return j
-
-
-@nb.njit(cache=True)
-def _rate_hoisted(x, q_supply, q_exhaust, k_atm, prm, xb, c, spl, j):
-    """:func:`_rate_on_path` with the factors that stay fixed over a step passed in:
-    q_supply, q_exhaust = C_d √(2/ρ) × the series area of the supply and exhaust paths at the
-    step's valve opening, k_atm = K_eff at p_atm.  Every operation of ram_velocity in its order
-    (the same doubles); returns (dx/dt, the spline piece used)."""
-    # the load path (_spline), its piece found from the last one
-    x_end, F_end, k_end, k_0 = spl[0], spl[1], spl[2], spl[3]
-    if x > x_end:
-        F, k = F_end + k_end * (x - x_end), k_end
-    elif x < 0.0:
-        F, k = k_0 * x, k_0
-    else:
-        j = _piece(x, xb, j)
-        h = x - xb[j]
-        F = ((c[0, j] * h + c[1, j]) * h + c[2, j]) * h + c[3, j]
-        k = max((3.0 * c[0, j] * h + 2.0 * c[1, j]) * h + c[2, j], 0.0)
-    A, V0 = prm[0], prm[1]
-    K_oil, air, n, dpt, patm, preg = prm[6], prm[7], prm[8], prm[9], prm[10], prm[11]
-    x0, stroke, linear = prm[12], prm[13], prm[14] != 0.0
-    p = F / A
-    # a shut path (q = +0) passes 0 × g = a zero of g's sign, which is its argument's
-    Qs = q_supply * _g(preg - p, dpt, linear) if q_supply != 0.0 else math.copysign(0.0, preg - p)
-    Qe = q_exhaust * _g(p, dpt, linear) if q_exhaust != 0.0 else math.copysign(0.0, p)
-    V = max(V0 + A * (x - x0) * stroke, 1e-3 * V0)
-    p_abs = max(p + patm, _MIN_ABS_PRESSURE)
-    # at rest the gauge pressure vanishes beside p_atm: K_eff(p_atm), computed once
-    K = k_atm if p_abs == patm else _k_abs(p_abs, K_oil, air, patm, n)
-    return (Qs - Qe) / (A + V * k / (K * A)), j
-
-
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _k_abs(p_abs, K_oil, air, patm, n):
     """:func:`_k_eff` at the (floored) absolute pressure p_abs, its operations in order; pow(r, 1.0)
     is r exactly (a result within 0.52 ulp of an exactly representable one), so n = 1 skips it."""
@@ -609,28 +564,72 @@ def _k_abs(p_abs, K_oil, air, patm, n):
     return 1.0 / ((1.0 - a) / K_oil + a / (n * p_abs))
 
 
-@nb.njit(cache=True)
-def _rhs(x, s, q_supply, q_exhaust, k_atm, prm, xb, c, spl, j, whole):
-    """dx/dt for the trapezoid: :func:`_rate_hoisted` (``whole`` False) or :func:`_rate_on_path`
-    evaluated whole, the form before the factors were hoisted (``whole`` True); and the piece."""
-    if whole:
-        return _rate_on_path(x, s, prm, xb, c, spl), j
-    return _rate_hoisted(x, q_supply, q_exhaust, k_atm, prm, xb, c, spl, j)
+@nb.njit(cache=True, inline="always")
+def _rate_step(x, q_supply, q_exhaust, j, xb, c, K):
+    """:func:`_rate_on_path` at x with what stays fixed over a run or a step passed in, every
+    operation of ram_velocity in its order (the same doubles); returns (dx/dt, the spline piece).
+
+    q_supply, q_exhaust : C_d √(2/ρ) × the series area of the supply and exhaust paths at the
+        step's valve opening (a shut path, q = +0, passes 0 × g = a zero of g's sign, which is
+        its argument's);
+    j : the spline piece of the previous call, 0 at the first: :func:`_spline`'s piece
+        (np.searchsorted(xb, x) - 1, clamped to the pieces) is j while x is in (xb[j], xb[j+1]];
+    K : the run's constants (:func:`_trapezoid`): the load path's ends, the station's parameters,
+        √Δp_t (math.sqrt is correctly rounded: the same double at every call), 10⁻³ V_0, and
+        K_eff(p_atm) × A (at rest p + p_atm rounds to p_atm, where K × A is that product).
+    """
+    x_end, F_end, k_end, k_0, A, V0, V_min, dpt, sq_dpt, patm, preg, x0, stroke, linear, ka_atm, \
+        K_oil, air, n = K
+    if x > x_end:
+        F, k = F_end + k_end * (x - x_end), k_end
+    elif x < 0.0:
+        F, k = k_0 * x, k_0
+    else:
+        if not (xb[j] < x <= xb[j + 1]):  # the piece of the last call unless x left it
+            j = np.searchsorted(xb, x) - 1
+            if j < 0:
+                j = 0
+            if j > xb.size - 2:
+                j = xb.size - 2
+        h = x - xb[j]
+        F = ((c[0, j] * h + c[1, j]) * h + c[2, j]) * h + c[3, j]
+        k = max((3.0 * c[0, j] * h + 2.0 * c[1, j]) * h + c[2, j], 0.0)
+    p = F / A
+    if q_supply != 0.0:
+        d = preg - p
+        Qs = q_supply * (d / sq_dpt if (linear != 0.0 or abs(d) < dpt) else math.copysign(math.sqrt(abs(d)), d))
+    else:
+        Qs = math.copysign(0.0, preg - p)
+    if q_exhaust != 0.0:
+        Qe = q_exhaust * (p / sq_dpt if (linear != 0.0 or abs(p) < dpt) else math.copysign(math.sqrt(abs(p)), p))
+    else:
+        Qe = math.copysign(0.0, p)
+    V = max(V0 + A * (x - x0) * stroke, V_min)
+    p_abs = max(p + patm, _MIN_ABS_PRESSURE)
+    KA = ka_atm if p_abs == patm else _k_abs(p_abs, K_oil, air, patm, n) * A
+    return (Qs - Qe) / (A + V * k / KA), j
 
 
 @nb.njit(cache=True)
-def _trapezoid_run(t, s_vals, prm, xb, c, spl, whole):
+def _trapezoid(t, s_vals, prm, xb, c, spl):
+    """Ram displacement at the sample times t (from x = 0), valve opening s_vals at t: the
+    implicit trapezoidal rule, a Newton iteration per step (difference quotient for the slope)
+    from an explicit predictor.  The right-hand side is :func:`_rate_on_path` evaluated by
+    :func:`_rate_step` (inlined; what is fixed over the run or a step computed once):
+    :func:`_trapezoid_reference` evaluates it whole at every call, to the same doubles."""
     n_t = t.size
     x = np.zeros(n_t)
+    A, V0, port, restr = prm[0], prm[1], prm[2], prm[3]
+    K_oil, air, n, dpt, patm = prm[6], prm[7], prm[8], prm[9], prm[10]
     root = prm[4] * math.sqrt(2.0 / prm[5])
-    port, restr = prm[2], prm[3]
-    k_atm = _k_abs(max(prm[10], _MIN_ABS_PRESSURE), prm[6], prm[7], prm[10], prm[8])
+    k_atm = _k_abs(max(patm, _MIN_ABS_PRESSURE), K_oil, air, patm, n)
+    K = (spl[0], spl[1], spl[2], spl[3], A, V0, 1e-3 * V0, dpt, math.sqrt(dpt), patm, prm[11], prm[12], prm[13],
+         prm[14], k_atm * A, K_oil, air, n)
     xn = 0.0
     s_prev = s_vals[0]
     qs = root * _series_area(s_prev, port, restr)
     qe = root * _series_area(1.0 - s_prev, port, restr)
-    j = -1
-    f_n, j = _rhs(xn, s_prev, qs, qe, k_atm, prm, xb, c, spl, j, whole)
+    f_n, j = _rate_step(xn, qs, qe, 0, xb, c, K)
     for i in range(1, n_t):
         dt = t[i] - t[i - 1]
         s1 = s_vals[i]
@@ -641,9 +640,9 @@ def _trapezoid_run(t, s_vals, prm, xb, c, spl, whole):
         # Newton on g(y) = y − x_n − dt/2 (f_n + f(y))
         y = xn + dt * f_n
         for _ in range(30):
-            fy, j = _rhs(y, s1, qs, qe, k_atm, prm, xb, c, spl, j, whole)
+            fy, j = _rate_step(y, qs, qe, j, xb, c, K)
             h = 1e-9 * max(abs(y), 1e-9)
-            fh, j = _rhs(y + h, s1, qs, qe, k_atm, prm, xb, c, spl, j, whole)
+            fh, j = _rate_step(y + h, qs, qe, j, xb, c, K)
             dfy = (fh - fy) / h
             gy = y - xn - 0.5 * dt * (f_n + fy)
             dg = 1.0 - 0.5 * dt * dfy
@@ -654,23 +653,39 @@ def _trapezoid_run(t, s_vals, prm, xb, c, spl, whole):
             if abs(step) <= 1e-13 * max(abs(y), 1e-12):
                 break
         xn = y
-        f_n, j = _rhs(xn, s1, qs, qe, k_atm, prm, xb, c, spl, j, whole)
+        f_n, j = _rate_step(xn, qs, qe, j, xb, c, K)
         x[i] = xn
     return x
 
 
-def _trapezoid(t, s_vals, prm, xb, c, spl):
-    """Ram displacement at the sample times t (from x = 0), valve opening s_vals at t: the
-    implicit trapezoidal rule, one Newton iteration per step with an explicit predictor.
-    (The right-hand side is :func:`_rate_on_path`, its per-step factors computed once a step:
-    ``_trapezoid_reference`` evaluates it whole, to the same doubles.)"""
-    return _trapezoid_run(t, s_vals, prm, xb, c, spl, False)
-
-
+@nb.njit(cache=True)
 def _trapezoid_reference(t, s_vals, prm, xb, c, spl):
     """:func:`_trapezoid` evaluating :func:`_rate_on_path` whole at every call (the form before
-    the per-step factors were hoisted; tests compare the two bit for bit)."""
-    return _trapezoid_run(t, s_vals, prm, xb, c, spl, True)
+    its factors were hoisted; tests compare the two bit for bit)."""
+    n_t = t.size
+    x = np.zeros(n_t)
+    xn = 0.0
+    f_n = _rate_on_path(xn, s_vals[0], prm, xb, c, spl)
+    for i in range(1, n_t):
+        dt = t[i] - t[i - 1]
+        s1 = s_vals[i]
+        y = xn + dt * f_n
+        for _ in range(30):
+            fy = _rate_on_path(y, s1, prm, xb, c, spl)
+            h = 1e-9 * max(abs(y), 1e-9)
+            dfy = (_rate_on_path(y + h, s1, prm, xb, c, spl) - fy) / h
+            gy = y - xn - 0.5 * dt * (f_n + fy)
+            dg = 1.0 - 0.5 * dt * dfy
+            if dg <= 0.0:
+                dg = 1.0
+            step = gy / dg
+            y -= step
+            if abs(step) <= 1e-13 * max(abs(y), 1e-12):
+                break
+        xn = y
+        f_n = _rate_on_path(xn, s1, prm, xb, c, spl)
+        x[i] = xn
+    return x
 
 
 # ----------------------------------------------------------------------------- results

@@ -67,17 +67,21 @@ def test_load_path_is_scipys_natural_spline():
 
 
 def test_trapezoid_hoisted_is_the_reference():
-    """The per-step factors hoisted out of the right-hand side, K_eff at rest and the shut path's
-    signed zero: the same ram displacement, bit for bit, over a pulse with rests on either side."""
+    """The right-hand side inlined with the factors fixed over the run or a step hoisted (√Δp_t,
+    K_eff(p_atm) A at rest, the shut path's signed zero, the spline piece kept from the last
+    call): the same ram displacement, bit for bit, over a pulse with rests on either side, with
+    isothermal and adiabatic air, no air, and the laminar-everywhere orifice flag."""
     rng = np.random.default_rng(4)
     t = np.arange(4000) / 2000.0
     s = np.clip((t - 0.11) / 0.01, 0.0, 1.0) * (t < 0.31) + np.clip(1 - (t - 0.31) / 0.015, 0.0, 1.0) * (t >= 0.31)
-    for n_index in (1.0, 1.4):
-        for _ in range(3):
-            x, F = _spline_points(rng, 24)
-            x, F = x * 1e-4 / x[-1], np.abs(F) * 2000.0 / np.abs(F).max() + np.linspace(0, 1, 24)
+    cases = [({"polytropic_index": 1.0}, "turbulent"), ({"polytropic_index": 1.4}, "turbulent"),
+             ({"air_fraction": 0.0}, "turbulent"), ({"transition_pressure": 1e6}, "linear")]
+    for kw, orifice in cases:
+        for n_points in (24, 2, 5):
+            x, F = _spline_points(rng, n_points)
+            x, F = x * 1e-4 / x[-1], np.abs(F) * 2000.0 / np.abs(F).max() + np.linspace(0, 1, n_points)
             path = LoadPath(x, np.maximum.accumulate(F - F[0]))
-            prm = ram_constants(HydraulicParams(polytropic_index=n_index))
+            prm = ram_constants(HydraulicParams(**kw), orifice=orifice)
             spl = np.array([path.x_end, path.F_end, path.k_end, path.k_0])
             args = (t, s, prm, path.knots, np.ascontiguousarray(path.coefficients), spl)
             assert same(_trapezoid(*args), _trapezoid_reference(*args))
