@@ -283,6 +283,12 @@ class TriaxialCell:
         element, valid while F varies slowly against τ_b); force [N], force_rate [N/s]."""
         return self.static_deflection(force) + self.dynamic_deflection(force_rate)
 
+    def bedding_steps(self, t):
+        """(the steps h [s] of the times t, exp(−h/τ_b), whether they are uniform): what
+        :meth:`compliance_history` derives from t, remembered per read-only time grid."""
+        tau = self.params.bedding_time
+        return memo_on_array(t, ("bedding", tau), lambda tt: _bedding_steps(tt, tau))
+
     def compliance_history(self, t, force) -> np.ndarray:
         """Cell deflection [m] for a sampled force history, bedding integrated exactly.
 
@@ -296,7 +302,7 @@ class TriaxialCell:
             raise InputError("force", F.shape, f"a 1-D array of the shape of t {t.shape}")
         P = self.params
         Cb, tau = P.bedding_compliance, P.bedding_time
-        h, decay, uniform = memo_on_array(t, ("bedding", tau), lambda tt: _bedding_steps(tt, tau))
+        h, decay, uniform = self.bedding_steps(t)
         if self.ideal:
             return np.zeros_like(F)
         db = np.empty_like(F)

@@ -25,6 +25,7 @@ from ..errors import InputError
 from ..hardware.hydraulics import HydraulicParams, IdealRamHydraulics, LoadPath, RamHydraulics
 from ..hardware.timer import CamTimer, SolenoidValve
 from ..hardware.triaxial_cell import TriaxialCell
+from . import _history_kernels as HK
 from ._pchip import pchip
 from .cell_specimen import CellSpecimen, specimen_failure
 from .grid import gradient, time_grid
@@ -88,6 +89,44 @@ class LoadingChain:
         x = u_s + u_c + (F_dev - F_dev[0]) / self.load_cell_stiffness
         return x, F_dev - F_dev[0]
 
+    # ------------------------------------------------------------------ the history after the ram
+    def _compiled_cell(self) -> bool:
+        """Whether the compiled passes cover the cell (the full cell of this module's version)."""
+        return type(self.cell) is TriaxialCell and not self.cell.ideal
+
+    def _deviator_force(self, ram_force, contact_force, sigma3, v):
+        """(F_ram, F_dev) [N]: the ram force with the seating load, the force on the specimen
+        (``TriaxialCell.force_on_specimen``, clipped at zero): :func:`_history_kernels.deviator_force`
+        or, for another cell or a non-finite input, the numpy operations it repeats."""
+        if self._compiled_cell():
+            P = self.cell.params
+            fc = P.friction_force + P.friction_per_pressure * np.maximum(np.asarray(sigma3, float), 0.0)
+            F_ram, F_dev = HK.deviator_force(np.ascontiguousarray(ram_force, dtype=float), float(contact_force),
+                                             np.ascontiguousarray(v, dtype=float), float(P.piston_head_weight),
+                                             float(np.asarray(sigma3, float) * self.cell.piston_area), float(fc),
+                                             float(P.friction_velocity_band), self.cell.friction_model == "sign")
+            if F_ram.size == np.size(ram_force):
+                return F_ram, F_dev
+        F_ram = np.maximum(ram_force, 0.0) + contact_force
+        return F_ram, np.maximum(self.cell.force_on_specimen(F_ram, sigma3, v), 0.0)
+
+    def _tail(self, t, F_dev, eps1, sigma3, area, height0):
+        """(σ1, cell deflection from its first sample, head movement) [Pa, m, m]: the stress on
+        the section ``area``, ``TriaxialCell.compliance_history`` and the specimen's shortening
+        (ε1 − ε1[0]) H0 added (:func:`_history_kernels.history_tail`, or the numpy operations)."""
+        if self._compiled_cell():
+            P = self.cell.params
+            h, decay, uniform = self.cell.bedding_steps(t)
+            return HK.history_tail(np.ascontiguousarray(F_dev, dtype=float), np.ascontiguousarray(eps1, dtype=float),
+                                   float(sigma3), float(area), float(height0), float(P.frame_compliance),
+                                   float(P.seating_deflection), float(P.seating_force), float(P.bedding_compliance),
+                                   float(P.bedding_time), h, decay, uniform)
+        s1 = sigma3 + F_dev / area
+        u_s = (eps1 - eps1[0]) * height0
+        u_c = np.asarray(self.cell.compliance_history(t, F_dev), float)
+        u_c = u_c - u_c[0]
+        return s1, u_c, u_s + u_c
+
     # ------------------------------------------------------------------ one cycle
     def run(self, specimen: CellSpecimen, repetition: int, deviator: float, *, rest: float, contact_force: float,
             on_time: float, period: float, shape: str = "square", rng=None) -> LoadHistory:
@@ -127,10 +166,9 @@ class LoadingChain:
         drive = ram.drive(t, opening, load_path, regulator)
         events = list(drive.events)
         # the seating (contact) load is applied through the ram, so the load cell sees it
-        F_ram = np.maximum(drive.ram_force, 0.0) + contact_force
         x_ram = drive.displacement
         v = gradient(x_ram, t)
-        F_dev = np.maximum(self.cell.force_on_specimen(F_ram, specimen.sigma3, v), 0.0)
+        F_ram, F_dev = self._deviator_force(drive.ram_force, contact_force, specimen.sigma3, v)
         # the specimen along the pulse: solves at deviator levels on the loading and unloading branches
         i_pk = int(np.argmax(F_dev))
         F_pk = float(F_dev[i_pk])
@@ -150,18 +188,18 @@ class LoadingChain:
             events.append(specimen_failure(float(lev_dn[k]), float(t[-1]), repetition, specimen.sigma3, area0))
             return LoadHistory.failure(repetition, rate, F_pk / area0, events, specimen.strain(), specimen.area(),
                                        on, off, period)
-        eps1, eps3 = _strains_along(F_dev, i_pk, F_pk, lev_up, lev_dn, np.vstack([e0, up]), dn)
+        e_up = np.vstack([e0, up])
+        eps1, eps3, covered = HK.strains_along(F_dev, i_pk, F_pk, lev_up, lev_dn, e_up, dn)
+        if not covered:
+            eps1, eps3 = _strains_along(F_dev, i_pk, F_pk, lev_up, lev_dn, e_up, dn)
         # the empirical permanent strain of this cycle appears while the load is on
         d_perm = specimen.permanent_after(1) - specimen.eps_perm
         if d_perm:
             eps1 = eps1 + d_perm * np.clip((t - on) / on_time, 0.0, 1.0)
         specimen.count_cycles(1)
         area = specimen.area()
-        s1 = specimen.sigma3 + F_dev / area
-        u_s = (eps1 - eps1[0]) * specimen.height0
-        u_c = np.asarray(self.cell.compliance_history(t, F_dev), float)
-        u_c = u_c - u_c[0]
-        return LoadHistory(repetition, rate, t, F_ram, x_ram, v, F_dev, u_c, u_s + u_c, eps1, eps3, s1,
+        s1, u_c, head = self._tail(t, F_dev, eps1, specimen.sigma3, area, specimen.height0)
+        return LoadHistory(repetition, rate, t, F_ram, x_ram, v, F_dev, u_c, head, eps1, eps3, s1,
                            np.full(n_t, specimen.sigma3), on, off, period, F_pk / area0, specimen.strain(), area,
                            tuple(events))
 
