@@ -25,7 +25,7 @@ from ..errors import InputError
 from ..hardware.hydraulics import HydraulicParams, IdealRamHydraulics, LoadPath, RamHydraulics
 from ..hardware.timer import CamTimer, SolenoidValve
 from ..hardware.triaxial_cell import TriaxialCell
-from . import _history_kernels as HK
+from . import _chain_kernels as HK
 from ._pchip import pchip
 from .cell_specimen import CellSpecimen, specimen_failure
 from .grid import gradient, time_grid
@@ -96,7 +96,7 @@ class LoadingChain:
 
     def _deviator_force(self, ram_force, contact_force, sigma3, v):
         """(F_ram, F_dev) [N]: the ram force with the seating load, the force on the specimen
-        (``TriaxialCell.force_on_specimen``, clipped at zero): :func:`_history_kernels.deviator_force`
+        (``TriaxialCell.force_on_specimen``, clipped at zero): :func:`_chain_kernels.deviator_force`
         or, for another cell or a non-finite input, the numpy operations it repeats."""
         if self._compiled_cell():
             P = self.cell.params
@@ -113,7 +113,7 @@ class LoadingChain:
     def _tail(self, t, F_dev, eps1, sigma3, area, height0):
         """(σ1, cell deflection from its first sample, head movement) [Pa, m, m]: the stress on
         the section ``area``, ``TriaxialCell.compliance_history`` and the specimen's shortening
-        (ε1 − ε1[0]) H0 added (:func:`_history_kernels.history_tail`, or the numpy operations)."""
+        (ε1 − ε1[0]) H0 added (:func:`_chain_kernels.history_tail`, or the numpy operations)."""
         if self._compiled_cell():
             P = self.cell.params
             h, decay, uniform = self.cell.bedding_steps(t)

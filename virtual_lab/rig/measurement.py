@@ -23,17 +23,20 @@ the spec's versions, ``virtual_lab.hardware.registry``), or give it components.
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import InputError
 from ..events import Event
-from ..hardware.bridge_balance import DRIFT_GRID_STEP
+from ..hardware.bridge_balance import DRIFT_GRID_STEP, BridgeBalanceUnit
+from ..hardware.bridge_balance import _times as checked_times
 from ..hardware.visicorder import Channel as PaperChannel
 from ..records import Calibration, Channel, CycleRecord, Reading, TruthCycle
 from ..records import Galvanometer as GalvoInfo
 from ..records import make_flag
+from . import _chain_kernels as CK
 from .history import LoadHistory, stream
 from .rigfile import build_components
 
@@ -122,6 +125,35 @@ class MeasurementChain:
         return {c: float(np.asarray(tr.ratio(np.zeros(1)), float)[0]) for c, tr in self.transducers.items()}
 
     # ------------------------------------------------------------------ the chain
+    def _balance(self, channel: str):
+        """The balance unit's setting against its transducer's unloaded ratio, and its events:
+        the same every cycle, so remembered when there are no events (a unit out of range
+        reports afresh each cycle)."""
+        memo = self.__dict__.setdefault("_balance_memo", {})
+        bal = self.balance[channel]
+        hit = memo.get(channel)
+        if hit is not None and hit[0] is bal.params:
+            return hit[1], []
+        setting, evs = bal.balance(self._unloaded_ratio[channel])
+        if not evs:
+            memo[channel] = (bal.params, setting)
+        return setting, evs
+
+    def _signal(self, channel: str, ratio, exc, setting, t, sh0: float, sh1: float) -> np.ndarray:
+        """The galvanometer's input [V]: the unit's output with the shunt-calibration step in
+        [sh0, sh1) (``BridgeBalanceUnit.output`` then ``add_calibration_step``), in one compiled
+        pass (:func:`_chain_kernels.channel_signal`) for the full unit on arrays of the cycle."""
+        bal, tr = self.balance[channel], self.transducers[channel]
+        if (type(bal) is BridgeBalanceUnit and isinstance(exc, np.ndarray) and ratio.shape == t.shape == exc.shape
+                and ratio.ndim == 1 and math.isfinite(sh0) and math.isfinite(sh1) and sh1 > sh0):
+            out = CK.channel_signal(np.ascontiguousarray(ratio), np.ascontiguousarray(exc, dtype=float),
+                                    float(setting), float(bal.params.attenuation),
+                                    float(bal.calibration_ratio(tr.bridge)), checked_times(t), float(sh0), float(sh1))
+            if out.size == t.size:
+                return out
+        u = np.asarray(bal.output(ratio, exc, setting), float)
+        return bal.add_calibration_step(t, u, sh0, sh1, tr.bridge, exc)
+
     def excitation(self, channel: str, seed: int, repetition: int, t) -> np.ndarray:
         """Bridge excitation [V] of a balance unit at the times t [s] of a cycle: regulation error
         and the drift on the fixed grid of DRIFT_GRID_STEP from the unit's own stream."""
@@ -140,10 +172,9 @@ class MeasurementChain:
         for c, measurand in (("load", history.ram_force), ("deflection", history.head_movement)):
             tr, bal = self.transducers[c], self.balance[c]
             exc = self.excitation(c, seed, rep, t)
-            setting, evs = bal.balance(self._unloaded_ratio[c])
+            setting, evs = self._balance(c)
             events.extend(evs)
-            u = np.asarray(bal.output(np.asarray(tr.ratio(measurand), float), exc, setting), float)
-            volts[c] = bal.add_calibration_step(t, u, sh0, sh1, tr.bridge, exc)
+            volts[c] = self._signal(c, np.asarray(tr.ratio(measurand), float), exc, setting, t, sh0, sh1)
         paper = self.paper.record(t, {1: volts["load"], 2: volts["deflection"]})
         events.extend(paper.events)
         read = self.reader.read(paper, rng=stream(seed, rep, "reader"))

@@ -1,6 +1,6 @@
 """The compiled passes of the loading chain give the doubles of the numpy code they replace.
 
-``virtual_lab.rig._history_kernels`` repeats, element by element, the operations of
+``virtual_lab.rig._chain_kernels`` repeats, element by element, the operations of
 ``LoadingChain.run`` after the hydraulics (the seating load, ``TriaxialCell.force_on_specimen``,
 ``loading._strains_along``, σ1, ``TriaxialCell.compliance_history`` and the head movement).
 Equality is exact by construction, so the tests compare bytes: one differing bit fails.  The
@@ -13,7 +13,7 @@ import pytest
 
 from virtual_lab.errors import InputError
 from virtual_lab.hardware.triaxial_cell import TriaxialCell, TriaxialCellParams
-from virtual_lab.rig import _history_kernels as HK
+from virtual_lab.rig import _chain_kernels as HK
 from virtual_lab.rig.grid import time_grid
 from virtual_lab.rig.loading import LoadingChain, _strains_along
 
@@ -116,3 +116,34 @@ def test_history_tail_is_the_numpy_code(n, rate):
             ref_uc = np.asarray(cell.compliance_history(t, F), float)
             ref_uc = ref_uc - ref_uc[0]
             assert same(s1, ref_s1) and same(u_c, ref_uc) and same(head, (eps1 - eps1[0]) * 0.3 + ref_uc)
+
+
+def test_channel_signal_is_output_then_calibration_step():
+    """The measurement chain's one pass against the balance unit's two calls, on the chain of
+    the rig file (both channels), and the unit's own errors for a bad excitation."""
+    from pathlib import Path
+
+    from virtual_lab.rig.measurement import MeasurementChain
+    from virtual_lab.rig.rigfile import load_rig
+
+    chain = MeasurementChain.from_spec(load_rig(Path(__file__).resolve().parents[3] / "rigs" / "tti-1966.toml"))
+    rng = np.random.default_rng(14)
+    t = time_grid(4000, 2000.0)
+    for c, scale in (("load", 3000.0), ("deflection", 1e-3)):
+        bal, tr = chain.balance[c], chain.transducers[c]
+        for trial in range(10):
+            ratio = np.asarray(tr.ratio(rng.normal(size=t.size) * scale), float)
+            exc = chain.excitation(c, 3, trial, t)
+            setting = [0.0, -0.0, 1.5e-5][trial % 3]
+            sh0, sh1 = sorted(rng.uniform(0, 2.2, 2))
+            if trial == 0:
+                sh0, sh1 = float(t[100]), float(t[300])  # the window's ends on samples
+            u = np.asarray(bal.output(ratio, exc, setting), float)
+            ref = bal.add_calibration_step(t, u, sh0, sh1, tr.bridge, exc)
+            assert same(chain._signal(c, ratio, exc, setting, t, sh0, sh1), ref)
+        bad = exc.copy()
+        bad[7] = -1.0
+        with pytest.raises(InputError, match="excitation"):
+            chain._signal(c, ratio, bad, 0.0, t, 0.5, 0.7)
+    balance = chain._balance("load")
+    assert chain._balance("load") == balance == chain.balance["load"].balance(chain._unloaded_ratio["load"])

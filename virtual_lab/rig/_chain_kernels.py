@@ -1,8 +1,10 @@
-"""Compiled passes of the loading chain after the hydraulics (issue 11 item 3).
+"""Compiled passes of the rig's chains: the loading chain after the hydraulics, the balance
+unit's signal (issue 11 item 3).
 
-A recorded cycle turns the ram's force and motion into the specimen's history with a few dozen
-numpy operations on 4000-sample arrays, each paying a call; the three passes here do the same
-operations, element by element and in the same order, in one compiled call each:
+A recorded cycle turns the ram's force and motion into the specimen's history, and each
+transducer's output into a galvanometer's input, with a few dozen numpy operations on
+4000-sample arrays, each paying a call; the passes here do the same operations, element by
+element and in the same order, in one compiled call each:
 
 * :func:`deviator_force`: the seating load added to the ram force, the force on the specimen
   through the cell (``TriaxialCell.force_on_specimen``: F + W − p A_p + F_f(v)), both clipped
@@ -10,13 +12,15 @@ operations, element by element and in the same order, in one compiled call each:
 * :func:`strains_along`: ``loading._strains_along`` (PCHIP in the force through the solved
   levels, in the running maximum up to the peak and the running minimum after it);
 * :func:`history_tail`: σ1, the cell's deflection (``TriaxialCell.compliance_history``: static
-  part, bedding recurrence) from its first sample, and the head movement.
+  part, bedding recurrence) from its first sample, and the head movement;
+* :func:`channel_signal`: ``BridgeBalanceUnit.output`` then ``add_calibration_step`` (the
+  signal V (r − b)/A with the shunt-calibration step V dr_cal/A added in its window).
 
 IEEE arithmetic is exactly rounded, so the same operations on the same doubles give the same
 doubles (numba without ``fastmath``).  Where numpy's result depends on its operand order —
 ``np.maximum``/``np.minimum`` give their second operand when the two compare equal (+0 and −0),
 ``np.clip`` keeps the value unless it lies strictly outside, ``np.sign(−0)`` is +0 — the
-helpers below follow numpy (``tests/unit/rig/test_history_kernels.py`` compares every pass
+helpers below follow numpy (``tests/unit/rig/test_chain_kernels.py`` compares every pass
 with the numpy code bit for bit, signed zeros included).  Inputs the passes do not cover
 (non-finite values, unsorted levels) are left to the numpy code, which raises its errors.
 """
@@ -197,3 +201,24 @@ def history_tail(F, eps1, sigma3, area, height0, Cf, seat, F_seat, Cb, tau, h, d
         u_c[i] = u_c[i] - c0
         head[i] = (eps1[i] - e0) * height0 + u_c[i]
     return s1, u_c, head
+
+
+@nb.njit(cache=True)
+def channel_signal(r, v, b, attenuation, cal_ratio, t, t0, t1):
+    """``BridgeBalanceUnit.output`` then ``add_calibration_step``: u = v (r − b) / A at every
+    sample, plus the step v dr_cal / A where t0 <= t < t1 [V].  An empty array if r or v is not
+    finite, v not positive or u not finite (the numpy path then raises its error)."""
+    n = r.size
+    out = np.empty(n)
+    for i in range(n):
+        ri = r[i]
+        vi = v[i]
+        if not (np.isfinite(ri) and np.isfinite(vi) and vi > 0.0):
+            return np.empty(0)
+        u = vi * (ri - b) / attenuation
+        if not np.isfinite(u):
+            return np.empty(0)
+        if t[i] >= t0 and t[i] < t1:
+            u = u + vi * cal_ratio / attenuation
+        out[i] = u
+    return out
