@@ -2,10 +2,11 @@
 
     python tests/regression/compare_rig_cycles.py OTHER_TREE      # this tree against OTHER_TREE
 
-Runs 64 cycles in each tree (a subprocess with the tree first on the path): both shipped rigs
-and six variants of the TTI rig (static galvanometers, ideal reader, Radau, 10 kHz / 48 points,
-haversine pulses, other timings), the fcc and loose-3d arrays, a seating load and a permanent-
-strain law, recorded, unrecorded and advanced cycles, off-paper events and a specimen failure;
+Runs 84 cycles in each tree (a subprocess with the tree first on the path): both shipped rigs
+and seven variants of the TTI rig (static galvanometers, ideal reader, Radau, 10 kHz / 48 points,
+haversine pulses, other timings, eight cycles of one rig to shakedown), the fcc and loose-3d
+arrays, a seating load and a permanent-strain law, recorded, unrecorded and advanced cycles,
+off-paper events and a specimen failure;
 and compares every array (bytes), reading and event list.  Exit status 1 when anything differs.
 Faster than ``compare_runs.py`` (no run files, no reductions) and closer to the rig's code: the
 check behind the speed work of issue 11 item 3 (docs/performance.md, "Rig").
@@ -55,7 +56,8 @@ def dump(root: Path, out: Path) -> None:
                 ("idealreader", spec.with_fidelity(reader="ideal"), {}, 1), ("idealrig", ideal, {}, 2),
                 ("radau", spec.replace_values({"rig.hydraulic_solver": "radau"}), {}, 1),
                 ("10k48", spec.replace_values({"rig.internal_rate": 10_000.0, "rig.specimen_points": 48}), {}, 1),
-                ("haversine", spec, {"shape": "haversine"}, 2), ("ontime", spec, {"on_time": 0.1, "off_time": 1.0}, 1)]
+                ("haversine", spec, {"shape": "haversine"}, 2), ("ontime", spec, {"on_time": 0.1, "off_time": 1.0}, 1),
+                ("steady", spec, {}, 8)]  # shaken down: the load path is answered from the last cycle's
     for name, s, kw, n in variants:
         for kind in ("fcc", "loose-3d"):
             dev = 10 * psi if kind == "fcc" else 3 * psi

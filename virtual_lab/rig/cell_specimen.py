@@ -17,6 +17,7 @@ import numpy as np
 from ..errors import InputError
 from ..events import Event
 from ..specimen.base import SpecimenModel
+from ..specimen.models import ConsistentModel
 
 
 def specimen_failure(force: float, time, repetition: int, sigma3: float, area0: float) -> Event:
@@ -97,6 +98,37 @@ class CellSpecimen:
             return np.zeros((0, 2)), 0
         e = eps[:, 0, :] - self.eps_ref[0]
         return np.column_stack([e[:, 0] + self.eps_perm, e[:, 1]]), int(n)
+
+    def solve_levels_restored(self, forces) -> tuple[np.ndarray, int]:
+        """:meth:`solve_levels` on a snapshot of the specimen, restored afterwards: the load path
+        the hydraulics see, the state left as it was.  Its answer depends only on the model's
+        state, the stresses and the forces, and after shakedown the state a cycle starts from
+        repeats bit for bit, so a path asked again from the same state is answered from the
+        last one (:meth:`_path_key`: every array of the state but the dissipated energy, which
+        the solves only add to, and the restore puts back)."""
+        key = self._path_key(forces)
+        memo = self.__dict__.get("_path_memo")
+        if key is not None and memo is not None and memo[0] == key:
+            return memo[1].copy(), memo[2]
+        snap = self.snapshot()
+        strains, n = self.solve_levels(forces)
+        self.restore(snap)
+        if key is not None and self._path_key(forces) == key:  # restored as it was (no growth)
+            self._path_memo = (key, strains.copy(), n)
+        return strains, n
+
+    def _path_key(self, forces) -> bytes | None:
+        """The bytes a path of :meth:`solve_levels_restored` depends on, or None for a model
+        whose state is not known here (only the consistent model's is: its contacts'
+        ``ContactState`` and its strains)."""
+        model = self.model
+        if type(model) is not ConsistentModel:
+            return None
+        st = model.state
+        arrays = [np.asarray(forces, float), model.eps, self.eps_ref,
+                  np.array([self.sigma3, self.pore_shift, self.eps_perm, self.area0], float)]
+        arrays += [v for k, v in sorted(vars(st).items()) if isinstance(v, np.ndarray) and k != "dissipated"]
+        return b"".join(repr((a.dtype.str, a.shape)).encode() + a.tobytes() for a in arrays)
 
     # ------------------------------------------------------------------ permanent strain
     def set_permanent_law(self, a: float, b: float) -> None:

@@ -77,11 +77,9 @@ class LoadingChain:
     def _load_path(self, specimen: CellSpecimen, rest: float, F_max: float, n: int):
         """Loading branch of the specimen + cell compliance + load cell, solved on a snapshot of
         the specimen (restored afterwards): ram displacement x [m] against ram force [N]."""
-        snap = specimen.snapshot()
         F_dev = np.linspace(rest, F_max, n)
         e1_rest = specimen.strain()[0]
-        strains, k = specimen.solve_levels(F_dev[1:])
-        specimen.restore(snap)
+        strains, k = specimen.solve_levels_restored(F_dev[1:])
         e1 = np.concatenate(([e1_rest], strains[:, 0]))
         F_dev = F_dev[:k + 1]
         u_s = (e1 - e1[0]) * specimen.height0
