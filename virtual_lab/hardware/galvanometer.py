@@ -122,7 +122,7 @@ import numpy as np
 import scipy.linalg
 
 from virtual_lab.errors import InputError
-from virtual_lab.hardware.recurrence import lfilter
+from virtual_lab.hardware.recurrence import abs_max, offset_filter
 from virtual_lab.hardware.validation import all_finite, check_choice, check_ranges, memo_on_array
 
 __all__ = [
@@ -483,12 +483,11 @@ class Galvanometer:
         # gain), to rounding of order eps * max|u|; without the offset, a long stretch of
         # zero input decays into subnormal numbers, where the recurrence falls into a
         # rounding limit cycle that runs several times slower.
-        scale = max(float(np.max(np.abs(u))), float(np.max(np.abs(x0))))
+        scale = max(abs_max(u), float(np.max(np.abs(x0))))
         c = 2.0 * scale if scale > 0.0 else 1.0
         zi = disc.initial_conditions(x0 + np.array([c, 0.0]), u[0] + c)
-        y, _ = lfilter(disc.b, disc.a, u + c, zi)
-        y -= c
-        return k * y
+        # lfilter(disc.b, disc.a, u + c, zi), then (y − c) × k: one compiled pass, the same doubles
+        return offset_filter(disc.b, disc.a, np.ascontiguousarray(u), np.array(zi, dtype=float), float(c), float(k))
 
     def step_response(self, t: Any, amplitude: float = 1.0) -> np.ndarray:
         """Analytic deflection [m] for a voltage step of ``amplitude`` [V] at t = 0, from rest."""

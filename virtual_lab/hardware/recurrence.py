@@ -24,7 +24,7 @@ import numpy as np
 
 from virtual_lab.errors import InputError
 
-__all__ = ["lfilter"]
+__all__ = ["lfilter", "abs_max", "offset_filter"]
 
 
 @nb.njit(cache=True)
@@ -65,3 +65,32 @@ def lfilter(b, a, x, zi=None):
         raise InputError("zi", z.size, f"{n - 1} initial conditions")
     y = _filter(bb, aa, x, z)
     return y if zi is None else (y, z)
+
+
+@nb.njit(cache=True)
+def abs_max(x):
+    """``float(np.max(np.abs(x)))`` for a non-empty 1-D float array without NaN."""
+    m = abs(x[0])
+    for i in range(1, x.size):
+        a = abs(x[i])
+        if a > m:
+            m = a
+    return m
+
+
+@nb.njit(cache=True)
+def offset_filter(b, a, x, z, c, gain):
+    """``gain * (lfilter(b, a, x + c, z)[0] - c)`` (b, a of one length, a[0] = 1, z of their
+    length − 1, overwritten with the final state) in one pass: the galvanometer's filter run on
+    its input offset by c, the offset taken off and the gain applied, each operation as the
+    array expressions make it."""
+    m = z.size
+    y = np.empty(x.size)
+    for k in range(x.size):
+        xk = x[k] + c
+        yk = z[0] + b[0] * xk
+        for i in range(m - 1):
+            z[i] = z[i + 1] + xk * b[i + 1] - yk * a[i + 1]
+        z[m - 1] = xk * b[m] - yk * a[m]
+        y[k] = gain * (yk - c)
+    return y

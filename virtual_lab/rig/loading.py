@@ -53,17 +53,27 @@ class LoadingChain:
         self.specimen_points = int(rig.specimen_points)
 
     # ------------------------------------------------------------------ settings of a cycle
+    def _weight_less_uplift(self, sigma3: float) -> float:
+        """The force on the specimen of the unloaded piston at rest [N] (weight − uplift,
+        ``TriaxialCell.force_on_specimen(0, σ3, 0)``), remembered for the last σ3 (bit for bit)
+        and cell parameters: every cycle asks for it."""
+        key = (self.cell.params, self.cell.fidelity, float(sigma3).hex())
+        memo = self.__dict__.get("_w_memo")
+        if memo is None or memo[0] != key:
+            memo = self._w_memo = (key, self.cell.force_on_specimen(0.0, sigma3, 0.0).item())
+        return memo[1]
+
     def rest_deviator(self, sigma3: float, contact_force: float | None = None) -> float:
         """Deviator force on the specimen at rest [N]: piston weight − uplift (clamped at zero when
         the uplift would lift the piston) plus the seating load held through the ram, if any."""
-        rest = max(self.cell.force_on_specimen(0.0, sigma3, 0.0).item(), 0.0)
+        rest = max(self._weight_less_uplift(sigma3), 0.0)
         return rest if contact_force is None else rest + contact_force
 
     def regulator_for(self, deviator: float, sigma3: float, area0: float) -> float:
         """Regulator pressure [Pa] that adds the cyclic deviator stress ``deviator`` [Pa] to the rest
         deviator: the ram adds ``deviator`` and, where the uplift exceeds the weight, first makes
         up the difference."""
-        W = self.cell.force_on_specimen(0.0, sigma3, 0.0).item()  # weight − uplift
+        W = self._weight_less_uplift(sigma3)
         F_ram = deviator * area0 + max(-W, 0.0)
         return max(F_ram, 0.0) / self.hydraulics.params.ram_area
 
@@ -71,7 +81,7 @@ class LoadingChain:
         """Largest cyclic deviator stress [Pa] the station can apply: the inverse of
         :meth:`regulator_for` at the regulator's largest setting (``HydraulicParams.RANGES``)."""
         highest = HydraulicParams.RANGES["regulator_pressure"][1]
-        W = self.cell.force_on_specimen(0.0, sigma3, 0.0).item()
+        W = self._weight_less_uplift(sigma3)
         return max(highest * self.hydraulics.params.ram_area - max(-W, 0.0), 0.0) / area0
 
     def _load_path(self, specimen: CellSpecimen, rest: float, F_max: float, n: int):

@@ -159,3 +159,34 @@ def test_memo_only_for_read_only_arrays():
     view.flags.writeable = False
     memo_on_array(view, "k", compute), memo_on_array(view, "k", compute)
     assert len(calls) == 5  # a read-only view of a writeable base is never remembered
+
+
+def test_galvanometer_response_in_one_pass():
+    """``Galvanometer.respond`` (full) against the array expressions it replaces: the offset c
+    from max |u|, lfilter on u + c, then (y − c) × K — on pulses, noise, zeros of either sign,
+    and each initial state."""
+    from virtual_lab.hardware.galvanometer import Galvanometer, GalvanometerParams, discretise
+
+    rng = np.random.default_rng(7)
+    t = np.arange(4000) / 2000.0
+    for params in (GalvanometerParams(), GalvanometerParams(natural_frequency=40.0, damping_ratio=0.3)):
+        g = Galvanometer(params)
+        disc = discretise(params.natural_frequency, params.damping_ratio, float(t[1] - t[0]))
+        for trial in range(8):
+            u = rng.normal(size=t.size) * 10 ** rng.uniform(-6, 0) + 0.01 * (t > 0.3) * (t < 0.5)
+            if trial == 1:
+                u[:] = 0.0
+                u[::3] = -0.0
+            for initial in ("steady", "rest", (2e-4, -1e-3)):
+                if initial == "steady":
+                    x0 = np.array([u[0], 0.0])
+                elif initial == "rest":
+                    x0 = np.zeros(2)
+                else:
+                    x0 = np.array([initial[0] / g.gain, initial[1] / (params.omega_n * g.gain)])
+                scale = max(float(np.max(np.abs(u))), float(np.max(np.abs(x0))))
+                c = 2.0 * scale if scale > 0.0 else 1.0
+                zi = disc.initial_conditions(x0 + np.array([c, 0.0]), u[0] + c)
+                y, _ = lfilter(disc.b, disc.a, u + c, zi)
+                y -= c
+                assert same(g.respond(t, u, initial=initial), g.gain * y)
