@@ -534,15 +534,22 @@ def _spline(x, xb, c, x_end, F_end, k_end, k_0):
         return F_end + k_end * (x - x_end), k_end
     if x < 0.0:
         return k_0 * x, k_0
-    j = np.searchsorted(xb, x) - 1
-    if j < 0:
-        j = 0
-    if j > xb.size - 2:
-        j = xb.size - 2
-    h = x - xb[j]
-    F = ((c[0, j] * h + c[1, j]) * h + c[2, j]) * h + c[3, j]
-    k = (3.0 * c[0, j] * h + 2.0 * c[1, j]) * h + c[2, j]
+    j = _search_piece(xb, x)
+    F, k = _cubic(c, j, x - xb[j])
     return F, max(k, 0.0)
+
+
+@nb.njit(cache=True, inline="always")
+def _search_piece(xb, x):
+    """The cubic piece of the load path at x: np.searchsorted(xb, x) − 1 clamped to the pieces."""
+    return min(max(np.searchsorted(xb, x) - 1, 0), xb.size - 2)
+
+
+@nb.njit(cache=True, inline="always")
+def _cubic(c, j, h):
+    """Force and tangent (not clipped) of the load path's cubic piece j at h = x − x_j, as
+    scipy's PPoly sums the powers."""
+    return ((c[0, j] * h + c[1, j]) * h + c[2, j]) * h + c[3, j], (3.0 * c[0, j] * h + 2.0 * c[1, j]) * h + c[2, j]
 
 
 @nb.njit(cache=True)
@@ -586,14 +593,9 @@ def _rate_step(x, q_supply, q_exhaust, j, xb, c, K):
         F, k = k_0 * x, k_0
     else:
         if not (xb[j] < x <= xb[j + 1]):  # the piece of the last call unless x left it
-            j = np.searchsorted(xb, x) - 1
-            if j < 0:
-                j = 0
-            if j > xb.size - 2:
-                j = xb.size - 2
-        h = x - xb[j]
-        F = ((c[0, j] * h + c[1, j]) * h + c[2, j]) * h + c[3, j]
-        k = max((3.0 * c[0, j] * h + 2.0 * c[1, j]) * h + c[2, j], 0.0)
+            j = _search_piece(xb, x)
+        F, k = _cubic(c, j, x - xb[j])
+        k = max(k, 0.0)
     p = F / A
     if q_supply != 0.0:
         d = preg - p
@@ -608,6 +610,20 @@ def _rate_step(x, q_supply, q_exhaust, j, xb, c, K):
     p_abs = max(p + patm, _MIN_ABS_PRESSURE)
     KA = ka_atm if p_abs == patm else _k_abs(p_abs, K_oil, air, patm, n) * A
     return (Qs - Qe) / (A + V * k / KA), j
+
+
+@nb.njit(cache=True, inline="always")
+def _newton_update(y, xn, dt, f_n, fy, fh, h):
+    """One update of the Newton iteration of :func:`_trapezoid` on g(y) = y − x_n − dt/2 (f_n +
+    f(y)) from f(y) and f(y + h): (the new y, converged)."""
+    dfy = (fh - fy) / h
+    gy = y - xn - 0.5 * dt * (f_n + fy)
+    dg = 1.0 - 0.5 * dt * dfy
+    if dg <= 0.0:
+        dg = 1.0
+    step = gy / dg
+    y -= step
+    return y, abs(step) <= 1e-13 * max(abs(y), 1e-12)
 
 
 @nb.njit(cache=True)
@@ -637,20 +653,13 @@ def _trapezoid(t, s_vals, prm, xb, c, spl):
             qs = root * _series_area(s1, port, restr)
             qe = root * _series_area(1.0 - s1, port, restr)
             s_prev = s1
-        # Newton on g(y) = y − x_n − dt/2 (f_n + f(y))
-        y = xn + dt * f_n
+        y = xn + dt * f_n  # the predictor, then Newton on g(y) = y − x_n − dt/2 (f_n + f(y))
         for _ in range(30):
             fy, j = _rate_step(y, qs, qe, j, xb, c, K)
             h = 1e-9 * max(abs(y), 1e-9)
             fh, j = _rate_step(y + h, qs, qe, j, xb, c, K)
-            dfy = (fh - fy) / h
-            gy = y - xn - 0.5 * dt * (f_n + fy)
-            dg = 1.0 - 0.5 * dt * dfy
-            if dg <= 0.0:
-                dg = 1.0
-            step = gy / dg
-            y -= step
-            if abs(step) <= 1e-13 * max(abs(y), 1e-12):
+            y, done = _newton_update(y, xn, dt, f_n, fy, fh, h)
+            if done:
                 break
         xn = y
         f_n, j = _rate_step(xn, qs, qe, j, xb, c, K)
@@ -673,14 +682,8 @@ def _trapezoid_reference(t, s_vals, prm, xb, c, spl):
         for _ in range(30):
             fy = _rate_on_path(y, s1, prm, xb, c, spl)
             h = 1e-9 * max(abs(y), 1e-9)
-            dfy = (_rate_on_path(y + h, s1, prm, xb, c, spl) - fy) / h
-            gy = y - xn - 0.5 * dt * (f_n + fy)
-            dg = 1.0 - 0.5 * dt * dfy
-            if dg <= 0.0:
-                dg = 1.0
-            step = gy / dg
-            y -= step
-            if abs(step) <= 1e-13 * max(abs(y), 1e-12):
+            y, done = _newton_update(y, xn, dt, f_n, fy, _rate_on_path(y + h, s1, prm, xb, c, spl), h)
+            if done:
                 break
         xn = y
         f_n = _rate_on_path(xn, s1, prm, xb, c, spl)
