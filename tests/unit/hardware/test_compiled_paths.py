@@ -67,17 +67,21 @@ def test_load_path_is_scipys_natural_spline():
 
 
 def test_trapezoid_hoisted_is_the_reference():
-    """The per-step factors hoisted out of the right-hand side, K_eff at rest and the shut path's
-    signed zero: the same ram displacement, bit for bit, over a pulse with rests on either side."""
+    """The right-hand side inlined with the factors fixed over the run or a step hoisted (√Δp_t,
+    K_eff(p_atm) A at rest, the shut path's signed zero, the spline piece kept from the last
+    call): the same ram displacement, bit for bit, over a pulse with rests on either side, with
+    isothermal and adiabatic air, no air, and the laminar-everywhere orifice flag."""
     rng = np.random.default_rng(4)
     t = np.arange(4000) / 2000.0
     s = np.clip((t - 0.11) / 0.01, 0.0, 1.0) * (t < 0.31) + np.clip(1 - (t - 0.31) / 0.015, 0.0, 1.0) * (t >= 0.31)
-    for n_index in (1.0, 1.4):
-        for _ in range(3):
-            x, F = _spline_points(rng, 24)
-            x, F = x * 1e-4 / x[-1], np.abs(F) * 2000.0 / np.abs(F).max() + np.linspace(0, 1, 24)
+    cases = [({"polytropic_index": 1.0}, "turbulent"), ({"polytropic_index": 1.4}, "turbulent"),
+             ({"air_fraction": 0.0}, "turbulent"), ({"transition_pressure": 1e6}, "linear")]
+    for kw, orifice in cases:
+        for n_points in (24, 2, 5):
+            x, F = _spline_points(rng, n_points)
+            x, F = x * 1e-4 / x[-1], np.abs(F) * 2000.0 / np.abs(F).max() + np.linspace(0, 1, n_points)
             path = LoadPath(x, np.maximum.accumulate(F - F[0]))
-            prm = ram_constants(HydraulicParams(polytropic_index=n_index))
+            prm = ram_constants(HydraulicParams(**kw), orifice=orifice)
             spl = np.array([path.x_end, path.F_end, path.k_end, path.k_0])
             args = (t, s, prm, path.knots, np.ascontiguousarray(path.coefficients), spl)
             assert same(_trapezoid(*args), _trapezoid_reference(*args))
@@ -155,3 +159,34 @@ def test_memo_only_for_read_only_arrays():
     view.flags.writeable = False
     memo_on_array(view, "k", compute), memo_on_array(view, "k", compute)
     assert len(calls) == 5  # a read-only view of a writeable base is never remembered
+
+
+def test_galvanometer_response_in_one_pass():
+    """``Galvanometer.respond`` (full) against the array expressions it replaces: the offset c
+    from max |u|, lfilter on u + c, then (y − c) × K — on pulses, noise, zeros of either sign,
+    and each initial state."""
+    from virtual_lab.hardware.galvanometer import Galvanometer, GalvanometerParams, discretise
+
+    rng = np.random.default_rng(7)
+    t = np.arange(4000) / 2000.0
+    for params in (GalvanometerParams(), GalvanometerParams(natural_frequency=40.0, damping_ratio=0.3)):
+        g = Galvanometer(params)
+        disc = discretise(params.natural_frequency, params.damping_ratio, float(t[1] - t[0]))
+        for trial in range(8):
+            u = rng.normal(size=t.size) * 10 ** rng.uniform(-6, 0) + 0.01 * (t > 0.3) * (t < 0.5)
+            if trial == 1:
+                u[:] = 0.0
+                u[::3] = -0.0
+            for initial in ("steady", "rest", (2e-4, -1e-3)):
+                if initial == "steady":
+                    x0 = np.array([u[0], 0.0])
+                elif initial == "rest":
+                    x0 = np.zeros(2)
+                else:
+                    x0 = np.array([initial[0] / g.gain, initial[1] / (params.omega_n * g.gain)])
+                scale = max(float(np.max(np.abs(u))), float(np.max(np.abs(x0))))
+                c = 2.0 * scale if scale > 0.0 else 1.0
+                zi = disc.initial_conditions(x0 + np.array([c, 0.0]), u[0] + c)
+                y, _ = lfilter(disc.b, disc.a, u + c, zi)
+                y -= c
+                assert same(g.respond(t, u, initial=initial), g.gain * y)
