@@ -22,10 +22,11 @@ HEAVY = ("pint", "scipy", "matplotlib", "pandas", "h5py", "dask", "numba", "tqdm
 
 
 def loaded_after(code: str, cwd) -> set[str]:
-    """The heavy top-level packages (and scipy.signal) in sys.modules after ``code`` ran."""
+    """The heavy top-level packages (and scipy.signal, scipy.linalg, scipy.optimize) in sys.modules
+    after ``code`` ran."""
     probe = (f"{code}\nimport sys\n"
              f"heavy = {{m.split('.')[0] for m in sys.modules if m.split('.')[0] in {HEAVY!r}}}\n"
-             "heavy |= {'scipy.signal'} & set(sys.modules)\n"
+             "heavy |= {'scipy.signal', 'scipy.linalg', 'scipy.optimize'} & set(sys.modules)\n"
              "print(' '.join(sorted(heavy)))\n")
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=cwd, check=True)
     return set(done.stdout.split("\n")[-2].split())
@@ -53,9 +54,9 @@ def test_curve_loads_only_the_compiled_kernels(tmp_path):
             "--steps", "5", "--format", "json"]
     loaded = loaded_after(cli(argv), tmp_path)
     assert "numba" in loaded  # the check sees what is loaded
-    # numba's own CPU target imports scipy.linalg (its BLAS check); nothing else of scipy
+    # numba imports the scipy package (its dependency check); virtual_lab._numba keeps its CPU
+    # target from importing scipy.linalg (the BLAS check); nothing else of scipy
     assert loaded - {"numba", "scipy"} == set(), loaded
-    assert "scipy.signal" not in loaded
 
 
 @pytest.mark.slow

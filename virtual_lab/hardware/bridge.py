@@ -74,7 +74,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-import numba as nb
+from .._numba import nb
 import numpy as np
 
 from virtual_lab.errors import InputError

@@ -111,7 +111,7 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import Callable, ClassVar
 
-import numba as nb
+from .._numba import nb
 import numpy as np
 
 from ..errors import InputError, VirtualLabError

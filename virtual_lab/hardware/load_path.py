@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import functools
 
-import numba as nb
+from .._numba import nb
 import numpy as np
 
 from ..errors import InputError

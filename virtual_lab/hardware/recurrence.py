@@ -19,7 +19,7 @@ bit.
 
 from __future__ import annotations
 
-import numba as nb
+from .._numba import nb
 import numpy as np
 
 from virtual_lab.errors import InputError

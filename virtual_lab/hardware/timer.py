@@ -58,7 +58,7 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
-import numba as nb
+from .._numba import nb
 import numpy as np
 
 from ..errors import InputError

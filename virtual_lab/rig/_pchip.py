@@ -10,7 +10,7 @@ sample.  ``tests/unit/rig/test_pchip.py`` checks it against scipy to round-off.
 
 from __future__ import annotations
 
-import numba as nb
+from .._numba import nb
 import numpy as np
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import functools
 
-import numba as nb
+from .._numba import nb
 import numpy as np
 
 from ..hardware.validation import memo_on_array

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
+from .._numba import nb
 import numpy as np
 
 # Slip state codes of the last step of a contact.

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
+from .._numba import nb
 import numpy as np
 
 from ._kernels import (OPEN, SLIDING, SLIP, STICK, _approach_from_force, _clip_step, _force_from_approach, md_step_one,

@@ -13,7 +13,7 @@ test_published_path.py), which the run files of the shipped factorial protocol d
 
 from __future__ import annotations
 
-import numba as nb
+from .._numba import nb
 import numpy as np
 
 from ._path_kernels import _event
