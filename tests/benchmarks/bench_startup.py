@@ -1,6 +1,7 @@
 """What a user waits for: whole commands as processes, against ``python -c "import numpy"``.
 
     python tests/benchmarks/bench_startup.py [--repeat N] [--quick] [--code DIR] [--imports] [--parts]
+                                             [--no-bytecode-cache]
 
 Each command runs once to warm the caches (numba's kernels, the OS's file cache), then N times
 (default 5; the long runs 3) as a fresh process; printed per command: the median wall time and
@@ -12,6 +13,11 @@ virtual_lab source tree DIR (``PYTHONPATH=DIR``; e.g. a ``git archive`` of an ol
 the "before" column).  ``--imports`` also prints which heavy libraries each command loads;
 ``--parts`` the in-process CPU of each part of ``curve`` and of the main job, and the CPU the
 ``curve`` process spends in its exit with and without ``gc.freeze()``.
+The processes run as an installed package does, with a bytecode cache: ``PYTHONDONTWRITEBYTECODE``
+is dropped and ``PYTHONPYCACHEPREFIX`` points into a temporary directory, so the warm-up run
+writes the ``.pyc`` files of DIR's modules there (DIR itself gets none) and the timed runs read
+them.  ``--no-bytecode-cache`` keeps the caller's environment instead (with
+``PYTHONDONTWRITEBYTECODE=1`` every module of DIR is compiled from source in every process).
 Prints figures; asserts nothing.
 """
 
@@ -79,7 +85,10 @@ def mark(name):
     t = time.process_time(); out.append(f"{name} {t - c:.3f}"); c = t
 import numpy; mark("numpy")
 import numba; mark("numba")
-import scipy.linalg; mark("scipy.linalg (numba's BLAS check imports it)")
+try:
+    import virtual_lab._numba; mark("numba.np.arraymath (BLAS check deferred)")
+except ImportError:  # a tree from before virtual_lab._numba: numba's BLAS check imports scipy.linalg
+    import scipy.linalg; mark("scipy.linalg (numba's BLAS check imports it)")
 from virtual_lab.specimen.specimen import Specimen; mark("specimen modules")
 s = Specimen("loose-3d", "consistent", "mindlin-deresiewicz", modulus=6.894757e10, poisson=0.2, friction=0.2,
              radius=0.00254)
@@ -97,7 +106,8 @@ import numpy; mark("numpy")
 import h5py; mark("h5py")
 import pandas; mark("pandas")
 import numba; mark("numba")
-import scipy.optimize; mark("scipy.optimize (with linalg, special, sparse)")
+import scipy.linalg; mark("scipy.linalg (the galvanometer's expm)")
+import scipy.optimize; mark("scipy.optimize (with special, sparse: the universal fit)")
 import scipy.interpolate; mark("scipy.interpolate")
 import virtual_lab.protocols.engine; mark("rig and protocol modules")
 from virtual_lab.api.runs import run_protocol
@@ -111,10 +121,11 @@ print("main job parts [s CPU]: " + ", ".join(out))
 def parts(env, tmp: Path, repeat: int) -> None:
     """The in-process parts of ``curve`` and of the main job, and the cost of the exit."""
     for code, args in ((CURVE_PARTS, []), (RUN_PARTS, [str(tmp / "parts.h5")])):
-        for _ in range(repeat):
+        for i in range(repeat + 1):  # the first run warms the caches (bytecode, numba) and is not shown
             done = subprocess.run([PY, "-c", code, *args], capture_output=True, text=True, cwd=env["PYTHONPATH"],
                                   env=env, check=True)
-            print(done.stdout.strip())
+            if i:
+                print(done.stdout.strip())
     argv = ["curve", "--array", "loose-3d", "--formulation", "consistent", "--test", "triaxial", "--modulus", "10e6",
             "--poisson", "0.2", "--friction", "0.2", "--sigma3", "30", "--to", "10", "--steps", "100", "--format", "json"]
     frozen = [PY, "-m", "virtual_lab", *argv]  # main() without argv: gc.freeze() before the exit
@@ -132,8 +143,14 @@ def main(argv=None) -> int:
     ap.add_argument("--code", type=Path, default=ROOT, help="virtual_lab source tree to run (default: this one)")
     ap.add_argument("--imports", action="store_true", help="print the heavy libraries each command loads")
     ap.add_argument("--parts", action="store_true", help="also the in-process CPU of the parts of curve and run")
+    ap.add_argument("--no-bytecode-cache", action="store_true",
+                    help="run with the caller's environment (PYTHONDONTWRITEBYTECODE as it is)")
     args = ap.parse_args(argv)
     env = dict(os.environ, PYTHONPATH=str(args.code.resolve()))
+    pyc = tempfile.TemporaryDirectory()
+    if not args.no_bytecode_cache:
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+        env["PYTHONPYCACHEPREFIX"] = pyc.name
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         base = None
@@ -149,7 +166,8 @@ def main(argv=None) -> int:
             mods = loaded_modules(cmd, env) if args.imports else None
             rows.append((label, wall, wall / base[0], target, cpu, cpu / base[1], peak, n, mods))
     load = os.getloadavg()[0]
-    print(f"code: {args.code.resolve()}; load average {load:.1f} on {os.cpu_count()} cores")
+    cache = "none (caller's environment)" if args.no_bytecode_cache else "written by the warm-up run"
+    print(f"code: {args.code.resolve()}; bytecode cache: {cache}; load average {load:.1f} on {os.cpu_count()} cores")
     print(f"{'command':<68} {'wall [s]':>8} {'ratio':>7} {'target':>7} {'':8} {'CPU [s]':>7} {'ratio':>7} "
           f"{'peak [MiB]':>10}  runs")
     for label, wall, ratio, target, cpu, cpu_ratio, peak, n, mods in rows:
@@ -161,6 +179,7 @@ def main(argv=None) -> int:
     if args.parts:
         with tempfile.TemporaryDirectory() as tmp:
             parts(env, Path(tmp), args.repeat or 2)
+    pyc.cleanup()
     return 0
 
 

@@ -66,3 +66,18 @@ def test_run_loads_no_unit_registry_plot_library_or_cluster(tmp_path):
     loaded = loaded_after(cli(argv), tmp_path)
     assert {"h5py", "numba"} <= loaded  # the run file and the specimen: the check sees them
     assert loaded & {"pint", "matplotlib", "dask", "tqdm", "scipy.signal"} == set(), loaded
+
+
+def test_the_records_rig_and_engine_load_no_pandas(tmp_path):
+    # pandas is for the tables (``to_pandas``, the reduction, the report), not for writing a run
+    loaded = loaded_after("import virtual_lab.records, virtual_lab.rig.rig, virtual_lab.protocols.engine", tmp_path)
+    assert "h5py" in loaded  # the check sees what is loaded
+    assert "pandas" not in loaded, loaded
+    assert loaded & {"scipy.optimize", "scipy.signal"} == set(), loaded
+
+
+def test_a_records_table_still_loads_pandas(tmp_path):
+    code = ("from virtual_lab.records import CycleRecord\nimport numpy as np\n"
+            "df = CycleRecord(repetition=1, time=np.array([0.0, 1.0]), traces={'load': np.array([0.0, 1e-3])})"
+            ".to_pandas()\nassert list(df.columns) == ['time [s]', 'load trace [m]'], df.columns\n")
+    assert "pandas" in loaded_after(code, tmp_path)

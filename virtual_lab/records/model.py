@@ -24,13 +24,15 @@ import json
 import math
 import re
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Mapping
+from typing import TYPE_CHECKING, Any, Iterable, Mapping
 
 import numpy as np
-import pandas as pd
 
 from virtual_lab.errors import InputError
 from virtual_lab.events import Event
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 #: Where a record comes from. ``truth`` is allowed only for ``"synthetic"``.
 SOURCES = ("synthetic", "digitised")
@@ -428,6 +430,8 @@ class CycleRecord:
 
     def to_pandas(self) -> pd.DataFrame:
         """Samples as a DataFrame: ``"time [s]"``, ``"<channel> trace [m]"``."""
+        import pandas as pd  # only for the tables (start-up: issue 11)
+
         data = {"time [s]": self.time}
         data.update({f"{name} trace [m]": arr for name, arr in self.traces.items()})
         return pd.DataFrame(data)
@@ -477,6 +481,8 @@ class TruthCycle:
 
     def to_pandas(self, time: np.ndarray | None = None) -> pd.DataFrame:
         """Truth as a DataFrame: ``"force [N]"``, ``"sigma1 [Pa]"``, ... (``"time [s]"`` first if given)."""
+        import pandas as pd  # only for the tables (start-up: issue 11)
+
         data = {} if time is None else {"time [s]": np.asarray(time)}
         data.update({f"{k} [{u or '-'}]": getattr(self, k) for k, u in self.UNITS.items()})
         return pd.DataFrame(data)
@@ -670,6 +676,8 @@ class Record:
     def to_pandas(self) -> pd.DataFrame:
         """All cycles in one long DataFrame: ``"cycle"``, ``"repetition"``, ``"time [s]"``,
         ``"<channel> trace [m]"`` (NaN where a channel is absent from a cycle; its flags say why)."""
+        import pandas as pd  # only for the tables (start-up: issue 11)
+
         columns = ["cycle", "repetition", "time [s]"] + [f"{n} trace [m]" for n in self.channels]
         frames = []
         for i, cycle in enumerate(self.cycles):
@@ -688,6 +696,8 @@ class Record:
     def cycles_frame(self) -> pd.DataFrame:
         """One row per cycle: ``"cycle"``, ``"repetition"``, ``"label"``, ``"samples"``,
         ``"duration [s]"``, ``"timing lines"``, ``"flags"`` (joined by "; ")."""
+        import pandas as pd  # only for the tables (start-up: issue 11)
+
         return pd.DataFrame({
             "cycle": np.arange(len(self.cycles), dtype=np.int64),
             "repetition": np.array([c.repetition for c in self.cycles], dtype=np.int64),
@@ -701,6 +711,8 @@ class Record:
     def readings_frame(self) -> pd.DataFrame:
         """Readings: ``"repetition"``, ``"label"``, ``"burette water [m^3]"``, ``"burette air [m^3]"``,
         ``"dial height [m]"`` (NaN: not read)."""
+        import pandas as pd  # only for the tables (start-up: issue 11)
+
         def col(name):
             return np.array([np.nan if getattr(r, name) is None else getattr(r, name) for r in self.readings],
                             dtype=np.float64)
@@ -715,6 +727,8 @@ class Record:
     def events_frame(self) -> pd.DataFrame:
         """Events: ``"kind"``, ``"time [s]"`` (NaN: none), ``"step"`` (<NA>: none), ``"detail"``,
         ``"values"`` (dicts, SI)."""
+        import pandas as pd  # only for the tables (start-up: issue 11)
+
         return pd.DataFrame({
             "kind": [e.kind for e in self.events],
             "time [s]": np.array([np.nan if e.time is None else e.time for e in self.events], dtype=np.float64),
@@ -726,6 +740,8 @@ class Record:
     def channels_frame(self) -> pd.DataFrame:
         """Channel descriptors and calibrations, one row per channel, units in column names;
         sensitivities are in paper metres per SI unit of each channel's quantity (see "quantity units")."""
+        import pandas as pd  # only for the tables (start-up: issue 11)
+
         rows = []
         for ch in self.channels.values():
             cal, galv = ch.calibration, ch.galvanometer
@@ -746,6 +762,8 @@ class Record:
         """Truth of all cycles in one long DataFrame: ``"cycle"``, ``"time [s]"``, ``"force [N]"``, ...
 
         Empty for a record without truth."""
+        import pandas as pd  # only for the tables (start-up: issue 11)
+
         frames = []
         for index, tc in (self.truth.cycles.items() if self.truth else ()):
             df = tc.to_pandas(self.cycles[index].time)
