@@ -34,7 +34,8 @@ Universal model (NCHRP 1-28A, Witczak & Uzan):
     ln(M_r / p_a) = ln k1 + k2 ln(θ / p_a) + k3 ln(τ_oct / p_a + 1)
 
 fitted in the log form by ``scipy.optimize.least_squares`` (linear in ln k1, k2, k3; started
-from the linear solution).  A stress that varies by less than 2 % of its mean (one deviator
+from the linear solution, which is taken as it is, without scipy.optimize, when least_squares's
+first convergence test already passes: ``_least_squares_stops_at_start``).  A stress that varies by less than 2 % of its mean (one deviator
 level: τ_oct constant; one bulk stress) makes its exponent not identifiable, and so do two log
 regressors correlated beyond 0.9999 (k3 then): it is fixed at 0 and said so.
 
@@ -63,6 +64,10 @@ from .config import PA
 SEQUENCE = re.compile(r"^\s*sequence\s+(\d+)\b", re.I)
 SPREAD = 0.02  # a stress varying by less than 2 % of its mean does not identify its exponent
 COLLINEAR = 0.9999  # |correlation| of the two log regressors above which k3 is not identifiable
+#: ``scipy.optimize.least_squares``'s default gradient tolerance (``gtol``), and the scipy
+#: releases whose finite-difference Jacobian ``_least_squares_stops_at_start`` reproduces
+GTOL = 1e-8
+LSQ_CHECKED_SCIPY = ("1.17",)
 
 
 @dataclass(frozen=True)
@@ -183,10 +188,54 @@ def fit_hypothesis(levels: pd.DataFrame, modulus: str = "secant") -> HypothesisF
     return HypothesisFit(K1, float(K2), float(K3), int(s3.size), rms, modulus, tuple(notes))
 
 
-def fit_universal(cycles: pd.DataFrame) -> UniversalFit:
-    """Eq F4 over the reduced cycles with a finite resilient modulus."""
-    from scipy.optimize import least_squares
+def _least_squares_stops_at_start(X: np.ndarray, y: np.ndarray, p0: np.ndarray, lm: bool) -> bool:
+    """True when ``least_squares(lambda p: X @ p - y, p0, method="lm" if lm else "trf")`` (default
+    tolerances) returns ``p0`` itself, decided without importing scipy.optimize (0.1–0.2 s of CPU
+    in every run's report: issue 11, start-up).
 
+    Both methods test the gradient before their first step, on the Jacobian estimated by
+    forward differences (scipy's ``approx_derivative``, "2-point": ``h = √eps · sign(x) ·
+    max(1, |x|)``, column j from ``x + h_j e_j``, divided by ``(x_j + h_j) − x_j``), and stop with
+    ``x`` unchanged when it passes: MINPACK's ``lmder`` ("lm") when
+    ``max_j |J_jᵀ f| / (‖J_j‖ ‖f‖) ≤ gtol`` (``gnorm``, info 4; 0 when f = 0; zero columns
+    skipped), ``trf`` when ``‖Jᵀ f‖_∞ < gtol``.  Here J is computed the same way (bit for bit
+    the Jacobian least_squares reports, checked in tests/unit/reduction/test_universal_fast.py)
+    and the test is passed with a margin of a factor 2 for the rounding of MINPACK's QR-based
+    ``gnorm``; anything else (a larger gradient, a non-finite value, a scipy release not in
+    ``LSQ_CHECKED_SCIPY``) returns False and least_squares runs.
+    """
+    import scipy  # the package only (numba has imported it already in a run)
+
+    if ".".join(scipy.__version__.split(".")[:2]) not in LSQ_CHECKED_SCIPY:
+        return False
+    if not (np.all(np.isfinite(X)) and np.all(np.isfinite(y)) and np.all(np.isfinite(p0))):
+        return False
+    f = X @ p0 - y
+    sign = (p0 >= 0).astype(float) * 2 - 1
+    rstep = np.finfo(float).eps ** 0.5
+    h = rstep * sign * np.maximum(1.0, np.abs(p0))
+    h = np.where((p0 + h) - p0 == 0, rstep * sign * np.maximum(1.0, np.abs(p0)), h)
+    J = np.empty(X.shape)
+    for j in range(p0.size):
+        x1 = p0.copy()
+        x1[j] = p0[j] + h[j]
+        J[:, j] = (X @ x1 - y - f) / (x1[j] - p0[j])
+    if not np.all(np.isfinite(J)):
+        return False
+    g = J.T @ f
+    if not lm:
+        return bool(np.max(np.abs(g)) < 0.5 * GTOL)
+    fnorm = float(np.sqrt(np.sum(f * f)))
+    if fnorm == 0.0:
+        return True
+    norms = np.sqrt(np.sum(J * J, axis=0))
+    cols = norms > 0
+    return bool(np.max(np.abs(g[cols]) / (norms[cols] * fnorm), initial=0.0) <= 0.5 * GTOL)
+
+
+def fit_universal(cycles: pd.DataFrame) -> UniversalFit:
+    """Eq F4 over the reduced cycles with a finite resilient modulus (``least_squares`` is run,
+    and scipy.optimize imported, only when it would move from the linear solution)."""
     need = ["resilient modulus [Pa]", "bulk stress [Pa]", "octahedral shear stress [Pa]"]
     good = cycles[cycles["reduced"]] if not cycles.empty else cycles
     if good.empty:
@@ -217,8 +266,13 @@ def fit_universal(cycles: pd.DataFrame) -> UniversalFit:
     if n < X.shape[1]:
         return UniversalFit(None, None, None, n, None, None, (f"{n} points for {X.shape[1]} parameters",))
     p0, *_ = np.linalg.lstsq(X, y, rcond=None)
-    res = least_squares(lambda p: X @ p - y, p0, method="lm" if n > X.shape[1] else "trf")
-    p = res.x
+    lm = n > X.shape[1]
+    if _least_squares_stops_at_start(X, y, p0, lm):
+        p = p0  # what least_squares returns from here (its first convergence test passes)
+    else:
+        from scipy.optimize import least_squares
+
+        p = least_squares(lambda p: X @ p - y, p0, method="lm" if lm else "trf").x
     fitted = dict(zip(["lnk1"] + free, p.tolist()))
     resid = X @ p - y
     ss = float(np.sum((y - y.mean()) ** 2))
