@@ -1,7 +1,7 @@
 """What a user waits for: whole commands as processes, against ``python -c "import numpy"``.
 
-    python tests/benchmarks/bench_startup.py [--repeat N] [--quick] [--code DIR] [--imports] [--parts]
-                                             [--no-bytecode-cache]
+    python tests/benchmarks/bench_startup.py [--repeat N] [--quick] [--code DIR] [--before OLD] [--imports]
+                                             [--parts] [--no-bytecode-cache]
 
 Each command runs once to warm the caches (numba's kernels, the OS's file cache), then N times
 (default 5; the long runs 3) as a fresh process; printed per command: the median wall time and
@@ -10,7 +10,9 @@ depends less on how busy the machine is), the target ratio of issue 11, the medi
 (user + system, ``os.wait4``) and its ratio to numpy's, and the peak resident memory.
 ``--quick`` leaves out the two whole protocol runs.  ``--code DIR`` runs the commands on the
 virtual_lab source tree DIR (``PYTHONPATH=DIR``; e.g. a ``git archive`` of an older commit, for
-the "before" column).  ``--imports`` also prints which heavy libraries each command loads;
+the "before" column).  ``--before OLD`` runs every command on OLD as well, alternating with DIR
+run by run, so that both columns see the same load (the machine is shared); each tree's ratios
+are to its own interleaved ``import numpy``.  ``--imports`` also prints which heavy libraries each command loads;
 ``--parts`` the in-process CPU of each part of ``curve`` and of the main job, and the CPU the
 ``curve`` process spends in its exit with and without ``gc.freeze()``.
 The processes run as an installed package does, with a bytecode cache: ``PYTHONDONTWRITEBYTECODE``
@@ -145,37 +147,53 @@ def main(argv=None) -> int:
     ap.add_argument("--parts", action="store_true", help="also the in-process CPU of the parts of curve and run")
     ap.add_argument("--no-bytecode-cache", action="store_true",
                     help="run with the caller's environment (PYTHONDONTWRITEBYTECODE as it is)")
+    ap.add_argument("--before", type=Path, default=None,
+                    help="also run the commands on this older source tree, interleaved run by run with --code "
+                         "(both see the same load)")
     args = ap.parse_args(argv)
-    env = dict(os.environ, PYTHONPATH=str(args.code.resolve()))
     pyc = tempfile.TemporaryDirectory()
-    if not args.no_bytecode_cache:
-        env.pop("PYTHONDONTWRITEBYTECODE", None)
-        env["PYTHONPYCACHEPREFIX"] = pyc.name
-    rows = []
+    trees = ([args.before.resolve()] if args.before else []) + [args.code.resolve()]
+    envs = {}
+    for tree in trees:
+        envs[tree] = env = dict(os.environ, PYTHONPATH=str(tree))
+        if not args.no_bytecode_cache:
+            env.pop("PYTHONDONTWRITEBYTECODE", None)
+            env["PYTHONPYCACHEPREFIX"] = pyc.name  # one tree of .pyc files per source path
+    env = envs[trees[-1]]
+    rows = {tree: [] for tree in trees}
+    loads = [os.getloadavg()[0]]
     with tempfile.TemporaryDirectory() as tmp:
-        base = None
+        base = {}
         for label, cmd, target, n in commands(Path(tmp), args.quick):
             n = args.repeat or n
-            measure(cmd, env)  # warm-up: numba's cache written, files in the OS cache
-            runs = [measure(cmd, env) for _ in range(n)]
-            wall = statistics.median(r[0] for r in runs)
-            cpu = statistics.median(r[1] for r in runs)
-            peak = max(r[2] for r in runs)
-            if base is None:
-                base = (wall, cpu)
-            mods = loaded_modules(cmd, env) if args.imports else None
-            rows.append((label, wall, wall / base[0], target, cpu, cpu / base[1], peak, n, mods))
-    load = os.getloadavg()[0]
+            for tree in trees:
+                measure(cmd, envs[tree])  # warm-up: numba's cache written, .pyc written, files in the OS cache
+            runs = {tree: [] for tree in trees}
+            for _ in range(n):
+                for tree in trees:  # interleaved: a change of load hits both trees alike
+                    runs[tree].append(measure(cmd, envs[tree]))
+            for tree in trees:
+                wall = statistics.median(r[0] for r in runs[tree])
+                cpu = statistics.median(r[1] for r in runs[tree])
+                peak = max(r[2] for r in runs[tree])
+                base.setdefault(tree, (wall, cpu))
+                mods = loaded_modules(cmd, envs[tree]) if args.imports else None
+                rows[tree].append((label, wall, wall / base[tree][0], target, cpu, cpu / base[tree][1], peak, n,
+                                   mods))
+            loads.append(os.getloadavg()[0])
     cache = "none (caller's environment)" if args.no_bytecode_cache else "written by the warm-up run"
-    print(f"code: {args.code.resolve()}; bytecode cache: {cache}; load average {load:.1f} on {os.cpu_count()} cores")
-    print(f"{'command':<68} {'wall [s]':>8} {'ratio':>7} {'target':>7} {'':8} {'CPU [s]':>7} {'ratio':>7} "
-          f"{'peak [MiB]':>10}  runs")
-    for label, wall, ratio, target, cpu, cpu_ratio, peak, n, mods in rows:
-        tgt = f"<= {target:g}x" if target else ""
-        mark = "" if target is None else ("met" if ratio <= target else "NOT met")
-        print(f"{label:<68} {wall:8.3f} {ratio:6.2f}x {tgt:>7} {mark:8} {cpu:7.3f} {cpu_ratio:6.2f}x {peak:10.0f}  {n}")
-        if mods is not None:
-            print(f"    loads: {', '.join(mods) or 'none of ' + ', '.join(HEAVY)}")
+    print(f"bytecode cache: {cache}; load average {min(loads):.1f} to {max(loads):.1f} on {os.cpu_count()} cores")
+    for tree in trees:
+        print(f"code: {tree}" + (" (before)" if args.before and tree == trees[0] else ""))
+        print(f"{'command':<68} {'wall [s]':>8} {'ratio':>7} {'target':>7} {'':8} {'CPU [s]':>7} {'ratio':>7} "
+              f"{'peak [MiB]':>10}  runs")
+        for label, wall, ratio, target, cpu, cpu_ratio, peak, n, mods in rows[tree]:
+            tgt = f"<= {target:g}x" if target else ""
+            mark = "" if target is None else ("met" if ratio <= target else "NOT met")
+            print(f"{label:<68} {wall:8.3f} {ratio:6.2f}x {tgt:>7} {mark:8} {cpu:7.3f} {cpu_ratio:6.2f}x {peak:10.0f}"
+                  f"  {n}")
+            if mods is not None:
+                print(f"    loads: {', '.join(mods) or 'none of ' + ', '.join(HEAVY)}")
     if args.parts:
         with tempfile.TemporaryDirectory() as tmp:
             parts(env, Path(tmp), args.repeat or 2)
