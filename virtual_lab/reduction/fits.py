@@ -35,9 +35,10 @@ Universal model (NCHRP 1-28A, Witczak & Uzan):
 
 fitted in the log form by ``scipy.optimize.least_squares`` (linear in ln k1, k2, k3; started
 from the linear solution, which is taken as it is, without scipy.optimize, when least_squares's
-first convergence test already passes: ``_least_squares_stops_at_start``).  A stress that varies by less than 2 % of its mean (one deviator
-level: τ_oct constant; one bulk stress) makes its exponent not identifiable, and so do two log
-regressors correlated beyond 0.9999 (k3 then): it is fixed at 0 and said so.
+first convergence test already passes: ``_least_squares_stops_at_start``).  A stress that
+varies by less than 2 % of its mean (one deviator level: τ_oct constant; one bulk stress)
+makes its exponent not identifiable, and so do two log regressors correlated beyond 0.9999
+(k3 then): it is fixed at 0 and said so.
 
 AASHTO T 307 (2007) section 10.3: for each loading sequence the resilient modulus, the
 stresses and the strain are the means of the last five cycles; cycles carry the label
@@ -235,7 +236,8 @@ def _least_squares_stops_at_start(X: np.ndarray, y: np.ndarray, p0: np.ndarray, 
 
 def fit_universal(cycles: pd.DataFrame) -> UniversalFit:
     """Eq F4 over the reduced cycles with a finite resilient modulus (``least_squares`` is run,
-    and scipy.optimize imported, only when it would move from the linear solution)."""
+    and scipy.optimize imported, only when ``_least_squares_stops_at_start`` cannot show that it
+    would return the linear solution unchanged)."""
     need = ["resilient modulus [Pa]", "bulk stress [Pa]", "octahedral shear stress [Pa]"]
     good = cycles[cycles["reduced"]] if not cycles.empty else cycles
     if good.empty:
