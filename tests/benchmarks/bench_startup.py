@@ -88,7 +88,7 @@ def mark(name):
 import numpy; mark("numpy")
 import numba; mark("numba")
 try:
-    import virtual_lab._numba; mark("numba.np.arraymath (BLAS check deferred)")
+    import virtual_lab._numba; mark("virtual_lab._numba (arraymath's BLAS check deferred)")
 except ImportError:  # a tree from before virtual_lab._numba: numba's BLAS check imports scipy.linalg
     import scipy.linalg; mark("scipy.linalg (numba's BLAS check imports it)")
 from virtual_lab.specimen.specimen import Specimen; mark("specimen modules")

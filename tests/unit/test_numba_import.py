@@ -1,8 +1,9 @@
 """``virtual_lab._numba``: numba without scipy.linalg at the first dispatch (issue 11, item 1).
 
 numba's ``numba.np.arraymath`` checks for BLAS at import (``ensure_blas()``, which imports
-``scipy.linalg.cython_blas`` and all of scipy.linalg); ``virtual_lab._numba`` imports it with
-that check reduced to "is scipy installed" and restores the real ``ensure_blas``.  Each check
+``scipy.linalg.cython_blas`` and all of scipy.linalg); ``virtual_lab._numba`` has it imported
+(by numba, when numba needs it) with that check reduced to "is scipy installed", and restores
+the real ``ensure_blas``.  Each check
 runs in a fresh interpreter and reads ``sys.modules`` (behaviour, not time).
 """
 
@@ -49,6 +50,13 @@ def test_np_dot_in_a_kernel_still_uses_blas_and_the_real_check(tmp_path):
     assert float(d) == pytest.approx(float(np.dot(a, b)), rel=1e-15, abs=1e-15)
     assert np.allclose(np.array(eval(mm)), m @ m.T, rtol=1e-15, atol=0.0)
     assert blas == "True"  # the real ensure_blas ran when np.dot was typed
+
+
+def test_importing_kernels_without_calling_one_loads_no_arraymath(tmp_path):
+    code = ("import sys\nimport virtual_lab.specimen.specimen, virtual_lab.hardware.recurrence\n"
+            "from virtual_lab import _numba\n"
+            "print(_numba.DEFERRED_BLAS_CHECK, 'numba' in sys.modules, 'numba.np.arraymath' in sys.modules)\n")
+    assert run(code, tmp_path) == "True True False"
 
 
 def test_an_already_imported_arraymath_is_left_alone(tmp_path):
