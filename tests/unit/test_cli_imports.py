@@ -22,10 +22,11 @@ HEAVY = ("pint", "scipy", "matplotlib", "pandas", "h5py", "dask", "numba", "tqdm
 
 
 def loaded_after(code: str, cwd) -> set[str]:
-    """The heavy top-level packages (and scipy.signal) in sys.modules after ``code`` ran."""
+    """The heavy top-level packages (and scipy.signal, scipy.linalg, scipy.optimize) in sys.modules
+    after ``code`` ran."""
     probe = (f"{code}\nimport sys\n"
              f"heavy = {{m.split('.')[0] for m in sys.modules if m.split('.')[0] in {HEAVY!r}}}\n"
-             "heavy |= {'scipy.signal'} & set(sys.modules)\n"
+             "heavy |= {'scipy.signal', 'scipy.linalg', 'scipy.optimize'} & set(sys.modules)\n"
              "print(' '.join(sorted(heavy)))\n")
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=cwd, check=True)
     return set(done.stdout.split("\n")[-2].split())
@@ -53,9 +54,9 @@ def test_curve_loads_only_the_compiled_kernels(tmp_path):
             "--steps", "5", "--format", "json"]
     loaded = loaded_after(cli(argv), tmp_path)
     assert "numba" in loaded  # the check sees what is loaded
-    # numba's own CPU target imports scipy.linalg (its BLAS check); nothing else of scipy
+    # numba imports the scipy package (its dependency check); virtual_lab._numba keeps its CPU
+    # target from importing scipy.linalg (the BLAS check); nothing else of scipy
     assert loaded - {"numba", "scipy"} == set(), loaded
-    assert "scipy.signal" not in loaded
 
 
 @pytest.mark.slow
@@ -65,3 +66,18 @@ def test_run_loads_no_unit_registry_plot_library_or_cluster(tmp_path):
     loaded = loaded_after(cli(argv), tmp_path)
     assert {"h5py", "numba"} <= loaded  # the run file and the specimen: the check sees them
     assert loaded & {"pint", "matplotlib", "dask", "tqdm", "scipy.signal"} == set(), loaded
+
+
+def test_the_records_rig_and_engine_load_no_pandas(tmp_path):
+    # pandas is for the tables (``to_pandas``, the reduction, the report), not for writing a run
+    loaded = loaded_after("import virtual_lab.records, virtual_lab.rig.rig, virtual_lab.protocols.engine", tmp_path)
+    assert "h5py" in loaded  # the check sees what is loaded
+    assert "pandas" not in loaded, loaded
+    assert loaded & {"scipy.optimize", "scipy.signal"} == set(), loaded
+
+
+def test_a_records_table_still_loads_pandas(tmp_path):
+    code = ("from virtual_lab.records import CycleRecord\nimport numpy as np\n"
+            "df = CycleRecord(repetition=1, time=np.array([0.0, 1.0]), traces={'load': np.array([0.0, 1e-3])})"
+            ".to_pandas()\nassert list(df.columns) == ['time [s]', 'load trace [m]'], df.columns\n")
+    assert "pandas" in loaded_after(code, tmp_path)
