@@ -27,7 +27,7 @@ with the numpy code bit for bit, signed zeros included).  Inputs the passes do n
 
 from __future__ import annotations
 
-import numba as nb
+from .._numba import nb
 import numpy as np
 
 from ..hardware.recurrence import _filter

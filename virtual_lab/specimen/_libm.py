@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-import numba as nb
+from .._numba import nb
 
 _JIT = dict(cache=True, nogil=True)
 
