@@ -272,10 +272,29 @@ def cycles_in(path):
         return 0
 
 
+#: a real run (``run_protocol``, as ``virtual-lab run`` calls it) that stops in the middle: once
+#: its first recorded cycle is in the file it waits, holding the lock, until it is killed; so the
+#: test needs no long protocol to catch the run before it ends, and the resume has little left
+HELD_RUN = """
+import sys, time
+from virtual_lab.protocols.engine import run_protocol
+from virtual_lab.protocols.parser import load_protocol
+from virtual_lab.rig.rigfile import load_rig
+
+
+def hold(repetitions, simulated_time):
+    while repetitions >= int(sys.argv[4]):
+        time.sleep(60)
+
+
+run_protocol(load_protocol(sys.argv[1]), load_rig(sys.argv[2]), sys.argv[3], seed=5, progress=hold)
+"""
+
+
 def test_a_run_file_being_written_is_locked_and_a_stale_lock_does_not_block(tmp_path, capsys):
-    protocol = write_protocol(tmp_path, cycles=120, records=100)
+    protocol = write_protocol(tmp_path, cycles=6, records=3)  # cycles 4-6 recorded
     out = tmp_path / "locked.h5"
-    proc = subprocess.Popen([sys.executable, "-m", "virtual_lab", *run_argv(protocol, out)], cwd=tmp_path,
+    proc = subprocess.Popen([sys.executable, "-c", HELD_RUN, str(protocol), str(IDEAL), str(out), "4"], cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 120

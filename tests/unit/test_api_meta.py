@@ -63,10 +63,14 @@ def test_docstring_names_units(name, obj):
         assert UNITS.search(doc), f"{name}: the docstring names no unit"
 
 
-@pytest.mark.parametrize("name, obj", MEMBERS, ids=[m[0] for m in MEMBERS])
+#: the members whose parameters users pass: not the result classes (their constructors are not
+#: called by users), the exceptions, nor Event (a shared class of its own module)
+DOCUMENTED_PARAMETERS = [(name, obj) for name, obj in MEMBERS
+                         if name not in RESULTS and name not in NO_UNITS and name != "Event"]
+
+
+@pytest.mark.parametrize("name, obj", DOCUMENTED_PARAMETERS, ids=[m[0] for m in DOCUMENTED_PARAMETERS])
 def test_every_parameter_is_documented(name, obj):
-    if name in RESULTS or name in NO_UNITS or name == "Event":
-        pytest.skip("constructor not called by users" if name in RESULTS else "shared class of its own module")
     doc = inspect.getdoc(obj)
     for parameter in parameters(obj):
         assert re.search(rf"\b{re.escape(parameter)}\b", doc), f"{name}: parameter {parameter!r} not in the docstring"

@@ -41,10 +41,14 @@ def test_importing_the_cli_and_building_its_parser_loads_nothing_heavy(tmp_path)
     assert loaded_after("import virtual_lab.cli\nvirtual_lab.cli.build_parser()", tmp_path) == set()
 
 
-@pytest.mark.parametrize("argv", [["--help"], ["curve", "--help"], ["run", "--help"], ["reduce", "--help"],
-                                  ["report", "--help"], ["record", "--help"], ["study", "--help"]])
-def test_help_loads_nothing_heavy(argv, tmp_path):
-    assert loaded_after(cli(argv), tmp_path) == set()
+HELPS = [["--help"], ["curve", "--help"], ["run", "--help"], ["reduce", "--help"], ["report", "--help"],
+         ["record", "--help"], ["study", "--help"]]
+
+
+def test_help_loads_nothing_heavy(tmp_path):
+    """Every --help in one fresh interpreter, one after the other: modules are never unloaded, so
+    nothing heavy at the end means none of them loaded anything heavy."""
+    assert loaded_after("".join(cli(argv) for argv in HELPS), tmp_path) == set()
 
 
 def test_curve_loads_only_the_compiled_kernels(tmp_path):

@@ -292,6 +292,12 @@ def closed_form_noslip(model, oned=False) -> bool:
     return bool(np.all(rep == 0) and np.all(np.isfinite(det)) and np.all(det != 0))
 
 
+def _kernel_targets(targets, S, P):
+    """The (S, P, 2) targets of a compiled path as a C-contiguous writable copy: a broadcast view
+    (read-only) when P = 1 and a copy when P > 1 would make numba compile each kernel twice."""
+    return np.array(np.broadcast_to(targets.reshape(S, -1, 2), (S, P, 2)), dtype=float, order="C")
+
+
 def _compiled_path(model, sigma30, targets, test, oned=False):
     """:func:`_path_driver_reference` as one compiled call (``_path_kernels.drive``): the same
     levels, sliding-onset and collapse bisections and events, per parameter set; the no-slip
@@ -300,7 +306,7 @@ def _compiled_path(model, sigma30, targets, test, oned=False):
     P = model.P
     S = targets.shape[0]
     s30, alive, events, eps_ref = _start(model, sigma30)
-    tg = np.ascontiguousarray(np.broadcast_to(targets.reshape(S, -1, 2), (S, P, 2)), dtype=float)
+    tg = _kernel_targets(targets, S, P)
     was_sliding = np.zeros(P, np.bool_)
     prev_open = np.ascontiguousarray(model.open_contacts(), dtype=np.int64)
     last = np.stack([s30, s30], axis=1)
@@ -361,7 +367,7 @@ def _published_path(model, sigma30, targets, test, oned=False):
     (``_published_kernels.path``): the same doubles."""
     P, S = model.P, targets.shape[0]
     s30, alive, events, eps_ref = _start(model, sigma30)
-    tg = np.ascontiguousarray(np.broadcast_to(targets.reshape(S, -1, 2), (S, P, 2)), dtype=float)
+    tg = _kernel_targets(targets, S, P)
     m = model.mat
     mat = tuple(np.ascontiguousarray(np.broadcast_to(a, (P,)), dtype=float) for a in (m.E, m.nu, m.f, m.r))
     model._status = np.ascontiguousarray(model._status, dtype=np.int64)

@@ -79,11 +79,15 @@ def test_compiled_path_equals_the_per_point_driver_md(array, run):
     np.testing.assert_array_equal(new.eps, ref.eps)  # the state left behind, too
 
 
-@pytest.mark.parametrize("run", ["triaxial", "one-dimensional", "stress-path"])
-@pytest.mark.parametrize("array", ["dense-planar", "fcc", "loose-3d"])
+#: a stress path of the loose 3D array other than one-dimensional compression runs in closed
+#: form (test_noslip_closed_form.py): only its one-dimensional run takes the compiled path
+NOSLIP_CASES = [(array, run) for array in ("dense-planar", "fcc", "loose-3d")
+                for run in ("triaxial", "one-dimensional", "stress-path")
+                if array != "loose-3d" or run == "one-dimensional"]
+
+
+@pytest.mark.parametrize("array, run", NOSLIP_CASES, ids=[f"{a}-{r}" for a, r in NOSLIP_CASES])
 def test_compiled_path_equals_the_per_point_driver_no_slip(array, run):
-    if array == "loose-3d" and run != "one-dimensional":
-        pytest.skip("a stress path of the loose 3D array runs in closed form (test_noslip_closed_form.py)")
     driver, s3, d, friction = RUNS[run]
     new, ref = _pair(array, "no-slip", friction)
     assert not drivers.closed_form_noslip(new, oned=run == "one-dimensional")

@@ -51,7 +51,16 @@ def test_dask_local_cluster_with_port_8787_taken():
     assert b.tobytes() == _flat(run_tasks(curves_task, TASKS[:1], executor="serial")).tobytes()
 
 
-def test_unreachable_scheduler_is_a_clear_error():
+def test_unreachable_scheduler_is_a_clear_error(monkeypatch):
+    import distributed
+
+    real = distributed.Client
+
+    def client(address, timeout):  # the executor's connect timeout (5 s) cut to 0.5 s: nothing listens on port 9
+        assert timeout == "5s"
+        return real(address, timeout="0.5s")
+
+    monkeypatch.setattr(distributed, "Client", client)
     with pytest.raises(InputError) as info:
         run_tasks(curves_task, TASKS[:1], executor="dask", scheduler="tcp://127.0.0.1:9")
     assert info.value.field == "--scheduler"
