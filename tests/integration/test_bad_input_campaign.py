@@ -318,9 +318,9 @@ SUFFIX = {"rig": ".toml", "protocol": ".protocol", "calibration sheet": "_calibr
 
 
 #: damage that hangs inside h5py / libhdf5 2.0.0 while it reads an attribute (an uninterruptible
-#: loop in the C library, found by this campaign; docs/reliability.md): not run, counted as not clean
+#: loop in the C library, found by this campaign; docs/reliability.md): rows of the table (counted as
+#: not clean) that are not run, left out of the parametrised list rather than collected and skipped
 HANGS = {("HDF5 record", "64 bytes zeroed at 1 %")}
-HANG = pytest.mark.skip(reason="hangs inside libhdf5 reading a damaged attribute (docs/reliability.md)")
 
 
 def file_cases():
@@ -333,8 +333,7 @@ def file_cases():
                 # a damaged record, or traces or readings that are incomplete, may be read with the
                 # damage flagged or noted (the readings are optional: docs/records.md)
                 flag_ok = kind in ("HDF5 record", "traces", "readings") and damage not in PATH_DAMAGE
-                cases.append(Case(f"{command} {kind}: {damage}", argv, "", (kind, damage), flag_ok=flag_ok,
-                                  marks=(HANG,) if (kind, damage) in HANGS else ()))
+                cases.append(Case(f"{command} {kind}: {damage}", argv, "", (kind, damage), flag_ok=flag_ok))
     return cases
 
 
@@ -446,7 +445,10 @@ def check_clean(case: Case, rc: int, out: str, err: str, before: dict, after: di
     assert not appeared and not changed, f"written: {sorted(appeared | changed)}"
 
 
-@pytest.mark.parametrize("case", [pytest.param(c, id=c.id, marks=c.marks) for c in ALL_CASES])
+RUN_CASES = [c for c in ALL_CASES if c.damage not in HANGS]
+
+
+@pytest.mark.parametrize("case", [pytest.param(c, id=c.id, marks=c.marks) for c in RUN_CASES])
 def test_bad_input_gets_a_clean_answer(case, lab, tmp_path, capsys, monkeypatch):
     root, files = lab
     folder = tmp_path / "case"
@@ -500,6 +502,8 @@ def test_the_table_covers_every_command_and_file_kind():
     covered = {c.argv[0] for c in ALL_CASES} | {c[1][0] for c in SUBPROCESS_CASES}
     assert commands <= covered, commands - covered
     assert {c.damage[0] for c in ALL_CASES if c.damage} == set(FILE_KINDS)
+    # the rows not run (HANGS) are the two that docs/reliability.md reports: reduce and plot
+    assert sorted(c.argv[0] for c in ALL_CASES if c not in RUN_CASES) == ["plot", "reduce"]
 
 
 # ----------------------------------------------------------------------------- issue 13 item 13
