@@ -11,8 +11,6 @@ where it holds; a finding that holds in neither is a strict xfail whose reason g
 numbers (so that the suite reports it, and fails if the library ever changes behaviour).
 """
 
-import functools
-
 import numpy as np
 import pytest
 
@@ -110,7 +108,6 @@ LOOSE_1D = [  # (E [psi], ν, F, σ3 [psi]) from Figure 4.11
 ]
 
 
-@functools.cache  # read by two tests: the curves are computed once per formulation
 def _loose_planar_1d(formulation):
     E, nu, F, s3 = (np.array(v) for v in zip(*LOOSE_1D))
     # 0.05 psi steps to 5 psi (the inflections lie at 0.7-10 psi), then 0.25 psi to 100 psi
