@@ -293,8 +293,9 @@ def closed_form_noslip(model, oned=False) -> bool:
 
 
 def _kernel_targets(targets, S, P):
-    """The (S, P, 2) targets of a compiled path as a C-contiguous writable copy: a broadcast view
-    (read-only) when P = 1 and a copy when P > 1 would make numba compile each kernel twice."""
+    """The (S, P, 2) targets of a compiled path as a C-contiguous writable copy.  A broadcast view
+    is read-only where it needs no broadcasting (one set, or per-set targets) and a copy elsewhere:
+    numba would compile each path kernel for both (about 10 s of CPU each on a fresh clone)."""
     return np.array(np.broadcast_to(targets.reshape(S, -1, 2), (S, P, 2)), dtype=float, order="C")
 
 

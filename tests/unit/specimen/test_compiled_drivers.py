@@ -137,6 +137,18 @@ def test_frictionless_array_collapses_at_the_first_point():
     assert a.state_names(1) == ["slipping", "slipping"]
 
 
+def test_one_specialisation_of_each_path_kernel():
+    """One set, several sets, per-set targets, both formulations: the path kernels see the same
+    argument types (a second specialisation is another compile of the biggest kernels)."""
+    for array, formulation in (("fcc", "consistent"), ("loose-planar", "published")):
+        for friction in (np.array([0.3]), FRICTION):
+            model = make_model(array, formulation, Material(10e6 * PSI, 0.2, friction, 0.1 * IN))
+            drivers.triaxial(model, 10 * PSI, np.linspace(1, 4, 3) * PSI)
+            model = make_model(array, formulation, Material(10e6 * PSI, 0.2, friction, 0.1 * IN))
+            drivers.triaxial(model, np.full(friction.size, 10 * PSI), np.linspace(1, 4, 3) * PSI)
+    assert len(PK.drive.signatures) == 1 and len(PUB.path.signatures) == 1, (PK.drive.signatures, PUB.path.signatures)
+
+
 def test_kernels_speak_the_models_status_codes():
     codes = (models.ELASTIC, models.SLIPPING, models.SLIDING, models.FAILED)
     assert codes == (PK.SET_ELASTIC, PK.SET_SLIPPING, PK.SET_SLIDING, PK.SET_FAILED)
