@@ -79,11 +79,15 @@ def test_compiled_path_equals_the_per_point_driver_md(array, run):
     np.testing.assert_array_equal(new.eps, ref.eps)  # the state left behind, too
 
 
-@pytest.mark.parametrize("run", ["triaxial", "one-dimensional", "stress-path"])
-@pytest.mark.parametrize("array", ["dense-planar", "fcc", "loose-3d"])
+#: a stress path of the loose 3D array other than one-dimensional compression runs in closed
+#: form (test_noslip_closed_form.py): only its one-dimensional run takes the compiled path
+NOSLIP_CASES = [(array, run) for array in ("dense-planar", "fcc", "loose-3d")
+                for run in ("triaxial", "one-dimensional", "stress-path")
+                if array != "loose-3d" or run == "one-dimensional"]
+
+
+@pytest.mark.parametrize("array, run", NOSLIP_CASES, ids=[f"{a}-{r}" for a, r in NOSLIP_CASES])
 def test_compiled_path_equals_the_per_point_driver_no_slip(array, run):
-    if array == "loose-3d" and run != "one-dimensional":
-        pytest.skip("a stress path of the loose 3D array runs in closed form (test_noslip_closed_form.py)")
     driver, s3, d, friction = RUNS[run]
     new, ref = _pair(array, "no-slip", friction)
     assert not drivers.closed_form_noslip(new, oned=run == "one-dimensional")
@@ -131,6 +135,18 @@ def test_frictionless_array_collapses_at_the_first_point():
     assert a.state_names(0) == ["failed", "failed"] and [e.kind for e in a.events[0]] == ["sliding_onset", "collapse"]
     assert a.events[0][1].values["sigma1"] == pytest.approx(10 * PSI, rel=1e-12)
     assert a.state_names(1) == ["slipping", "slipping"]
+
+
+def test_one_specialisation_of_each_path_kernel():
+    """One set, several sets, per-set targets, both formulations: the path kernels see the same
+    argument types (a second specialisation is another compile of the biggest kernels)."""
+    for array, formulation in (("fcc", "consistent"), ("loose-planar", "published")):
+        for friction in (np.array([0.3]), FRICTION):
+            model = make_model(array, formulation, Material(10e6 * PSI, 0.2, friction, 0.1 * IN))
+            drivers.triaxial(model, 10 * PSI, np.linspace(1, 4, 3) * PSI)
+            model = make_model(array, formulation, Material(10e6 * PSI, 0.2, friction, 0.1 * IN))
+            drivers.triaxial(model, np.full(friction.size, 10 * PSI), np.linspace(1, 4, 3) * PSI)
+    assert len(PK.drive.signatures) == 1 and len(PUB.path.signatures) == 1, (PK.drive.signatures, PUB.path.signatures)
 
 
 def test_kernels_speak_the_models_status_codes():
