@@ -51,12 +51,24 @@ def _dir(args) -> str:
     return args.dir
 
 
+#: the preparation friction of the packings of this run (``--prep-friction``): 0.5 (= f, loose:
+#: Z_mech ≈ 4.4, files ``uniform-…``) or 0 (dense: Z ≈ 6, files ``dense-…``; the dem-vs-arrays
+#: study's recipe)
+PREP = {"friction": 0.5}
+
+
+def _prefix() -> str:
+    return "uniform" if PREP["friction"] == MATERIAL["friction"] else ("dense" if PREP["friction"] == 0 else
+                                                                       f"prep{PREP['friction']:g}")
+
+
 def packing_path(root: str, n: int, seed: int) -> str:
-    return os.path.join(root, f"uniform-{n}-seed{seed}.npz")
+    return os.path.join(root, f"{_prefix()}-{n}-seed{seed}.npz")
 
 
 def result_path(root: str, kind: str, n: int, seed: int) -> str:
-    return os.path.join(root, "results", f"{kind}-{n}-seed{seed}.json")
+    tag = "" if _prefix() == "uniform" else _prefix() + "-"
+    return os.path.join(root, "results", f"{kind}-{tag}{n}-seed{seed}.json")
 
 
 def _write(path: str, data: dict) -> None:
@@ -74,7 +86,7 @@ def make(root: str, n: int, seed: int) -> str:
     if os.path.exists(path):
         return path
     t0, c0 = time.perf_counter(), time.process_time()
-    pk = random_packing("uniform", n, seed, sigma3=SIGMA3, **MATERIAL,
+    pk = random_packing("uniform", n, seed, sigma3=SIGMA3, **MATERIAL, prep_friction=PREP["friction"],
                         progress=lambda text: print(f"{time.perf_counter() - t0:8.1f} s  {text}", flush=True))
     pk.metadata["generation_seconds"] = time.perf_counter() - t0
     pk.metadata["generation_cpu_seconds"] = time.process_time() - c0
@@ -175,10 +187,64 @@ def surrogate(root: str, n: int, seed: int) -> dict:
     return out
 
 
+def size_dependence(curves: dict, dsigma1_psi: float, key: str = "eps1") -> dict:
+    """Particle-count dependence of one strain at one deviator over the packings of ``curves``
+    ({particles: [curve result, ...]}, one per seed): per size the mean, the sample standard
+    deviation and its ratio to the mean (the seed-to-seed scatter); the least-squares slope of the
+    strain against log10 N over every seed's value, with its standard error, and t = slope / s.e.
+    (|t| < 2: no dependence on N that the scatter can resolve, at 95 % for normal scatter); and
+    for each pair of sizes Welch's t of the difference of their means.  Failed points (no
+    equilibrium) are left out and counted."""
+    per = {}
+    xs, ys = [], []
+    for n in sorted(curves):
+        vals = []
+        for c in curves[n]:
+            for r in c["rows"]:
+                if abs(r["dsigma1"] - dsigma1_psi * PSI) < 1e-6 * PSI:
+                    if r["state"] != "failed" and r[key] is not None:
+                        vals.append(float(r[key]))
+        if not vals:
+            continue
+        v = np.asarray(vals)
+        sd = float(np.std(v, ddof=1)) if v.size > 1 else None
+        per[n] = {"seeds": int(v.size), "mean": float(v.mean()), "sd": sd,
+                  "scatter": None if sd is None else sd / abs(float(v.mean())), "values": vals,
+                  "failed": len(curves[n]) - int(v.size)}
+        xs += [np.log10(n)] * v.size
+        ys += vals
+    out = {"dsigma1_psi": dsigma1_psi, "strain": key, "sizes": per}
+    x, y = np.asarray(xs), np.asarray(ys)
+    if len(per) >= 2 and x.size >= 3:
+        a = np.vstack([x - x.mean(), np.ones_like(x)]).T
+        coef, *_ = np.linalg.lstsq(a, y, rcond=None)
+        resid = y - a @ coef
+        s2 = float(resid @ resid) / (x.size - 2)
+        se = (s2 / float(((x - x.mean()) ** 2).sum())) ** 0.5
+        out["slope_per_decade"] = float(coef[0])
+        out["slope_se"] = se
+        out["slope_t"] = float(coef[0]) / se if se > 0 else None
+        out["slope_relative"] = float(coef[0]) / abs(float(y.mean()))
+    pairs = []
+    sizes = sorted(per)
+    for i, a_n in enumerate(sizes):
+        for b_n in sizes[i + 1:]:
+            a, b = per[a_n], per[b_n]
+            if a["sd"] is None or b["sd"] is None:
+                continue
+            se = (a["sd"] ** 2 / a["seeds"] + b["sd"] ** 2 / b["seeds"]) ** 0.5
+            pairs.append({"sizes": [a_n, b_n], "difference": b["mean"] - a["mean"],
+                          "welch_t": (b["mean"] - a["mean"]) / se if se > 0 else None})
+    out["pairs"] = pairs
+    return out
+
+
 def report(root: str) -> None:
     res = os.path.join(root, "results")
     curves = {}
-    for f in sorted(glob.glob(os.path.join(res, "curve-*.json"))):
+    tag = "" if _prefix() == "uniform" else _prefix() + "-"
+    print(f"# packings {_prefix()}-N-seedK (preparation friction {PREP['friction']:g})")
+    for f in sorted(glob.glob(os.path.join(res, f"curve-{tag}[0-9]*.json"))):
         with open(f) as fh:
             c = json.load(fh)
         curves.setdefault(c["particles"], []).append(c)
@@ -199,8 +265,23 @@ def report(root: str) -> None:
             print(f"N={n:5d} dsigma1={ds:4.1f} seeds={[c['seed'] for c in cs]} eps1={np.round(e1, 3).tolist()} "
                   f"mean={np.nanmean(e1):.3f} sd={sd:.3f}  eps3={np.round(e3, 3).tolist()} "
                   f"secs={[round(c['seconds']) for c in cs]} cpu={[round(c.get('cpu_seconds', -1)) for c in cs]}")
+    print("## particle-count dependence (size_dependence): mean +- sd over seeds, scatter = sd/mean; "
+          "slope of the strain per decade of N with its t (|t| < 2: none resolved)")
+    for ds in sorted({round(r["dsigma1"] / PSI, 6) for cs in curves.values() for c in cs for r in c["rows"]}):
+        if ds == 0:
+            continue
+        for key in ("eps1", "eps3"):
+            d = size_dependence(curves, ds, key)
+            sizes = "; ".join(f"N={n}: {v['mean'] * 1e4:.4f}e-4 +- {(v['sd'] or 0) * 1e4:.4f}e-4 "
+                              f"({(v['scatter'] or 0) * 100:.1f} %, {v['seeds']} seeds{', ' + str(v['failed']) + ' failed' if v['failed'] else ''})"
+                              for n, v in d["sizes"].items())
+            slope = (f" slope {d['slope_relative'] * 100:+.1f} % of the mean per decade, t = {d['slope_t']:+.2f}"
+                     if d.get("slope_t") is not None else "")
+            pairs = ", ".join(f"{p['sizes'][0]}->{p['sizes'][1]} t = {p['welch_t']:+.2f}" for p in d["pairs"]
+                              if p["welch_t"] is not None)
+            print(f"dsigma1={ds:4.2f} {key}: {sizes};{slope}; Welch {pairs}")
     print("## moduli")
-    for f in sorted(glob.glob(os.path.join(res, "moduli-*.json"))):
+    for f in sorted(glob.glob(os.path.join(res, f"moduli-{tag}[0-9]*.json"))):
         with open(f) as fh:
             m = json.load(fh)
         print(f"N={m['particles']} seed={m['seed']} fitE={m['fit_E']} fitK={m['fit_K']} "
@@ -209,7 +290,7 @@ def report(root: str) -> None:
             if r["converged"]:
                 print(f"   p={r['p_psi']:6.1f} E={r['E'] / PSI:10.0f} psi K={r['K'] / PSI:10.0f} psi nu={r['nu']:.3f} "
                       f"Z={r['coordination']:.3f} Zm={r['mechanical_coordination']:.3f} steps={r['steps']} s={r['seconds']:.0f}")
-    for f in sorted(glob.glob(os.path.join(res, "surrogate-*.json"))):
+    for f in sorted(glob.glob(os.path.join(res, f"surrogate-{tag}[0-9]*.json"))):
         with open(f) as fh:
             print("## surrogate", json.dumps(json.load(fh)))
 
@@ -221,9 +302,12 @@ def main(argv=None) -> int:
     ap.add_argument("seed", nargs="?", type=int)
     ap.add_argument("--dir", default="/work/dem_packings")
     ap.add_argument("--pressures", default=None, help="mean stresses [psi] of the moduli (default: PRESSURES)")
+    ap.add_argument("--prep-friction", type=float, default=MATERIAL["friction"],
+                    help="friction while compressing (default: the material's 0.5, loose; 0: dense)")
     ap.add_argument("--dsigma1", default=None, help="deviator stresses [psi] of the curve (default: DSIGMA1)")
     args = ap.parse_args(argv)
     root = _dir(args)
+    PREP["friction"] = args.prep_friction
     if args.what == "report":
         report(root)
         return 0
