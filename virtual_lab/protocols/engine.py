@@ -151,34 +151,42 @@ def _run_locked(protocol, spec, out: Path, seed: int, scene, resume, overwrite, 
     out.parent.mkdir(parents=True, exist_ok=True)
 
     program = compile_protocol(protocol)
-    the_rig = Rig(spec, _specimen(program), program.initial_sigma3, seed=int(seed)) if program.needs_rig else None
-    start = start_block(program, spec, the_rig, int(seed), scene)
-    if old is not None:
-        writer, sink = _reopen(work, old)
-    else:
-        channels = the_rig.channels if the_rig else {"load": Channel("load", "force", Calibration(1.0))}
-        writer = RecordWriter(work, start, channels)
-        sink = _Sink(writer)
-    dispatcher = Dispatcher(program, the_rig, sink, scene, quiet, progress)
+    specimen = _specimen(program) if program.needs_rig else None
     try:
-        dispatcher.run()
-    except KeyboardInterrupt:
+        the_rig = Rig(spec, specimen, program.initial_sigma3, seed=int(seed)) if specimen is not None else None
+        start = start_block(program, spec, the_rig, int(seed), scene)
+        if old is not None:
+            writer, sink = _reopen(work, old)
+        else:
+            channels = the_rig.channels if the_rig else {"load": Channel("load", "force", Calibration(1.0))}
+            writer = RecordWriter(work, start, channels)
+            sink = _Sink(writer)
+        dispatcher = Dispatcher(program, the_rig, sink, scene, quiet, progress)
+        try:
+            dispatcher.run()
+        except KeyboardInterrupt:
+            writer.add_events(dispatcher.pending_events())
+            writer.close("aborted", "KeyboardInterrupt")
+            raise
+        except Exception as exc:
+            writer.add_events(dispatcher.pending_events())
+            writer.close("failed", f"{type(exc).__name__}: {exc}")
+            raise
+        finally:
+            dispatcher.close_progress()
         writer.add_events(dispatcher.pending_events())
-        writer.close("aborted", "KeyboardInterrupt")
-        raise
-    except Exception as exc:
-        writer.add_events(dispatcher.pending_events())
-        writer.close("failed", f"{type(exc).__name__}: {exc}")
-        raise
+        writer.close(dispatcher.status, dispatcher.reason)
+        if work != out:  # the replacement is complete: only now does it take the old file's place
+            os.replace(work, out)
+        return RunSummary(str(out), dispatcher.status, dispatcher.reason, dispatcher.repetitions, dispatcher.time,
+                          sink.n_cycles, sink.n_readings, dispatcher.rows, dispatcher.factorial_rows, dispatcher.all_events,
+                          scene)
     finally:
-        dispatcher.close_progress()
-    writer.add_events(dispatcher.pending_events())
-    writer.close(dispatcher.status, dispatcher.reason)
-    if work != out:  # the replacement is complete: only now does it take the old file's place
-        os.replace(work, out)
-    return RunSummary(str(out), dispatcher.status, dispatcher.reason, dispatcher.repetitions, dispatcher.time,
-                      sink.n_cycles, sink.n_readings, dispatcher.rows, dispatcher.factorial_rows, dispatcher.all_events,
-                      scene)
+        # a DEM specimen holds a LAMMPS instance and a scratch folder until closed: closed when
+        # the run ends, however it ends (the arrays' models have nothing to close)
+        close = getattr(specimen, "close", None)
+        if close is not None:
+            close()
 
 
 def _specimen(program: Program):

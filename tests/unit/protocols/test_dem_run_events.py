@@ -37,6 +37,9 @@ class HertzStandIn(TableSurrogate):
         self.s[0] = (s1, s3)
         return True
 
+    def close(self):
+        """Nothing to release (a DemSpecimen closes its LAMMPS instance here)."""
+
 
 PROTOCOL = ("specimen model=dem lattice=fcc\nconfine sigma3=20\n"
             "load deviator=20 cycles=1 record=1 label=a\nload deviator=22 cycles=2 record=2 label=b\n")
@@ -68,3 +71,37 @@ def test_servo_reports_and_extrapolation_are_in_the_run_file(tmp_path, monkeypat
     peak = max(p["target_sigma1"] - p["target_sigma3"] for p in points)
     assert peak == pytest.approx(22 * PSI, rel=1e-9)
     assert np.isfinite(rec.cycles[-1].traces[next(iter(rec.cycles[-1].traces))]).all()
+
+
+class Closing(DemWithSurrogate):
+    closed = 0
+
+    def close(self):
+        type(self).closed += 1
+        super().close()
+
+
+@pytest.mark.parametrize("fail", [False, True])
+def test_the_run_closes_its_specimen_however_it_ends(tmp_path, monkeypatch, fail):
+    """A DEM specimen holds a LAMMPS instance and a scratch folder until it is closed; the engine
+    closes the specimen it made when the run ends, also when the run fails (left to the garbage
+    collector, the scratch folder's finaliser warned in whichever later test it ran)."""
+    def stand_in(program):
+        dem = HertzStandIn()
+        return Closing(dem, calibrate(dem, [10 * PSI, 30 * PSI], 20 * PSI))
+
+    def boom(self, *args, **kwargs):
+        raise RuntimeError("stop")
+
+    Closing.closed = 0
+    monkeypatch.setattr(engine, "_specimen", stand_in)
+    if fail:
+        monkeypatch.setattr(engine.Dispatcher, "run", boom)
+    spec = load_rig(ROOT / "rigs" / "ideal.toml")
+    if fail:
+        with pytest.raises(RuntimeError, match="stop"):
+            engine.run_protocol(parse_protocol(PROTOCOL, "t.protocol"), spec, tmp_path / "run.h5", seed=1)
+    else:
+        assert engine.run_protocol(parse_protocol(PROTOCOL, "t.protocol"), spec, tmp_path / "run.h5",
+                                   seed=1).exit_status == "success"
+    assert Closing.closed == 1
