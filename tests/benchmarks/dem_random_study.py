@@ -55,6 +55,9 @@ def _dir(args) -> str:
 #: Z_mech ≈ 4.4, files ``uniform-…``) or 0 (dense: Z ≈ 6, files ``dense-…``; the dem-vs-arrays
 #: study's recipe)
 PREP = {"friction": 0.5}
+#: the servo criterion of the curves (``--servo-tol``): None = the random packings' default
+#: (1e-3 stress error and unbalanced force); a tighter one is written as ``curve-tol<T>-…``
+SERVO = {"tol": None}
 
 
 def _prefix() -> str:
@@ -101,11 +104,17 @@ def curve(root: str, n: int, seed: int, dsigma1=DSIGMA1, sigma3=SIGMA3, kind="cu
     from virtual_lab.specimen import drivers
     from virtual_lab.specimen.factory import make_specimen
 
+    servo = None
+    if SERVO["tol"] is not None:
+        from virtual_lab.specimen.dem.servo import ServoSettings
+
+        servo = ServoSettings(stress_tol=SERVO["tol"], force_tol=SERVO["tol"], max_steps=400_000)
+        kind = f"{kind}-tol{SERVO['tol']:g}"
     out_path = result_path(root, kind, n, seed)
     if os.path.exists(out_path):
         with open(out_path) as fh:
             return json.load(fh)
-    model = make_specimen("dem", packing=packing_path(root, n, seed))
+    model = make_specimen("dem", packing=packing_path(root, n, seed), servo=servo)
     t0, c0 = time.perf_counter(), time.process_time()
     try:
         c = drivers.run_test(model, "triaxial", sigma3, np.asarray(dsigma1) * PSI)
@@ -306,10 +315,13 @@ def main(argv=None) -> int:
     ap.add_argument("--pressures", default=None, help="mean stresses [psi] of the moduli (default: PRESSURES)")
     ap.add_argument("--prep-friction", type=float, default=MATERIAL["friction"],
                     help="friction while compressing (default: the material's 0.5, loose; 0: dense)")
+    ap.add_argument("--servo-tol", type=float, default=None,
+                    help="servo stress and unbalanced-force tolerance of the curves (default: the random packings' 1e-3)")
     ap.add_argument("--dsigma1", default=None, help="deviator stresses [psi] of the curve (default: DSIGMA1)")
     args = ap.parse_args(argv)
     root = _dir(args)
     PREP["friction"] = args.prep_friction
+    SERVO["tol"] = args.servo_tol
     if args.what == "report":
         report(root)
         return 0
