@@ -58,6 +58,16 @@ class SpecimenModel(Protocol):
     def restore(self, snap: Any, mask) -> None: ...
 
 
+def one_set_targets(s1, s3, active=None):
+    """The (σ1, σ3) of a solve on a one-set model (the DEM specimen, its surrogates) as floats
+    [Pa], each given as a number or a length-1 array; None when ``active`` switches the set off
+    (the caller then answers ``np.zeros(1, bool)``)."""
+    if active is not None and not bool(np.asarray(active).ravel()[0]):
+        return None
+    return (float(np.broadcast_to(np.asarray(s1, float), (1,))[0]),
+            float(np.broadcast_to(np.asarray(s3, float), (1,))[0]))
+
+
 def path_targets(P: int, s1, s3) -> np.ndarray:
     """(L, P, 2) stress targets of a path from s1, s3 of shape (L,) or (L, P) [Pa]; refuses
     non-finite stresses."""

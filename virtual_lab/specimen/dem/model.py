@@ -31,7 +31,7 @@ import numpy as np
 
 from ...errors import InputError
 from ...events import Event
-from ..base import SequentialPath
+from ..base import SequentialPath, one_set_targets
 from ..models import ELASTIC, FAILED, SLIDING, SLIPPING
 from .packing import Packing, describe, load_packing
 from .servo import Servo, ServoSettings, contact_strain
@@ -234,11 +234,10 @@ class DemSpecimen(SequentialPath):
     def solve_stress(self, s1, s3, active=None) -> np.ndarray:
         """Strains carrying (s1, s3) [Pa]; commits and returns (1,) True when the servo
         converged (see the module docstring for a point that does not)."""
-        if active is not None and not bool(np.asarray(active).ravel()[0]):
+        targets = one_set_targets(s1, s3, active)
+        if targets is None:
             return np.zeros(1, bool)
-        s1 = float(np.broadcast_to(np.asarray(s1, float), (1,))[0])
-        s3 = float(np.broadcast_to(np.asarray(s3, float), (1,))[0])
-        return np.array([self._to_target(s1, s3)])
+        return np.array([self._to_target(*targets)])
 
     def stress(self) -> np.ndarray:
         return self._stress.copy()

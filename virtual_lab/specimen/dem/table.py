@@ -50,7 +50,7 @@ import numpy as np
 
 from ...errors import InputError
 from ...events import Event
-from ..base import SequentialPath
+from ..base import SequentialPath, one_set_targets
 from ..models import ELASTIC, FAILED
 
 #: n of the Hertzian modulus ∝ σ^n (strains ∝ σ^(1−n)) the table's σ3-scaling uses
@@ -320,11 +320,10 @@ class TableSurrogate(SequentialPath):
         return np.array([self._commit(p, p)])
 
     def solve_stress(self, s1, s3, active=None) -> np.ndarray:
-        if active is not None and not bool(np.asarray(active).ravel()[0]):
+        targets = one_set_targets(s1, s3, active)
+        if targets is None:
             return np.zeros(1, bool)
-        s1 = float(np.broadcast_to(np.asarray(s1, float), (1,))[0])
-        s3 = float(np.broadcast_to(np.asarray(s3, float), (1,))[0])
-        return np.array([self._commit(s1, s3)])
+        return np.array([self._commit(*targets)])
 
     def stress(self) -> np.ndarray:
         return self.s.copy()
