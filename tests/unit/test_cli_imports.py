@@ -2,8 +2,8 @@
 
 Each check runs in a fresh interpreter (subprocess) and reads ``sys.modules`` after the command:
 a behaviour test (which libraries a command loads), not a timing test.  Building the parser and
-every ``--help`` load none of the heavy libraries; ``curve`` loads the specimen's compiled
-kernels (numba) and nothing for tables, files, plots or units; ``run`` loads what the rig, the
+every ``--help`` load none of the heavy libraries; a small ``curve`` runs the kernels interpreted
+and loads none either, a compiled one numba and nothing for tables, files, plots or units; ``run`` loads what the rig, the
 run file and the report need, and neither pint (every unit of the shipped rig files and
 protocols is in ``virtual_lab.units.PINT_FACTORS``) nor scipy.signal (the rig's filters are
 ``virtual_lab.hardware.recurrence``), matplotlib, dask or a progress bar it was told not to draw.
@@ -52,11 +52,17 @@ def test_help_loads_nothing_heavy(tmp_path):
     assert loaded_after("".join(cli(argv) for argv in HELPS), tmp_path) == set()
 
 
-def test_curve_loads_only_the_compiled_kernels(tmp_path):
-    argv = ["curve", "--array", "loose-3d", "--formulation", "consistent", "--test", "triaxial",
-            "--modulus", "10e6", "--poisson", "0.2", "--friction", "0.2", "--sigma3", "30", "--to", "10",
-            "--steps", "5", "--format", "json"]
-    loaded = loaded_after(cli(argv), tmp_path)
+CURVE = ["curve", "--array", "loose-3d", "--formulation", "consistent", "--test", "triaxial", "--modulus", "10e6",
+         "--poisson", "0.2", "--friction", "0.2", "--sigma3", "30", "--to", "10", "--steps", "5", "--format", "json"]
+
+
+def test_a_small_curve_loads_nothing_heavy(tmp_path):
+    # a small job runs the kernels interpreted: not even numba (virtual_lab._numba)
+    assert loaded_after(cli(CURVE), tmp_path) == set()
+
+
+def test_a_compiled_curve_loads_only_numba(tmp_path):
+    loaded = loaded_after("import os\nos.environ['VIRTUAL_LAB_JIT'] = 'always'\n" + cli(CURVE), tmp_path)
     assert "numba" in loaded  # the check sees what is loaded
     # numba imports the scipy package (its dependency check); virtual_lab._numba keeps its CPU
     # target from importing scipy.linalg (the BLAS check); nothing else of scipy

@@ -52,11 +52,11 @@ def test_np_dot_in_a_kernel_still_uses_blas_and_the_real_check(tmp_path):
     assert blas == "True"  # the real ensure_blas ran when np.dot was typed
 
 
-def test_importing_kernels_without_calling_one_loads_no_arraymath(tmp_path):
+def test_importing_kernels_without_calling_one_loads_no_numba(tmp_path):
     code = ("import sys\nimport virtual_lab.specimen.specimen, virtual_lab.hardware.recurrence\n"
             "from virtual_lab import _numba\n"
             "print(_numba.DEFERRED_BLAS_CHECK, 'numba' in sys.modules, 'numba.np.arraymath' in sys.modules)\n")
-    assert run(code, tmp_path) == "True True False"
+    assert run(code, tmp_path) == "True False False"
 
 
 def test_an_already_imported_arraymath_is_left_alone(tmp_path):

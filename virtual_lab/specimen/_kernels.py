@@ -248,7 +248,7 @@ def _approach_from_force(N, estar, rstar):
     """Hertz: N = (4/3) E* √R* d^{3/2}  →  d."""
     if N <= 0.0:
         return 0.0
-    return (0.75 * N / (estar * math.sqrt(rstar))) ** (2.0 / 3.0)
+    return math.pow(0.75 * N / (estar * math.sqrt(rstar)), 2.0 / 3.0)
 
 
 @nb.njit(cache=True)
@@ -358,7 +358,7 @@ def _solve_const_d(ys, ws, nbk, d, lam, tgt):
             smax3 = s1 * s1 * s1
             if s3 > smax3:
                 s3 = smax3
-            sc = s3 ** (1.0 / 3.0)
+            sc = math.pow(s3, 1.0 / 3.0)
             yc = sc * sc
             if yc < y0:
                 yc = y0

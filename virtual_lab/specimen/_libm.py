@@ -14,9 +14,11 @@ on 10⁵ random doubles differed from ``math.pow`` in 4.9 % of them).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from .._numba import nb
+from .._numba import called, nb
 
 _JIT = dict(cache=True, nogil=True)
 
@@ -24,7 +26,7 @@ _JIT = dict(cache=True, nogil=True)
 @nb.njit(**_JIT)
 def _power(a, p, out):
     for i in range(a.size):
-        out[i] = a[i] ** p
+        out[i] = math.pow(a[i], p)
 
 
 @nb.njit(**_JIT)
@@ -49,7 +51,7 @@ def _apply(kernel, a, *args):
     arr = np.asarray(a, dtype=float)
     flat = np.ascontiguousarray(arr).ravel()
     out = np.empty_like(flat)
-    kernel(flat, *args, out)
+    called(kernel)(flat, *args, out)
     if arr.ndim == 0:
         return out.reshape(())[()]
     return out.reshape(arr.shape)

@@ -404,7 +404,7 @@ def _stress_guess(p, t0, t1, T, N, A1, A3, B1, B3, V, dim, C, X):
     m_t = 0.5 * (t0 + t1)
     fac = 1.0
     if m_now > 0.0 and m_t > 0.0:
-        fac = (m_t / m_now) ** (2.0 / 3.0)
+        fac = math.pow(m_t / m_now, 2.0 / 3.0)
     return X[p, 0] * fac, X[p, 1] * fac
 
 
@@ -540,7 +540,7 @@ def _solve_commit(law, oned, closed, p, t0, t1, e3ref, ys, ws, nbk, d, delta, sl
         s_now, _ = _committed_stress(p, T, N, A1, A3, B1, B3, V, dim, C)
         x = X[p, 0]
         if s_now > 0.0:
-            x = X[p, 0] * (max(t0, 1e-300) / s_now) ** (2.0 / 3.0)
+            x = X[p, 0] * math.pow(max(t0, 1e-300) / s_now, 2.0 / 3.0)
         x0, conv = _oned_set(law, p, t0, e3ref, x, ys, ws, nbk, d, delta, T, estar, gp, rstar, fric, kf, lam, pref,
                              A1, A3, B1, B3, V, rep, sgn, dim, C, tol, 200, Nf, Tf, dummy)
         x1 = e3ref

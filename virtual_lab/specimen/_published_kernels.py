@@ -52,7 +52,7 @@ def _clip(x, lo, hi):
 def _hertz_radius(N, E, nu, r):
     """``contact.hertz_radius``."""
     Nn = _maximum(N, 0.0)
-    return np.cbrt(3.0 * (1.0 - nu**2) * Nn * r / (4.0 * E))
+    return np.cbrt(3.0 * (1.0 - nu * nu) * Nn * r / (4.0 * E))
 
 
 @nb.njit(inline="always", **_JIT)
@@ -115,7 +115,7 @@ def _ratio(num, N, f):
 @nb.njit(inline="always", **_JIT)
 def _forces(co, s1, s3, r):
     """``PublishedModel.forces``: N = r² (n1 σ1 + n3 σ3), T = r² (t1 σ1 + t3 σ3) [N]."""
-    r2 = r**2
+    r2 = r * r
     return r2 * (co[0] * s1 + co[1] * s3), r2 * (co[2] * s1 + co[3] * s3)
 
 
@@ -153,7 +153,7 @@ def _solve_oned(dense, co, mask, s1, mat, st, ok):
         fp = f[p]
         s3_lim = (co[2] - fp * co[0]) * s1[p] / (fp * co[1] - co[3])
         if dense:
-            alt = (2 * fp * co[0] * s1[p] - co[2] * s1[p] + TL[p] / r[p] ** 2) / (co[3] - 2 * fp * co[1])
+            alt = (2 * fp * co[0] * s1[p] - co[2] * s1[p] + TL[p] / (r[p] * r[p])) / (co[3] - 2 * fp * co[1])
             s3_lim = _maximum(s3_lim, alt)
         lo[p] = _maximum(s3_lim, 0.0) * (1 + 1e-12)
         glo, e1 = _strain3(dense, co, s1[p], lo[p], E[p], nu[p], fp, r[p], TL[p], alpha0[p], delta0[p], 0.0, 0.0)

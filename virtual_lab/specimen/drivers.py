@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._numba import job
 from ..errors import InputError
 from ..events import Event
 from . import _path_kernels as PK
@@ -272,10 +273,22 @@ def _path_driver(model, sigma30, targets, test, oned=False):
     (:func:`_path_driver_reference`) for every other model, and for a model with
     ``reference = True``."""
     if isinstance(model, ConsistentModel) and not model.reference:
-        return _compiled_path(model, sigma30, targets, test, oned)
+        with job(work(model, targets.shape[0])):
+            return _compiled_path(model, sigma30, targets, test, oned)
     if isinstance(model, PublishedModel) and not getattr(model, "reference", False):
-        return _published_path(model, sigma30, targets, test, oned)
+        with job(work(model, targets.shape[0])):
+            return _published_path(model, sigma30, targets, test, oned)
     return _path_driver_reference(model, sigma30, targets, test, oned)
+
+
+def work(model, points: int) -> int:
+    """The work of a curve of ``points`` requested points on ``model``, in the units of
+    ``virtual_lab._numba.INTERPRETED_WORK``: points x parameter sets x contact families (the
+    consistent model's trial steps and commits run once per family; the published model has one),
+    which the interpreted kernels' CPU time follows (docs/performance.md, "Start-up without
+    numba").  A curve at most that large runs interpreted in a process without numba."""
+    families = np.unique(model.families[2]).size if isinstance(model, ConsistentModel) else 1
+    return int(points) * int(model.P) * int(families)
 
 
 def closed_form_noslip(model, oned=False) -> bool:
