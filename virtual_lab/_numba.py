@@ -19,10 +19,10 @@ dispatcher.  Kernels defined after that moment are plain numba dispatchers.
 
 Interpreted mode
 ----------------
-Inside :func:`job` (``with job(work): ...``), when numba is not imported yet and ``work`` is at
-most :data:`INTERPRETED_WORK` (a curve's points x parameter sets x contact families, see
-``specimen.drivers``), the kernels run as their Python functions instead: numba is never
-imported.  They give the same doubles as compiled: their ``np``, ``np.cbrt``, ``np.expm1``,
+Inside :func:`job` (``with job(work): ...``), when numba is not imported yet and ``work``, with
+the work of the jobs run interpreted before in the process, is at most :data:`INTERPRETED_WORK`
+(a curve's points x parameter sets x contact families, see ``specimen.drivers.work``), the
+kernels run as their Python functions instead: numba is never imported.  They give the same doubles as compiled: their ``np``, ``np.cbrt``, ``np.expm1``,
 ``np.log1p``, ``np.exp`` and ``np.log`` are the C library's functions through Python's
 ``math`` module (numpy's ufuncs may use SIMD approximations on AVX-512 CPUs, see
 ``specimen/_libm.py``; numba calls the C library), ``math.pow`` and ``math.sqrt`` answer NaN or
@@ -82,10 +82,13 @@ ARRAYMATH = "numba.np.arraymath"
 JIT_VARIABLE = "VIRTUAL_LAB_JIT"
 JIT_MODES = ("auto", "always", "never")
 #: the largest job run interpreted in ``auto`` mode [work units: a curve's requested points x
-#: parameter sets x contact families; see ``specimen.drivers._work``].  Measured (docs/performance.md,
-#: "Start-up without numba"): ~0.18 ms of CPU a unit interpreted against ~0.55 s of CPU for
-#: numba's import, first dispatch and cached-kernel loads: the crossover is near 3,000 units.
-INTERPRETED_WORK = 2000
+#: parameter sets x contact families; ``specimen.drivers.work``].  Measured (docs/performance.md,
+#: "Start-up without numba"; tests/benchmarks/bench_interpreted.py): 10 to 430 us of CPU a unit
+#: interpreted (median 190 us, the most for Mindlin-Deresiewicz contacts on a proportional path)
+#: against 0.51 s of CPU for numba's start-up (import, first dispatch, cached-kernel loads): the
+#: crossover is 1,200 units at the dearest unit, 2,700 at the median; 1,000 keeps every
+#: interpreted job cheaper than the start-up it saves.
+INTERPRETED_WORK = 1000
 
 
 # ============================================================================ the BLAS check
@@ -197,7 +200,13 @@ def runs_interpreted(work: float) -> bool:
         return True
     if mode == "always":
         return False
-    return "numba" not in sys.modules and work <= INTERPRETED_WORK
+    return "numba" not in sys.modules and _SPENT[0] + work <= INTERPRETED_WORK
+
+
+#: work run interpreted so far in ``auto`` mode, this process: once the small jobs together reach
+#: :data:`INTERPRETED_WORK`, the next ones are compiled (many small curves in a loop pay numba's
+#: start-up once rather than the interpreter's cost for ever: at most the start-up is lost)
+_SPENT = [0.0]
 
 
 @contextlib.contextmanager
@@ -207,6 +216,9 @@ def job(work: float):
     if not runs_interpreted(work):
         yield False
         return
+    if not interpreted_now() and current_mode() == "auto":
+        with _LOCK:
+            _SPENT[0] += work
     _TLS.interpreted = getattr(_TLS, "interpreted", 0) + 1
     swapped = _interpreting_modules(+1)
     try:

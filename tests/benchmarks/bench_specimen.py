@@ -23,6 +23,7 @@ import subprocess
 import sys
 import time
 
+import numba  # noqa: F401  (the compiled paths: with numba imported no job runs interpreted, virtual_lab._numba)
 import numpy as np
 
 from virtual_lab.specimen.contact import Material, contact_path

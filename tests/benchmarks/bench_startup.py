@@ -13,7 +13,8 @@ virtual_lab source tree DIR (``PYTHONPATH=DIR``; e.g. a ``git archive`` of an ol
 the "before" column).  ``--before OLD`` runs every command on OLD as well, alternating with DIR
 run by run, so that both columns see the same load (the machine is shared); each tree's ratios
 are to its own interleaved ``import numpy``.  ``--imports`` also prints which heavy libraries each command loads;
-``--parts`` the in-process CPU of each part of ``curve`` and of the main job, and the CPU the
+``--parts`` the in-process CPU of each part of ``curve`` (compiled: numba imported first; and
+interpreted, as the command runs it) and of the main job, and the CPU the
 ``curve`` process spends in its exit with and without ``gc.freeze()``.
 The processes run as an installed package does, with a bytecode cache: ``PYTHONDONTWRITEBYTECODE``
 is dropped and ``PYTHONPYCACHEPREFIX`` points into a temporary directory, so the warm-up run
@@ -98,6 +99,24 @@ s.curve("triaxial", 206842.0, [1000.0], None); mark("first curve (numba registri
 s.curve("triaxial", 206842.0, [103421.0 * k / 100 for k in range(1, 101)], None); mark("100-point curve")
 print("curve parts [s CPU]: " + ", ".join(out))
 """
+CURVE_PARTS_INTERPRETED = """
+import sys, time
+c = time.process_time(); out = []
+def mark(name):
+    global c
+    t = time.process_time(); out.append(f"{name} {t - c:.3f}"); c = t
+import numpy; mark("numpy")
+try:
+    from virtual_lab._numba import job
+except ImportError:
+    sys.exit(print("curve parts, interpreted: this tree has no interpreted mode"))
+from virtual_lab.specimen.specimen import Specimen; mark("specimen modules")
+s = Specimen("loose-3d", "consistent", "mindlin-deresiewicz", modulus=6.894757e10, poisson=0.2, friction=0.2,
+             radius=0.00254)
+s.curve("triaxial", 206842.0, [1000.0], None); mark("first curve")
+s.curve("triaxial", 206842.0, [103421.0 * k / 100 for k in range(1, 101)], None); mark("100-point curve")
+print(f"curve parts, interpreted (numba imported: {'numba' in sys.modules}) [s CPU]: " + ", ".join(out))
+"""
 RUN_PARTS = """
 import sys, time
 c = time.process_time(); out = []
@@ -122,7 +141,7 @@ print("main job parts [s CPU]: " + ", ".join(out))
 
 def parts(env, tmp: Path, repeat: int) -> None:
     """The in-process parts of ``curve`` and of the main job, and the cost of the exit."""
-    for code, args in ((CURVE_PARTS, []), (RUN_PARTS, [str(tmp / "parts.h5")])):
+    for code, args in ((CURVE_PARTS, []), (CURVE_PARTS_INTERPRETED, []), (RUN_PARTS, [str(tmp / "parts.h5")])):
         for i in range(repeat + 1):  # the first run warms the caches (bytecode, numba) and is not shown
             done = subprocess.run([PY, "-c", code, *args], capture_output=True, text=True, cwd=env["PYTHONPATH"],
                                   env=env, check=True)

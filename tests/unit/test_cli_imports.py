@@ -11,6 +11,10 @@ protocols is in ``virtual_lab.units.PINT_FACTORS``) nor scipy.signal (the rig's 
 
 from __future__ import annotations
 
+import contextlib
+import io
+import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -21,13 +25,18 @@ ROOT = Path(__file__).resolve().parents[2]
 HEAVY = ("pint", "scipy", "matplotlib", "pandas", "h5py", "dask", "numba", "tqdm")
 
 
+def loaded_probe(code: str) -> str:
+    """``code``, then a line with the heavy top-level packages (and scipy.signal, scipy.linalg,
+    scipy.optimize) in sys.modules."""
+    return (f"{code}\nimport sys\n"
+            f"heavy = {{m.split('.')[0] for m in sys.modules if m.split('.')[0] in {HEAVY!r}}}\n"
+            "heavy |= {'scipy.signal', 'scipy.linalg', 'scipy.optimize'} & set(sys.modules)\n"
+            "print(' '.join(sorted(heavy)))\n")
+
+
 def loaded_after(code: str, cwd) -> set[str]:
-    """The heavy top-level packages (and scipy.signal, scipy.linalg, scipy.optimize) in sys.modules
-    after ``code`` ran."""
-    probe = (f"{code}\nimport sys\n"
-             f"heavy = {{m.split('.')[0] for m in sys.modules if m.split('.')[0] in {HEAVY!r}}}\n"
-             "heavy |= {'scipy.signal', 'scipy.linalg', 'scipy.optimize'} & set(sys.modules)\n"
-             "print(' '.join(sorted(heavy)))\n")
+    """The heavy packages in sys.modules after ``code`` ran (:func:`loaded_probe`)."""
+    probe = loaded_probe(code)
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=cwd, check=True)
     return set(done.stdout.split("\n")[-2].split())
 
@@ -56,9 +65,25 @@ CURVE = ["curve", "--array", "loose-3d", "--formulation", "consistent", "--test"
          "--poisson", "0.2", "--friction", "0.2", "--sigma3", "30", "--to", "10", "--steps", "5", "--format", "json"]
 
 
-def test_a_small_curve_loads_nothing_heavy(tmp_path):
-    # a small job runs the kernels interpreted: not even numba (virtual_lab._numba)
-    assert loaded_after(cli(CURVE), tmp_path) == set()
+def test_a_small_curve_loads_nothing_heavy_and_prints_the_compiled_curve(tmp_path):
+    """A small job runs the kernels interpreted, without numba (virtual_lab._numba), and prints
+    what the compiled kernels print, character for character (the 100-point curve of issue 11)."""
+    argv = CURVE[:-4] + ["--steps", "100", "--format", "json"]
+    code = ("import contextlib, io, json\nfrom virtual_lab.cli import main\nout = io.StringIO()\n"
+            f"with contextlib.redirect_stdout(out):\n    status = main({argv!r})\n"
+            "assert status == 0, status\nprint(json.dumps(out.getvalue()))\n")
+    env = {k: v for k, v in os.environ.items() if k != "VIRTUAL_LAB_JIT"}
+    done = subprocess.run([sys.executable, "-c", loaded_probe(code)], capture_output=True, text=True, cwd=tmp_path,
+                          check=True, env=env)
+    *_, text, heavy = done.stdout.splitlines()
+    assert heavy.split() == []
+    from virtual_lab._numba import jit_mode
+    from virtual_lab.cli import main
+
+    compiled = io.StringIO()
+    with jit_mode("always"), contextlib.redirect_stdout(compiled):
+        assert main(argv) == 0
+    assert json.loads(text) == compiled.getvalue()
 
 
 def test_a_compiled_curve_loads_only_numba(tmp_path):

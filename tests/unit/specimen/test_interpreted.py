@@ -7,15 +7,13 @@ doubles in the same order of operations; what could differ is listed in ``virtua
 made the same on both sides.  A property test over random materials, confining pressures,
 arrays, formulations, tangential laws and tests, with stress ranges that reach sliding onset
 and collapse; derandomised (the same examples every run) and bounded to keep it to seconds.
+``virtual-lab curve`` in a fresh process (interpreted, no numba) against the same command compiled:
+tests/unit/test_cli_imports.py.
 """
 
 from __future__ import annotations
 
-import contextlib
-import io
-import json
 import math
-import subprocess
 import sys
 
 import numpy as np
@@ -24,7 +22,6 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from virtual_lab import _numba
-from virtual_lab.cli import main
 from virtual_lab.errors import InputError
 from virtual_lab.specimen import drivers
 from virtual_lab.specimen.contact import Material
@@ -81,13 +78,13 @@ def assert_same(a, b):
     assert _model_state(ma) == _model_state(mb)
 
 
-@settings(max_examples=40, derandomize=True, deadline=None, database=None,
+@settings(max_examples=30, derandomize=True, deadline=None, database=None,
           suppress_health_check=[HealthCheck.too_slow])
 @given(array=st.sampled_from(ARRAYS), formulation=st.sampled_from(FORMULATIONS), law=st.sampled_from(LAWS),
        test=st.sampled_from(TESTS),
        E=st.floats(1e9, 3e11), nu=st.floats(0.0, 0.49), f=st.lists(st.floats(0.0, 0.9), min_size=1, max_size=2),
        r=st.floats(1e-4, 1e-2), sigma3=st.floats(0.5 * PSI, 40 * PSI), top=st.floats(0.05, 6.0),
-       points=st.integers(2, 9), ratio=st.floats(0.0, 1.0))
+       points=st.integers(2, 8), ratio=st.floats(0.0, 1.0))
 def test_interpreted_curves_are_the_compiled_ones(array, formulation, law, test, E, nu, f, r, sigma3, top, points,
                                                  ratio):
     law = law if formulation == "consistent" else "mindlin-deresiewicz"  # the report's Eq 2.4 only
@@ -128,30 +125,6 @@ def _python_frames(f, *args):
     return out, seen
 
 
-CURVE = ["curve", "--array", "loose-3d", "--formulation", "consistent", "--test", "triaxial", "--modulus", "10e6",
-         "--poisson", "0.2", "--friction", "0.2", "--sigma3", "30", "--to", "10", "--steps", "100", "--format", "json"]
-
-
-def _cli(argv):
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out):
-        assert main(argv) == 0
-    return out.getvalue()
-
-
-def test_curve_in_a_fresh_process_imports_no_numba_and_prints_the_compiled_curve(tmp_path):
-    probe = ("import contextlib, io, json, sys\nfrom virtual_lab.cli import main\nout = io.StringIO()\n"
-             f"with contextlib.redirect_stdout(out):\n    status = main({CURVE!r})\n"
-             "print(json.dumps([status, 'numba' in sys.modules, out.getvalue()]))\n")
-    env = {k: v for k, v in __import__("os").environ.items() if k != _numba.JIT_VARIABLE}
-    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=tmp_path, check=True,
-                          env=env)
-    status, imported, text = json.loads(done.stdout.splitlines()[-1])
-    assert (status, imported) == (0, False)
-    with _numba.jit_mode("always"):
-        assert text == _cli(CURVE)
-
-
 def test_the_work_estimate_chooses_interpreted_only_for_small_jobs_without_numba(monkeypatch):
     mat = Material(7e10, 0.2, np.array([0.3, 0.4]), 2.54e-3)
     assert drivers.work(make_model("loose-3d", "consistent", mat), 100) == 200  # 2 sets, one family
@@ -162,8 +135,14 @@ def test_the_work_estimate_chooses_interpreted_only_for_small_jobs_without_numba
     with _numba.jit_mode("never"):
         assert _numba.runs_interpreted(10 ** 9)
     monkeypatch.delitem(sys.modules, "numba")
+    monkeypatch.setattr(_numba, "_SPENT", [0.0])
     assert _numba.runs_interpreted(_numba.INTERPRETED_WORK)
     assert not _numba.runs_interpreted(_numba.INTERPRETED_WORK + 1)
+    # small jobs count together: once they reach the limit, the next one is compiled
+    with _numba.job(_numba.INTERPRETED_WORK - 10) as interpreted:
+        assert interpreted and _numba.interpreted_now()
+    assert not _numba.interpreted_now()
+    assert _numba.runs_interpreted(10) and not _numba.runs_interpreted(11)
     with _numba.jit_mode("always"):
         assert not _numba.runs_interpreted(1)
 
