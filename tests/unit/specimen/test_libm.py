@@ -50,3 +50,25 @@ def test_shapes_and_numbers_as_the_ufuncs():
     # the limits the contact law relies on: log1p(-1) = -inf, expm1(-inf) = -1 (no exception)
     assert _libm.log1p(-1.0) == -np.inf
     assert _libm.expm1(-np.inf) == -1.0
+
+
+SPECIAL = np.array([0.0, -0.0, np.inf, -np.inf, np.nan, -1.0, -2.0, -1e-300, 710.0, 1e308, -0.5])
+
+
+@pytest.mark.parametrize("name, args", [("cbrt", ()), ("expm1", ()), ("log1p", ()), ("power", (2.0 / 3.0,)),
+                                        ("power", (-1.5,)), ("power", (3.0,))])
+def test_the_interpreted_kernels_are_the_compiled_ones(name, args):
+    """Interpreted (``virtual_lab._numba``: Python's math module, with the C library's NaN and inf
+    where math raises) against compiled, bit for bit, special values included."""
+    from virtual_lab._numba import jit_mode, job
+
+    xs = np.concatenate([X[::8], -X[::8], SPECIAL])
+    with jit_mode("always"):
+        compiled = getattr(_libm, name)(xs, *args)
+    with jit_mode("never"), job(1):
+        interpreted = getattr(_libm, name)(xs, *args)
+    # every number bit for bit; a NaN is a NaN (its sign and payload bits are the C library's
+    # choice: log1p(-2) is -nan in glibc, math's domain error gives nan)
+    nan = np.isnan(compiled)
+    assert np.array_equal(nan, np.isnan(interpreted)) and nan.sum() > 0
+    assert compiled[~nan].tobytes() == interpreted[~nan].tobytes()
