@@ -80,49 +80,42 @@ def loaded_modules(argv, env) -> list[str]:
 
 
 #: in-process CPU of the parts of a command (``--parts``): each step's ``time.process_time``
-CURVE_PARTS = """
-import time
+PARTS_HEAD = """
+import sys, time
 c = time.process_time(); out = []
 def mark(name):
     global c
     t = time.process_time(); out.append(f"{name} {t - c:.3f}"); c = t
+"""
+SPECIMEN_CURVES = """
+from virtual_lab.specimen.specimen import Specimen; mark("specimen modules")
+s = Specimen("loose-3d", "consistent", "mindlin-deresiewicz", modulus=6.894757e10, poisson=0.2, friction=0.2,
+             radius=0.00254)
+s.curve("triaxial", 206842.0, [1000.0], None); mark(FIRST)
+s.curve("triaxial", 206842.0, [103421.0 * k / 100 for k in range(1, 101)], None); mark("100-point curve")
+"""
+CURVE_PARTS = PARTS_HEAD + """
 import numpy; mark("numpy")
 import numba; mark("numba")
 try:
     import virtual_lab._numba; mark("virtual_lab._numba (arraymath's BLAS check deferred)")
 except ImportError:  # a tree from before virtual_lab._numba: numba's BLAS check imports scipy.linalg
     import scipy.linalg; mark("scipy.linalg (numba's BLAS check imports it)")
-from virtual_lab.specimen.specimen import Specimen; mark("specimen modules")
-s = Specimen("loose-3d", "consistent", "mindlin-deresiewicz", modulus=6.894757e10, poisson=0.2, friction=0.2,
-             radius=0.00254)
-s.curve("triaxial", 206842.0, [1000.0], None); mark("first curve (numba registries, 2 cached kernels)")
-s.curve("triaxial", 206842.0, [103421.0 * k / 100 for k in range(1, 101)], None); mark("100-point curve")
+FIRST = "first curve (numba registries, 2 cached kernels)"
+""" + SPECIMEN_CURVES + """
 print("curve parts [s CPU]: " + ", ".join(out))
 """
-CURVE_PARTS_INTERPRETED = """
-import sys, time
-c = time.process_time(); out = []
-def mark(name):
-    global c
-    t = time.process_time(); out.append(f"{name} {t - c:.3f}"); c = t
+CURVE_PARTS_INTERPRETED = PARTS_HEAD + """
 import numpy; mark("numpy")
 try:
     from virtual_lab._numba import job
 except ImportError:
     sys.exit(print("curve parts, interpreted: this tree has no interpreted mode"))
-from virtual_lab.specimen.specimen import Specimen; mark("specimen modules")
-s = Specimen("loose-3d", "consistent", "mindlin-deresiewicz", modulus=6.894757e10, poisson=0.2, friction=0.2,
-             radius=0.00254)
-s.curve("triaxial", 206842.0, [1000.0], None); mark("first curve")
-s.curve("triaxial", 206842.0, [103421.0 * k / 100 for k in range(1, 101)], None); mark("100-point curve")
+FIRST = "first curve"
+""" + SPECIMEN_CURVES + """
 print(f"curve parts, interpreted (numba imported: {'numba' in sys.modules}) [s CPU]: " + ", ".join(out))
 """
-RUN_PARTS = """
-import sys, time
-c = time.process_time(); out = []
-def mark(name):
-    global c
-    t = time.process_time(); out.append(f"{name} {t - c:.3f}"); c = t
+RUN_PARTS = PARTS_HEAD + """
 import numpy; mark("numpy")
 import h5py; mark("h5py")
 import pandas; mark("pandas")
