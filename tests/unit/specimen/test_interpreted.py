@@ -168,3 +168,33 @@ def test_lazy_kernels_forward_to_their_dispatchers():
     out = np.empty(1)
     lazy(np.array([27.0]), out)
     assert out[0] == math.cbrt(27.0) and lazy.py_func is _libm._cbrt.py_func and lazy.signatures == _libm._cbrt.signatures
+
+
+def test_the_kernels_use_only_what_both_sides_compute_alike():
+    """What the interpreted kernels may call (``virtual_lab._numba``): numpy's array constructors
+    and exact operations, the C library's functions through math (or the numpy names that the
+    interpreted mode maps to math), and no ``**`` (numba multiplies for an integer exponent,
+    CPython calls pow; a negative base to a fractional power is complex in CPython)."""
+    import ast
+    from pathlib import Path
+
+    import virtual_lab.specimen as spec
+
+    allowed_np = {"array", "empty", "zeros", "ones", "full", "int64", "bool_", "inf", "isfinite", "cbrt", "expm1",
+                  "log1p"}
+    allowed_math = {"sqrt", "pow", "isfinite"}
+    kernels = 0
+    for name in ("_kernels", "_path_kernels", "_published_kernels", "_libm"):
+        tree = ast.parse((Path(spec.__file__).parent / f"{name}.py").read_text())
+        for fn in tree.body:
+            if not (isinstance(fn, ast.FunctionDef) and any("njit" in ast.unparse(d) for d in fn.decorator_list)):
+                continue
+            kernels += 1
+            for node in ast.walk(fn):
+                assert not (isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow)), (name, fn.name)
+                if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name):
+                    if node.value.id == "np":
+                        assert node.attr in allowed_np, (name, fn.name, node.attr)
+                    elif node.value.id == "math":
+                        assert node.attr in allowed_math, (name, fn.name, node.attr)
+    assert kernels > 50  # the check sees the kernels
