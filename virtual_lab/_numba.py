@@ -22,23 +22,28 @@ Interpreted mode
 Inside :func:`job` (``with job(work): ...``), when numba is not imported yet and ``work``, with
 the work of the jobs run interpreted before in the process, is at most :data:`INTERPRETED_WORK`
 (a curve's points x parameter sets x contact families, see ``specimen.drivers.work``), the
-kernels run as their Python functions instead: numba is never imported.  They give the same doubles as compiled: their ``np``, ``np.cbrt``, ``np.expm1``,
-``np.log1p``, ``np.exp`` and ``np.log`` are the C library's functions through Python's
-``math`` module (numpy's ufuncs may use SIMD approximations on AVX-512 CPUs, see
-``specimen/_libm.py``; numba calls the C library), ``math.pow`` and ``math.sqrt`` answer NaN or
-inf where the C library does instead of raising, floating-point warnings are off (numba has
-none), and numpy scalars are returned as Python numbers (as numba boxes them).  The kernels'
-source keeps to what both sides compute alike: powers are ``math.pow`` (numba lowers
-``x ** 2`` by multiplication, CPython calls ``pow``; ``(-x) ** (2/3)`` is a complex number in
-CPython), integer powers are written as products.  tests/unit/specimen/test_interpreted.py
-checks interpreted against compiled bit for bit.  Calls between interpreted kernels are plain
-Python calls (each kernel's interpreted function sees its module's globals with the other
-kernels' interpreted functions in them).
+kernels run as their Python functions instead: numba is never imported.  They give the same
+doubles as compiled: their ``np.cbrt``, ``np.expm1``, ``np.log1p``, ``np.exp`` and ``np.log``
+are the C library's functions through Python's ``math`` module (numpy's ufuncs may use SIMD
+approximations on AVX-512 CPUs, see ``specimen/_libm.py``; numba calls the C library), their
+``math.pow`` and ``math.sqrt`` answer NaN or inf where the C library does instead of raising
+(a NaN's sign and payload bits may differ), floating-point warnings are off (numba has none),
+and numpy scalars are returned as Python numbers (as numba boxes them).  The kernels' source
+keeps to what both sides compute alike: powers are ``math.pow`` (numba lowers ``x ** 2`` by
+multiplication, CPython calls ``pow``; ``(-x) ** (2/3)`` is a complex number in CPython),
+integer powers are written as products.  tests/unit/specimen/test_interpreted.py checks
+interpreted against compiled bit for bit, and the kernels' source for what it may call.
+Calls between interpreted kernels are plain Python calls (each kernel's interpreted function
+sees its module's globals with the other kernels' interpreted functions in them).  Once numba
+is imported, an interpreted job (``never``) swaps the kernel modules' class for the job's
+duration so that ``K.kernel`` reads the lazy kernel (interpreted in that thread, compiled in
+any other); Python code that reads a kernel from its own module's globals calls
+:func:`called` (``_libm``).
 
 ``VIRTUAL_LAB_JIT`` (environment) or :func:`jit_mode` (a block) chooses: ``auto`` (the default:
-interpreted for a small job while numba is not imported — a notebook or a test suite that has
+interpreted for small jobs while numba is not imported — a notebook or a test suite that has
 imported numba stays compiled), ``always`` (compiled), ``never`` (every job interpreted, even
-large ones).  Code outside a :func:`job` (the rig, the protocol runs) is always compiled.
+large ones).  Code outside a :func:`job` (the rig, the protocol runs' cycles) is always compiled.
 
 The BLAS check of numba's CPU target
 ------------------------------------
@@ -83,7 +88,7 @@ JIT_VARIABLE = "VIRTUAL_LAB_JIT"
 JIT_MODES = ("auto", "always", "never")
 #: the largest job run interpreted in ``auto`` mode [work units: a curve's requested points x
 #: parameter sets x contact families; ``specimen.drivers.work``].  Measured (docs/performance.md,
-#: "Start-up without numba"; tests/benchmarks/bench_interpreted.py): 10 to 430 us of CPU a unit
+#: "Start-up", third pass; tests/benchmarks/bench_interpreted.py): 10 to 430 us of CPU a unit
 #: interpreted (median 190 us, the most for Mindlin-Deresiewicz contacts on a proportional path)
 #: against 0.51 s of CPU for numba's start-up (import, first dispatch, cached-kernel loads): the
 #: crossover is 1,200 units at the dearest unit, 2,700 at the median; 1,000 keeps every

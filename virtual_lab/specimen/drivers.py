@@ -285,8 +285,8 @@ def work(model, points: int) -> int:
     """The work of a curve of ``points`` requested points on ``model``, in the units of
     ``virtual_lab._numba.INTERPRETED_WORK``: points x parameter sets x contact families (the
     consistent model's trial steps and commits run once per family; the published model has one),
-    which the interpreted kernels' CPU time follows (docs/performance.md, "Start-up without
-    numba").  A curve at most that large runs interpreted in a process without numba."""
+    which the interpreted kernels' CPU time roughly follows (10 to 430 us a unit: docs/performance.md,
+    "Start-up", third pass).  Small curves run interpreted in a process without numba."""
     families = np.unique(model.families[2]).size if isinstance(model, ConsistentModel) else 1
     return int(points) * int(model.P) * int(families)
 
