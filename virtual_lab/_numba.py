@@ -472,18 +472,19 @@ class _LazyNumba:
     other attribute is numba's (importing it)."""
 
     def njit(self, *args, **options):
-        if _numba is not None:
-            return _numba.njit(*args, **options)
         if args and not callable(args[0]):  # explicit signatures: compiled now
             return materialise().njit(*args, **options)
 
         def decorate(func):
             with _LOCK:
-                if _numba is not None:
-                    return _numba.njit(**options)(func)
                 kernel = LazyKernel(func, options)
                 _REGISTRY.append(kernel)
-                return kernel
+                if _numba is None:
+                    return kernel
+                # after materialise(): a plain dispatcher, still known to the interpreted mode
+                kernel.dispatcher = _numba.njit(**options)(func)
+                _BY_DISPATCHER[id(kernel.dispatcher)] = kernel
+                return kernel.dispatcher
 
         if args:
             return decorate(args[0])

@@ -167,6 +167,14 @@ def test_lazy_kernels_forward_to_their_dispatchers():
     assert type(_libm._cbrt) is not _numba.LazyKernel and lazy.compiled() is _libm._cbrt
     out = np.empty(1)
     lazy(np.array([27.0]), out)
+    # a kernel defined after that is a plain dispatcher, which an interpreted job still runs as Python
+    @_numba.nb.njit(cache=False)
+    def late(x):
+        return math.pow(x, 2.0 / 3.0)
+
+    assert type(late) is not _numba.LazyKernel
+    with _numba.jit_mode("never"), _numba.job(1):
+        assert type(_numba.called(late)) is _numba.LazyKernel and _numba.called(late)(-8.0) != _numba.called(late)(-8.0)
     assert out[0] == math.cbrt(27.0) and lazy.py_func is _libm._cbrt.py_func and lazy.signatures == _libm._cbrt.signatures
 
 
