@@ -206,3 +206,18 @@ def test_the_kernels_use_only_what_both_sides_compute_alike():
                     elif node.value.id == "math":
                         assert node.attr in allowed_math, (name, fn.name, node.attr)
     assert kernels > 50  # the check sees the kernels
+
+
+@pytest.mark.parametrize("array", ["loose-3d", "fcc"])
+def test_an_unload_reload_stress_path_is_the_compiled_one(array):
+    """Arbitrary stress paths go through the same driver: load, unload, reload past the first peak."""
+    amp = np.r_[np.linspace(0, 8, 6), np.linspace(8, 1, 5)[1:], np.linspace(1, 12, 6)[1:]]
+    pts = np.stack([20 * PSI + amp * PSI, np.full(amp.size, 20 * PSI)], axis=1)
+    mat = Material(7e10, 0.2, np.array([0.3, 0.5]), 2.54e-3)
+
+    def run(mode):
+        with _numba.jit_mode(mode):
+            model = make_model(array, "consistent", mat)
+            return drivers.stress_path(model, 20 * PSI, pts), model
+
+    assert_same(run("never"), run("always"))
