@@ -2,8 +2,8 @@
 
 Each check runs in a fresh interpreter (subprocess) and reads ``sys.modules`` after the command:
 a behaviour test (which libraries a command loads), not a timing test.  Building the parser and
-every ``--help`` load none of the heavy libraries; a small ``curve`` runs the kernels interpreted
-and loads none either, a compiled one numba and nothing for tables, files, plots or units; ``run`` loads what the rig, the
+every ``--help`` load none of the heavy libraries; a small ``curve`` or ``contact`` runs the kernels
+interpreted and loads none either, a compiled one numba and nothing for tables, files, plots or units; ``run`` loads what the rig, the
 run file and the report need, and neither pint (every unit of the shipped rig files and
 protocols is in ``virtual_lab.units.PINT_FACTORS``) nor scipy.signal (the rig's filters are
 ``virtual_lab.hardware.recurrence``), matplotlib, dask or a progress bar it was told not to draw.
@@ -84,6 +84,12 @@ def test_a_small_curve_loads_nothing_heavy_and_prints_the_compiled_curve(tmp_pat
     with jit_mode("always"), contextlib.redirect_stdout(compiled):
         assert main(argv) == 0
     assert json.loads(text) == compiled.getvalue()
+
+
+def test_a_short_contact_path_loads_nothing_heavy(tmp_path):
+    argv = ["contact", "--modulus", "10e6", "--poisson", "0.2", "--friction", "0.3", "--radius", "0.1", "--path",
+            "10:0,10:2,10:4,12:-3,12:3.6,5:0", "--format", "json"]
+    assert loaded_after(cli(argv), tmp_path) == set()
 
 
 def test_a_compiled_curve_loads_only_numba(tmp_path):

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._numba import job
 from ..errors import InputError
 from . import _kernels as K
 from ._libm import cbrt, expm1, log1p
@@ -376,9 +377,12 @@ def contact_path(mat: Material, N_path, T_path, tangential: str = "mindlin-deres
         raise InputError("path", (N_path.size, T_path.size), "as many N values as T values")
     if mat.E.ndim or mat.nu.ndim or mat.f.ndim or mat.r.ndim:
         raise InputError("material", mat, "scalar parameters for a single contact path")
-    _check_within_hertz(mat, N_path)
-    values = _drive_path(mat, N_path, T_path, tangential, reference)
-    _check_carried(mat, N_path, T_path, values)
+    # a job of one unit a point (56 us of CPU a point interpreted, against the curves' 10-430 us a
+    # unit: docs/performance.md, "Start-up", third pass): a short path runs without numba
+    with job(N_path.size):
+        _check_within_hertz(mat, N_path)
+        values = _drive_path(mat, N_path, T_path, tangential, reference)
+        _check_carried(mat, N_path, T_path, values)
     return values
 
 

@@ -221,3 +221,23 @@ def test_an_unload_reload_stress_path_is_the_compiled_one(array):
             return drivers.stress_path(model, 20 * PSI, pts), model
 
     assert_same(run("never"), run("always"))
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_a_contact_path_is_the_compiled_one(law):
+    """``contact_path`` (``virtual-lab contact``, ``virtual_lab.contact``) runs in a job too:
+    loading, unloading, reversals, sliding and opening, both laws."""
+    from virtual_lab.specimen.contact import contact_path
+
+    k = np.arange(60)
+    N = np.r_[80 + 60 * np.sin(k / 6.0) + k, np.linspace(140, -5, 8)]
+    T = np.r_[40 * np.sin(k / 4.0), np.zeros(8)]
+    mat = Material(7e10, 0.2, 0.3, 2.54e-3)
+    with _numba.jit_mode("never"):
+        a = contact_path(mat, N, T, law)
+    with _numba.jit_mode("always"):
+        b = contact_path(mat, N, T, law)
+    assert a.keys() == b.keys()
+    for key in a:
+        assert np.asarray(a[key]).tobytes() == np.asarray(b[key]).tobytes(), key
+    assert {"sliding", "open"} <= set(a["state"]), set(a["state"])
