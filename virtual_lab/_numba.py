@@ -29,7 +29,10 @@ import sys
 
 import numba
 
+from . import _kernel_cache
+
 nb = numba
+DEPENDENCY_STAMPS = _kernel_cache.install(numba)  # caches stale when a file a kernel imports from changes
 ARRAYMATH = "numba.np.arraymath"
 
 
@@ -102,4 +105,4 @@ def _install_hook() -> bool:
 
 DEFERRED_BLAS_CHECK = _install_hook()
 
-__all__ = ["nb", "numba", "DEFERRED_BLAS_CHECK"]
+__all__ = ["nb", "numba", "DEFERRED_BLAS_CHECK", "DEPENDENCY_STAMPS"]
