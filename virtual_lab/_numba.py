@@ -83,6 +83,8 @@ import numpy as np
 
 from .errors import InputError
 
+from . import _kernel_cache
+
 ARRAYMATH = "numba.np.arraymath"
 JIT_VARIABLE = "VIRTUAL_LAB_JIT"
 JIT_MODES = ("auto", "always", "never")
@@ -160,7 +162,6 @@ def _install_hook() -> bool:
 
 
 DEFERRED_BLAS_CHECK = _install_hook()
-
 
 # ============================================================================ modes and jobs
 _TLS = threading.local()  # .interpreted: depth of interpreted jobs; .mode: a jit_mode() block
@@ -444,6 +445,15 @@ def _as_lazy(value):
     return None
 
 
+_DEPENDENCY_STAMPS = [False]
+
+
+def dependency_stamps() -> bool:
+    """True once numba is imported with virtual_lab's dependency-aware cache stamps in place
+    (``virtual_lab._kernel_cache``)."""
+    return _DEPENDENCY_STAMPS[0]
+
+
 def materialise():
     """Import numba, make every registered kernel a dispatcher and rebind the loaded virtual_lab
     modules' names of lazy kernels to their dispatchers (idempotent)."""
@@ -453,6 +463,8 @@ def materialise():
             return _numba
         import numba
 
+        # before the first dispatcher: its cache is stamped with the files its file imports from
+        _DEPENDENCY_STAMPS[0] = _kernel_cache.install(numba)
         for kernel in _REGISTRY:
             kernel.dispatcher = numba.njit(**kernel.options)(kernel.py_func)
             _BY_DISPATCHER[id(kernel.dispatcher)] = kernel
@@ -497,4 +509,4 @@ class _LazyNumba:
 nb = _LazyNumba()
 
 __all__ = ["nb", "DEFERRED_BLAS_CHECK", "JIT_VARIABLE", "JIT_MODES", "INTERPRETED_WORK", "LazyKernel", "job", "called",
-           "jit_mode", "runs_interpreted", "interpreted_now", "current_mode", "materialise"]
+           "jit_mode", "runs_interpreted", "interpreted_now", "current_mode", "materialise", "dependency_stamps"]
