@@ -79,7 +79,7 @@ import numpy as np
 
 from virtual_lab.errors import InputError
 from .validation import check_bool, check_choice, check_finite, check_ranges, finite_result, parameters_of
-from .validation import scalar_or_array
+from .validation import read_only, scalar_or_array
 
 __all__ = [
     "BridgeParams",
@@ -500,8 +500,8 @@ class BridgeTransducer:
             if form is not None and form[0].ndim == 1:
                 values, mult, div = form
                 eps_app = float(np.asarray(bridge.apparent_strain(temperature_change), dtype=float))
-                out, big_eps, big_total = _linear_bridge_ratio(
-                    np.ascontiguousarray(values), mult, float(div), eps_app, float(bridge.params.gauge_factor),
+                out, big_eps, big_total = _linear_bridge_ratio(  # the measurand read-only: one specialisation
+                    read_only(values), mult, float(div), eps_app, float(bridge.params.gauge_factor),
                     bridge._r0 / bridge._rref, bridge.params.lead_resistance / bridge._rref)
                 if big_eps <= MAX_GAUGE_STRAIN and big_total <= MAX_GAUGE_STRAIN:
                     return out

@@ -117,7 +117,7 @@ import numpy as np
 from ..errors import InputError, VirtualLabError
 from ..events import Event
 from .load_path import LoadPath
-from .validation import check_choice, check_finite, check_range, check_ranges, memo_on_array
+from .validation import check_choice, check_finite, check_range, check_ranges, memo_on_array, read_only
 
 ORIFICE_MODELS = ("turbulent", "linear")
 SOLVERS = ("trapezoid", "radau")
@@ -917,7 +917,8 @@ class RamHydraulics:
             prm = prm.copy()
             prm[_PRM.index("regulator_pressure")] = regulator_pressure
         spl = np.array([load_path.x_end, load_path.F_end, load_path.k_end, load_path.k_0], float)
-        x = _trapezoid(np.ascontiguousarray(t, dtype=float), np.ascontiguousarray(cmd.at(t), dtype=float),
+        # t read-only (the rig's grid is; a caller's array is viewed so): one specialisation of the kernel
+        x = _trapezoid(read_only(t), np.ascontiguousarray(cmd.at(t), dtype=float),
                        prm, load_path.knots, np.ascontiguousarray(load_path.coefficients, dtype=float), spl)
         return RamDrive(np.asarray(load_path(x), float), x)
 

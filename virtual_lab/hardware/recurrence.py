@@ -45,9 +45,13 @@ def lfilter(b, a, x, zi=None):
     """``scipy.signal.lfilter(b, a, x, zi=zi)`` for a 1-D float signal and a recursive filter
     (``len(a) >= 2``, ``a[0] != 0``): ``y``, or ``(y, zf)`` when ``zi`` is given.  ``x`` and ``zi``
     are not modified."""
-    b = np.atleast_1d(np.asarray(b, dtype=float))
-    a = np.atleast_1d(np.asarray(a, dtype=float))
+    # b, a copied and x writeable (a read-only x copied): the arrays :func:`_filter` is compiled for
+    # whoever calls (history_tail's bedding recurrence calls it so too), one specialisation
+    b = np.array(b, dtype=float, ndmin=1)
+    a = np.array(a, dtype=float, ndmin=1)
     x = np.ascontiguousarray(x, dtype=float)
+    if not x.flags.writeable:
+        x = x.copy()
     if b.shape == a.shape and a.ndim == 1 and a.size >= 2 and a[0] == 1.0 and zi is not None:
         z = np.array(zi, dtype=float).reshape(-1)  # a copy: the rig's hot path, already of one length
         if z.size == a.size - 1 and x.ndim == 1:

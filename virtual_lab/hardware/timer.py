@@ -62,7 +62,7 @@ from .._numba import nb
 import numpy as np
 
 from ..errors import InputError
-from .validation import all_finite, as_generator, check_choice, check_ranges
+from .validation import all_finite, as_generator, check_choice, check_ranges, read_only
 
 def synchronous_speed(line_frequency: float = 60.0, poles: int = 2) -> float:
     """Speed of a synchronous motor, ω = 4 π f / poles [rad/s].
@@ -280,7 +280,7 @@ class ValveSchedule:
         t = np.asarray(t, dtype=float)
         kt, kv = self.times, self.values
         if t.ndim == 1 and side in ("right", "left") and all_finite(t):
-            return _limit(kt, kv, np.ascontiguousarray(t), side == "right")
+            return _limit(kt, kv, read_only(t), side == "right")  # t read-only: one specialisation
         if side == "right":
             i = np.searchsorted(kt, t, side="right") - 1  # last knot with time <= t
         elif side == "left":

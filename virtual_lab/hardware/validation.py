@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import InputError
 
 __all__ = ["check_range", "check_ranges", "check_finite", "all_finite", "check_choice", "check_bool", "finite_result",
-           "scalar_or_array", "as_generator", "parameters_of", "memo_on_array"]
+           "scalar_or_array", "as_generator", "parameters_of", "memo_on_array", "read_only"]
 
 
 def _allowed(lo, hi, unit: str) -> str:
@@ -146,3 +146,18 @@ def memo_on_array(t: np.ndarray, key, compute):
         del _ARRAY_MEMO[next(iter(_ARRAY_MEMO))]
     _ARRAY_MEMO[slot] = (t, value)
     return value
+
+
+def read_only(x) -> np.ndarray:
+    """``x`` as a C-contiguous float64 array that cannot be written: ``x`` itself if it is one, a
+    read-only view of it otherwise (no copy unless the layout or dtype needs one).
+
+    A compiled kernel is specialised on its arrays' writability as well as their layout, so an
+    input passed sometimes writeable and sometimes read-only (the rig's shared time grid) is
+    compiled, cached and loaded twice; the kernels' callers pass the arrays a kernel only reads
+    through this, so each kernel has one specialisation (issue 11)."""
+    a = np.ascontiguousarray(x, dtype=float)
+    if a.flags.writeable:
+        a = a.view()
+        a.flags.writeable = False
+    return a
