@@ -42,12 +42,19 @@ between the samples (first-order hold), (1) is integrated *exactly*: with the st
     Phi = exp(A h),  G0 = int_0^h exp(A s) ds B,
     G1  = (1/h) int_0^h exp(A s) (h - s) ds B
 
-all three read off one matrix exponential of the augmented 4x4 matrix
-``[[A h, B h, 0], [0, 0, 1], [0, 0, 0]]`` (Van Loan 1978; Franklin, Powell & Workman 1998,
-sec. 6.3.2 "triangle hold equivalent"). With ``xi[k] = x[k] - G1 u[k]``, (3) is the
-state-space system ``(Phi, Phi G1 + G0 - G1, C = [1, 0], D = C G1)`` whose transfer
-function ``(b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2 z^-2)`` is run by
-``scipy.signal.lfilter``'s loop (``virtual_lab.hardware.recurrence``, compiled) with its initial conditions
+(Franklin, Powell & Workman 1998, sec. 6.3.2 "triangle hold equivalent"), the blocks of the
+exponential of the augmented 4x4 matrix ``[[A h, B h, 0], [0, 0, 1], [0, 0, 0]]`` (Van Loan
+1978). They are computed in closed form (:func:`_responses`): in the time T = omega_n t, with
+s the unit-step response, s' its derivative and r the unit-ramp response from rest,
+``Phi = [[1 - s, s'], [-s', s'']]``, ``G0 = [s, s']``, ``G1 = [r, s] / (omega_n h)``, each
+written where it neither cancels nor overflows (a Taylor series for small steps; the trig or
+hyperbolic forms; divided differences of expm1-type functions for separated over-damped
+roots). ``tests/unit/hardware/test_galvanometer_discretisation.py`` checks them against a
+high-precision series (within 4 eps (1 + rho omega_n h)) and against scipy.linalg.expm of the
+4x4 matrix (the form before; less accurate than the closed form where they differ).
+With ``xi[k] = x[k] - G1 u[k]``, (3) is the state-space system
+``(Phi, Phi G1 + G0 - G1, C = [1, 0], D = C G1)`` whose transfer function
+``(b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2 z^-2)`` is run by ``scipy.signal.lfilter``'s loop (``virtual_lab.hardware.recurrence``, compiled) with its initial conditions
 set from the initial state. The result is exact, to rounding, at every sample for any
 piecewise-linear input (a step held from t = 0, a ramp, a trapezoid with corners on the
 sample grid); for a smooth input the only error is that of the linear interpolation between
@@ -107,6 +114,8 @@ References
   (second-order step and ramp responses).
 - C. F. Van Loan, "Computing integrals involving the matrix exponential", IEEE Trans.
   Automatic Control 23 (1978) 395-404.
+- N. J. Higham, *Functions of Matrices: Theory and Computation*, SIAM, 2008: ch. 1 (functions
+  of a matrix by divided differences of its eigenvalues).
 - G. F. Franklin, J. D. Powell, M. L. Workman, *Digital Control of Dynamic Systems*, 3rd ed.,
   Addison-Wesley, 1998, sec. 6.3 (hold equivalents).
 """
@@ -119,7 +128,6 @@ from dataclasses import dataclass, fields
 from typing import Any, ClassVar
 
 import numpy as np
-import scipy.linalg
 
 from virtual_lab.errors import InputError
 from virtual_lab.hardware.recurrence import abs_max, offset_filter
@@ -366,19 +374,103 @@ class DiscreteGalvanometer:
         return np.array([z0, z1])
 
 
+#: the dimensionless step omega_n h times the fastest rate (1 under-damped, zeta + sqrt(zeta^2 - 1)
+#: over-damped) up to which :func:`_responses` sums the Taylor series
+SERIES_REACH = 2.0
+#: sqrt(zeta^2 - 1) from which :func:`_responses` writes an over-damped step with the two roots
+SEPARATED_ROOTS = 0.5
+
+
+def _phi2(x: float) -> float:
+    """(e^x - 1 - x) / x^2 for x < 0: the Taylor series for |x| < 1, the closed form (divided by x
+    twice, no overflow of x^2) beyond."""
+    if x > -1.0:
+        term, total = 0.5, 0.5
+        for k in range(3, 30):
+            term *= x / k
+            total += term
+        return total
+    return ((math.expm1(x) - x) / x) / x
+
+
+def _responses(z: float, tau: float) -> tuple[float, float, float, float, float, float]:
+    """The unit-gain galvanometer (1) in dimensionless time T = omega_n t after tau = omega_n h:
+    ``(1 - s, s, s', s'', r / tau, s / tau)`` with s the unit-step response from rest, s' and s''
+    its derivatives in T and r the unit-ramp response (input T) from rest (1 - s from its own
+    closed form, not by subtraction, where s is near 1).
+
+    Everything the exact first-order-hold step needs: with A_T = [[0, 1], [-1, -2 zeta]] and
+    B_T = [0, 1], ``exp(A_T tau) = [[1 - s, s'], [-s', s'']]`` (its columns the responses to unit
+    initial deflection and velocity: the step response's complement and the impulse response
+    s', and its derivative), ``G0 = [s, s']`` (the step response's state) and ``G1 = [r, s] / tau``
+    (the ramp response's state over tau).  Three forms, each where it neither cancels nor
+    overflows (no NaN or inf for any zeta in [0, 10], tau > 0):
+
+    * ``x = rho tau <= SERIES_REACH`` (rho the largest |root|): the Taylor series of r in tau
+      from the ODE, ``r'' + 2 zeta r' + r = T`` from rest, a_3 = 1/6,
+      ``(k+2)(k+1) a_{k+2} = -2 zeta (k+1) a_{k+1} - a_k``, s, s', s'' term by term
+      (the small-step limit, where 1 - cos and tau - 2 zeta + ... cancel);
+    * zeta <= 1, or over-damped with close roots (sqrt(zeta^2 - 1) < SEPARATED_ROOTS): the
+      closed forms of Ogata (2010, sec. 5-3; the module docstring) with
+      ``C = cos(omega_d T)``, ``S = sin(omega_d T)/omega_d`` (``cosh``, ``sinh/beta`` written as
+      e^{p1 T} (1 ± (1 - expm1 ...)) / 2 over-damped), which are smooth through zeta = 1;
+    * over-damped with separated roots p1 = -1/(zeta + beta), p2 = -(zeta + beta): the
+      divided differences of phi1(x) = expm1(x)/x and phi2(x) = (e^x - 1 - x)/x^2 at p1 tau and
+      p2 tau (G0 = tau phi1(A_T tau) B_T, G1 = tau phi2(A_T tau) B_T; a function of a 2x2
+      matrix with distinct eigenvalues by their divided difference, Higham 2008, ch. 1).
+    """
+    rho = 1.0 if z <= 1.0 else z + math.sqrt((z - 1.0) * (z + 1.0))
+    if rho * tau <= SERIES_REACH:
+        # d_k = a_k tau^(k-3): r = tau^3 sum d_k, s = tau^2 sum k d_k, s' = tau sum k(k-1) d_k,
+        # s'' = sum k(k-1)(k-2) d_k
+        d_prev, d = 0.0, 1.0 / 6.0
+        sr, ss, sp, spp = d, 3.0 * d, 6.0 * d, 6.0 * d
+        for k in range(2, 60):  # d_{k+2} from d_{k+1} (d) and d_k (d_prev); d_2 = 0
+            d_prev, d = d, -(2.0 * z * (k + 1) * d * tau + d_prev * tau * tau) / ((k + 2) * (k + 1))
+            m = k + 2
+            sr += d
+            ss += m * d
+            sp += m * (m - 1) * d
+            spp += m * (m - 1) * (m - 2) * d
+            if m > 8 and abs(m**3 * d) + abs((m - 1)**3 * d_prev) <= 1e-18 * min(abs(spp), 1.0) + 1e-300:
+                break
+        s = tau * tau * ss
+        return 1.0 - s, s, tau * sp, spp, tau * tau * sr, tau * ss
+    if z <= 1.0 or (z - 1.0) * (z + 1.0) < SEPARATED_ROOTS * SEPARATED_ROOTS:
+        if z <= 1.0:
+            wd = math.sqrt((1.0 - z) * (1.0 + z))
+            e = math.exp(-z * tau)
+            ec = e * math.cos(wd * tau)
+            es = e * (math.sin(wd * tau) / wd if wd > 0.0 else tau)
+        else:
+            beta = math.sqrt((z - 1.0) * (z + 1.0))
+            e1 = math.exp(-tau / (z + beta))
+            ec = 0.5 * (e1 + math.exp(-(z + beta) * tau))
+            es = e1 * (-math.expm1(-2.0 * beta * tau) / (2.0 * beta))
+        c = ec + z * es
+        s = 1.0 - c
+        r = tau - 2.0 * z + (2.0 * z * ec + (2.0 * z * z - 1.0) * es)
+        return c, s, es, ec - z * es, r / tau, s / tau
+    beta = math.sqrt((z - 1.0) * (z + 1.0))
+    p1, p2 = -1.0 / (z + beta), -(z + beta)
+    x1, x2 = p1 * tau, p2 * tau
+    e1, e2 = math.exp(x1), math.exp(x2)
+    sd = e1 * (-math.expm1(-2.0 * beta * tau) / (2.0 * beta))
+    s = tau * ((math.expm1(x1) / x1 - math.expm1(x2) / x2) / (2.0 * beta))
+    g1_0 = tau * ((_phi2(x1) - _phi2(x2)) / (2.0 * beta))
+    c = (p1 * e2 - p2 * e1) / (2.0 * beta)
+    return c, s, sd, (p1 * e1 - p2 * e2) / (2.0 * beta), g1_0, s / tau
+
+
 @functools.lru_cache(maxsize=512)
 def _discretise_cached(omega_n: float, damping_ratio: float, dt: float) -> DiscreteGalvanometer:
+    # exp(A h), G0, G1 of (3) in closed form (:func:`_responses`); the tests compare them with the
+    # 4x4 matrix exponential of Van Loan (1978) (scipy.linalg.expm) and the analytic responses
     w = omega_n
-    a_mat = np.array([[0.0, w], [-w, -2.0 * damping_ratio * w]])
-    b_vec = np.array([0.0, w])
-    m = np.zeros((4, 4))
-    m[:2, :2] = a_mat * dt
-    m[:2, 2] = b_vec * dt
-    m[2, 3] = 1.0
-    e = scipy.linalg.expm(m)
-    phi = e[:2, :2].copy()
-    g0 = e[:2, 2].copy()
-    g1 = e[:2, 3].copy()
+    c, s, sd, sdd, g1_0, g1_1 = _responses(float(damping_ratio), w * dt)
+    phi = np.array([[c, sd], [-sd, sdd]])
+    g0 = np.array([s, sd])
+    g1 = np.array([g1_0, g1_1])
     # xi[k] = x[k] - g1 u[k]:  xi[k+1] = phi xi[k] + gam u[k],  y = xi[0] + d u
     gam = phi @ g1 + g0 - g1
     d = g1[0]
