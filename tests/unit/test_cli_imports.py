@@ -77,7 +77,8 @@ def test_the_records_rig_and_engine_load_no_pandas(tmp_path):
     loaded = loaded_after("import virtual_lab.records, virtual_lab.rig.rig, virtual_lab.protocols.engine", tmp_path)
     assert "h5py" in loaded  # the check sees what is loaded
     assert "pandas" not in loaded, loaded
-    assert loaded & {"scipy.optimize", "scipy.signal"} == set(), loaded
+    # nor scipy.linalg: the galvanometer's discretisation is in closed form (issue 11)
+    assert loaded & {"scipy.optimize", "scipy.signal", "scipy.linalg"} == set(), loaded
 
 
 def test_a_records_table_still_loads_pandas(tmp_path):
