@@ -117,6 +117,7 @@ import numpy as np
 from ..errors import InputError, VirtualLabError
 from ..events import Event
 from .load_path import LoadPath
+from .timer import ValveSchedule, _limit
 from .validation import check_choice, check_finite, check_range, check_ranges, memo_on_array, read_only
 
 ORIFICE_MODELS = ("turbulent", "linear")
@@ -439,10 +440,13 @@ class _Command:
         self.times = self.values = None
         self.fn = None
         self._sampled = False
+        self.schedule = None
         if hasattr(command, "times") and hasattr(command, "values") and hasattr(command, "limit"):
             self.times = np.asarray(command.times, dtype=float)
             self.values = np.asarray(command.values, dtype=float)
             self._limit = command.limit
+            if type(command) is ValveSchedule:  # its limit is timer._limit on (times, values)
+                self.schedule = command
         elif callable(command):
             self.fn = command
         elif np.ndim(command) == 0:
@@ -665,6 +669,15 @@ def _trapezoid(t, s_vals, prm, xb, c, spl):
         f_n, j = _rate_step(xn, qs, qe, j, xb, c, K)
         x[i] = xn
     return x
+
+
+@nb.njit(cache=True)
+def _trapezoid_on_schedule(t, kt, kv, prm, xb, c, spl):
+    """:func:`_trapezoid` on the valve schedule (knot times kt, values kv) sampled at t as
+    ``ValveSchedule.limit(t)`` samples it (:func:`timer._limit`, right-continuous): the two
+    kernels a cycle always calls together in one (one cache load per process, one call per
+    cycle; the same doubles)."""
+    return _trapezoid(t, _limit(kt, kv, t, True), prm, xb, c, spl)
 
 
 @nb.njit(cache=True)
@@ -918,8 +931,13 @@ class RamHydraulics:
             prm[_PRM.index("regulator_pressure")] = regulator_pressure
         spl = np.array([load_path.x_end, load_path.F_end, load_path.k_end, load_path.k_0], float)
         # t read-only (the rig's grid is; a caller's array is viewed so): one specialisation of the kernel
-        x = _trapezoid(read_only(t), np.ascontiguousarray(cmd.at(t), dtype=float),
-                       prm, load_path.knots, np.ascontiguousarray(load_path.coefficients, dtype=float), spl)
+        coefficients = np.ascontiguousarray(load_path.coefficients, dtype=float)
+        if cmd.schedule is not None:  # the valve schedule sampled in the same call (cmd.at(t) is _limit)
+            x = _trapezoid_on_schedule(read_only(t), read_only(cmd.schedule.times), read_only(cmd.schedule.values),
+                                       prm, load_path.knots, coefficients, spl)
+        else:
+            x = _trapezoid(read_only(t), np.ascontiguousarray(cmd.at(t), dtype=float), prm, load_path.knots,
+                           coefficients, spl)
         return RamDrive(np.asarray(load_path(x), float), x)
 
 

@@ -8,7 +8,9 @@ element and in the same order, in one compiled call each:
 
 * :func:`deviator_force`: the seating load added to the ram force, the force on the specimen
   through the cell (``TriaxialCell.force_on_specimen``: F + W − p A_p + F_f(v)), both clipped
-  at zero as ``loading.py`` clips them;
+  at zero as ``loading.py`` clips them; :func:`velocity_and_forces` the same after the ram's
+  velocity (``grid.gradient``'s compiled pass), one kernel for the two that a cycle always calls
+  together (one cache load per process, one call per cycle);
 * :func:`strains_along`: ``loading._strains_along`` (PCHIP in the force through the solved
   levels, in the running maximum up to the peak and the running minimum after it);
 * :func:`history_tail`: σ1, the cell's deflection (``TriaxialCell.compliance_history``: static
@@ -31,6 +33,7 @@ from .._numba import nb
 import numpy as np
 
 from ..hardware.recurrence import _filter
+from .grid import _nonuniform
 from ._pchip import evaluate, slopes
 
 
@@ -75,6 +78,17 @@ def deviator_force(ram_force, contact, v, W, uplift, fc, band, sign_law):
         F_ram[i] = F
         F_dev[i] = _maximum(((F + W) - uplift) + mfc * s, 0.0)
     return F_ram, F_dev
+
+
+@nb.njit(cache=True)
+def velocity_and_forces(x, dx, a, b, c, ram_force, contact, W, uplift, fc, band, sign_law):
+    """(v, F_ram, F_dev): the ram's velocity ``numpy.gradient(x, t)`` on the grid's non-uniform
+    coefficients (dx, a, b, c of ``grid._coefficients``; :func:`grid._nonuniform`), then
+    :func:`deviator_force` on it: the two passes called in one (the same doubles).  F_ram and
+    F_dev empty where :func:`deviator_force` returns them so (a non-finite input)."""
+    v = _nonuniform(x, dx, a, b, c)
+    F_ram, F_dev = deviator_force(ram_force, contact, v, W, uplift, fc, band, sign_law)
+    return v, F_ram, F_dev
 
 
 @nb.njit(cache=True)

@@ -25,9 +25,11 @@ from ..errors import InputError
 from ..hardware.hydraulics import HydraulicParams, IdealRamHydraulics, LoadPath, RamHydraulics
 from ..hardware.timer import CamTimer, SolenoidValve
 from ..hardware.triaxial_cell import TriaxialCell
+from ..hardware.validation import memo_on_array
 from . import _chain_kernels as HK
 from ._pchip import pchip
 from .cell_specimen import CellSpecimen, specimen_failure
+from .grid import _coefficients as grid_coefficients
 from .grid import gradient, time_grid
 from .history import LoadHistory
 
@@ -102,21 +104,41 @@ class LoadingChain:
         """Whether the compiled passes cover the cell (the full cell of this module's version)."""
         return type(self.cell) is TriaxialCell and not self.cell.ideal
 
+    def _force_constants(self, sigma3) -> tuple:
+        """(W, p A_p, friction force, velocity band, sign law) of the compiled force pass."""
+        P = self.cell.params
+        fc = P.friction_force + P.friction_per_pressure * np.maximum(np.asarray(sigma3, float), 0.0)
+        return (float(P.piston_head_weight), float(np.asarray(sigma3, float) * self.cell.piston_area), float(fc),
+                float(P.friction_velocity_band), self.cell.friction_model == "sign")
+
     def _deviator_force(self, ram_force, contact_force, sigma3, v):
         """(F_ram, F_dev) [N]: the ram force with the seating load, the force on the specimen
         (``TriaxialCell.force_on_specimen``, clipped at zero): :func:`_chain_kernels.deviator_force`
         or, for another cell or a non-finite input, the numpy operations it repeats."""
         if self._compiled_cell():
-            P = self.cell.params
-            fc = P.friction_force + P.friction_per_pressure * np.maximum(np.asarray(sigma3, float), 0.0)
             F_ram, F_dev = HK.deviator_force(np.ascontiguousarray(ram_force, dtype=float), float(contact_force),
-                                             np.ascontiguousarray(v, dtype=float), float(P.piston_head_weight),
-                                             float(np.asarray(sigma3, float) * self.cell.piston_area), float(fc),
-                                             float(P.friction_velocity_band), self.cell.friction_model == "sign")
+                                             np.ascontiguousarray(v, dtype=float), *self._force_constants(sigma3))
             if F_ram.size == np.size(ram_force):
                 return F_ram, F_dev
         F_ram = np.maximum(ram_force, 0.0) + contact_force
         return F_ram, np.maximum(self.cell.force_on_specimen(F_ram, sigma3, v), 0.0)
+
+    def _velocity_and_forces(self, x_ram, t, ram_force, contact_force, sigma3):
+        """(v, F_ram, F_dev): the ram's velocity ``gradient(x_ram, t)`` and :meth:`_deviator_force`
+        on it; for the full cell on a grid with non-uniform steps one compiled call
+        (:func:`_chain_kernels.velocity_and_forces`, the same doubles as the two)."""
+        x_ram = np.asarray(x_ram, dtype=float)
+        if self._compiled_cell() and x_ram.ndim == 1 and x_ram.shape == t.shape and x_ram.size >= 3:
+            dx, a, b, c = memo_on_array(t, "gradient", grid_coefficients)
+            if a is not None:
+                v, F_ram, F_dev = HK.velocity_and_forces(
+                    np.ascontiguousarray(x_ram, dtype=float), dx, a, b, c, np.ascontiguousarray(ram_force, dtype=float),
+                    float(contact_force), *self._force_constants(sigma3))
+                if F_ram.size == np.size(ram_force):
+                    return v, F_ram, F_dev
+                return (v, *self._deviator_force(ram_force, contact_force, sigma3, v))
+        v = gradient(x_ram, t)
+        return (v, *self._deviator_force(ram_force, contact_force, sigma3, v))
 
     def _tail(self, t, F_dev, eps1, sigma3, area, height0):
         """(σ1, cell deflection from its first sample, head movement) [Pa, m, m]: the stress on
@@ -175,8 +197,7 @@ class LoadingChain:
         events = list(drive.events)
         # the seating (contact) load is applied through the ram, so the load cell sees it
         x_ram = drive.displacement
-        v = gradient(x_ram, t)
-        F_ram, F_dev = self._deviator_force(drive.ram_force, contact_force, specimen.sigma3, v)
+        v, F_ram, F_dev = self._velocity_and_forces(x_ram, t, drive.ram_force, contact_force, specimen.sigma3)
         # the specimen along the pulse: solves at deviator levels on the loading and unloading branches
         i_pk = int(np.argmax(F_dev))
         F_pk = float(F_dev[i_pk])

@@ -16,7 +16,8 @@ from virtual_lab.errors import InputError
 from virtual_lab.hardware.bridge import Bridge, BridgeParams
 from virtual_lab.hardware.burette import Burette, BuretteParams
 from virtual_lab.hardware.deflection import DeflectionTransducer
-from virtual_lab.hardware.hydraulics import HydraulicParams, _trapezoid, _trapezoid_reference, ram_constants
+from virtual_lab.hardware.hydraulics import HydraulicParams, _trapezoid, _trapezoid_on_schedule, _trapezoid_reference
+from virtual_lab.hardware.hydraulics import RamHydraulics, ram_constants
 from virtual_lab.hardware.load_path import LoadPath
 from virtual_lab.hardware.load_cell import LoadCell
 from virtual_lab.hardware.recurrence import lfilter
@@ -190,3 +191,25 @@ def test_galvanometer_response_in_one_pass():
                 y, _ = lfilter(disc.b, disc.a, u + c, zi)
                 y -= c
                 assert same(g.respond(t, u, initial=initial), g.gain * y)
+
+
+def test_trapezoid_on_schedule_is_the_schedule_then_the_trapezoid():
+    """The cycle's one call (_trapezoid_on_schedule: the valve schedule sampled by timer._limit,
+    then the trapezoid) against ValveSchedule.__call__ then _trapezoid, bit for bit; and drive()
+    takes it for a ValveSchedule, the two calls for an array of openings."""
+    from virtual_lab.hardware.timer import SolenoidValve
+
+    t = np.arange(4000) / 2000.0
+    t.flags.writeable = False
+    x = np.linspace(0.0, 6e-4, 25)
+    path = LoadPath(x, 4e7 * x + 2e10 * x**2)
+    prm = ram_constants(HydraulicParams())
+    spl = np.array([path.x_end, path.F_end, path.k_end, path.k_0])
+    for on, off in ((0.1, 0.3), (0.0, 1.0), (0.5, 0.5004)):
+        s = SolenoidValve().schedule([on], [off], 2.0)
+        a = _trapezoid_on_schedule(t, s.times, s.values, prm, path.knots, path.coefficients, spl)
+        b = _trapezoid(t, np.ascontiguousarray(s(t)), prm, path.knots, path.coefficients, spl)
+        assert same(a, b)
+        ram = RamHydraulics(HydraulicParams()).with_solver("trapezoid")
+        assert same(ram.drive(t, s, path).displacement, a)
+        assert same(ram.drive(t, s(t), path).displacement, a)

@@ -35,7 +35,7 @@ def seen(monkeypatch):
         monkeypatch.setattr(module, name, call)
 
     for module, name in ((bridge, "_linear_bridge_ratio"), (timer, "_limit"), (hydraulics, "_trapezoid"),
-                         (recurrence, "_filter")):
+                         (hydraulics, "_trapezoid_on_schedule"), (recurrence, "_filter")):
         spy(module, name)
     return types
 
@@ -60,11 +60,13 @@ def test_valve_and_trapezoid_one_specialisation(seen):
     x = np.linspace(0.0, 6e-4, 25)
     path = LoadPath(x, 4e7 * x + 2e10 * x**2)
     ram = RamHydraulics(HydraulicParams()).with_solver("trapezoid")
-    drives = [ram.drive(t, s, path) for t in _both(np.arange(200) / 2000.0)]
-    np.testing.assert_array_equal(drives[0].displacement, drives[1].displacement)
+    drives = [ram.drive(t, opening, path) for t in _both(np.arange(200) / 2000.0) for opening in (s, s(t))]
+    for d in drives[1:]:
+        np.testing.assert_array_equal(drives[0].displacement, d.displacement)
     for t in _both(np.arange(200) / 2000.0):
         s.limit(t, side="left")
     assert len(seen["_limit"]) == 1 and len(seen["_trapezoid"]) == 1, seen
+    assert len(seen["_trapezoid_on_schedule"]) == 1, seen
 
 
 def test_filter_one_specialisation(seen):

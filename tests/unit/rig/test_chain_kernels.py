@@ -14,7 +14,7 @@ import pytest
 from virtual_lab.errors import InputError
 from virtual_lab.hardware.triaxial_cell import TriaxialCell, TriaxialCellParams
 from virtual_lab.rig import _chain_kernels as HK
-from virtual_lab.rig.grid import time_grid
+from virtual_lab.rig.grid import gradient, time_grid
 from virtual_lab.rig.loading import LoadingChain, _strains_along
 
 
@@ -62,6 +62,29 @@ def test_deviator_force_is_the_cells(friction_model):
     bad[2] = np.nan
     with pytest.raises(InputError, match="piston_velocity"):  # the cell's own error
         chain._deviator_force(np.ones(5), 0.0, 1e5, bad)
+
+
+@pytest.mark.parametrize("friction_model", ["regularised", "sign"])
+def test_velocity_and_forces_is_the_gradient_then_the_forces(friction_model):
+    """The one compiled call of a cycle (velocity_and_forces) against grid.gradient then
+    _deviator_force, bit for bit, on the rig's grid (non-uniform steps in floating point) and on
+    a uniform one (the two-call path), with a NaN (the cell's own error after the velocity)."""
+    rng = np.random.default_rng(12)
+    chain = LoadingChain.__new__(LoadingChain)
+    chain.cell = TriaxialCell(TriaxialCellParams(), friction_model=friction_model)
+    for t in (time_grid(4000, 2000.0), time_grid(300, 1000.0), np.arange(50) * 0.5):
+        for trial in range(6):
+            x = np.cumsum(rng.normal(size=t.size)) * 1e-6
+            ram = _zeros_mixed(rng, rng.normal(size=t.size) * 10 ** rng.uniform(-2, 4))
+            contact, sigma3 = [0.0, 25.0][trial % 2], [0.0, 137895.0, 3.3e5][trial % 3]
+            v, F_ram, F_dev = chain._velocity_and_forces(x, t, ram, contact, sigma3)
+            v_ref = gradient(x, t)
+            ref_ram, ref_dev = chain._deviator_force(ram, contact, sigma3, v_ref)
+            assert same(v, v_ref) and same(v, np.gradient(x, t)) and same(F_ram, ref_ram) and same(F_dev, ref_dev)
+    x = np.zeros(4000)
+    x[7] = np.nan
+    with pytest.raises(InputError, match="piston_velocity"):
+        chain._velocity_and_forces(x, time_grid(4000, 2000.0), np.ones(4000), 0.0, 1e5)
 
 
 def _levels(rng, F_dev, npts):
