@@ -489,8 +489,8 @@ def discretise(natural_frequency: float, damping_ratio: float, dt: float) -> Dis
     Cached on ``(natural_frequency, damping_ratio, dt)``.
     """
     _check_dynamics(natural_frequency, damping_ratio)
-    if not (math.isfinite(dt) and dt > 0.0):
-        raise InputError("dt", dt, "a finite step > 0 s")
+    if not (math.isfinite(dt) and dt > 0.0 and math.isfinite(2.0 * math.pi * float(natural_frequency) * float(dt))):
+        raise InputError("dt", dt, "a finite step > 0 s (with 2 pi natural_frequency dt finite)")
     return _discretise_cached(2.0 * math.pi * float(natural_frequency), float(damping_ratio), float(dt))
 
 

@@ -141,6 +141,8 @@ def test_no_nan_or_inf_at_the_extremes():
         G.discretise(1000.0, 0.64, 0.0)
     with pytest.raises(InputError):
         G.discretise(1000.0, -0.1, 1e-4)
+    with pytest.raises(InputError, match="dt"):  # omega_n dt would overflow
+        G.discretise(1e5, 0.64, 1e305)
 
 
 def test_no_scipy_linalg_in_the_galvanometer():
