@@ -39,7 +39,7 @@ import virtual_lab
 from virtual_lab.cli import main
 from virtual_lab.errors import VirtualLabError
 from virtual_lab.protocols.parser import load_protocol
-from virtual_lab.records import arrays_identical, read_record
+from virtual_lab.records import Record, Truth, arrays_identical, read_record, write_record
 
 ROOT = Path(__file__).resolve().parents[2]
 IDEAL = ROOT / "rigs" / "ideal.toml"
@@ -303,6 +303,35 @@ def test_resume_after_ctrl_c(killed_reference, tmp_path):
     same_cycles(resumed, ref)
     assert resumed.readings == ref.readings and resumed.stop == ref.stop
     assert [e.kind for e in resumed.events] == [e.kind for e in ref.events]
+
+
+def test_a_recorded_cycle_and_its_reading_are_one_snapshot(killed_reference, tmp_path):
+    """On disk during the run (what a SIGKILL would leave), every recorded cycle has its reading."""
+    path, ref = killed_reference
+    out = tmp_path / "pairs.h5"
+    seen = []
+
+    def look(reps):
+        rec = read_record(out)
+        read_at = {r.repetition for r in rec.readings}
+        seen.append(len(rec.cycles))
+        assert all(c.repetition in read_at for c in rec.cycles), (reps, [c.repetition for c in rec.cycles])
+
+    interrupted(path, out, at=15, look=look)
+    assert max(seen) >= 2
+
+
+def test_resume_from_a_cycle_published_without_its_reading(killed_reference, tmp_path):
+    """A run file whose last cycle was published before its reading (as the writer did when each
+    was its own snapshot) resumes to the uninterrupted run: the reading is taken again, once."""
+    path, ref = killed_reference
+    n = 4
+    k = next(i for i, r in enumerate(ref.readings) if r.repetition == ref.cycles[n - 1].repetition)
+    truth = Truth(cycles={i: ref.truth.cycles[i] for i in range(n)}, metadata=ref.truth.metadata)
+    out = write_record(Record(ref.start, ref.channels, cycles=ref.cycles[:n], readings=ref.readings[:k],
+                              events=ref.events, truth=truth), tmp_path / "old.h5")
+    assert run(path, out, "--resume", seed=5) == 0
+    assert read_record(out) == ref
 
 
 def test_resume_refuses_another_fidelity(killed_reference, tmp_path, capsys):

@@ -46,6 +46,7 @@ class Dispatcher:
         self.status, self.reason = "success", ""
         self.stops, self.started = Stops(), 0.0
         self._check_due = False  # stop conditions to check once the last cycle's readings are taken
+        self._reading_next = False  # the command after the current one is a Read
         self.progress = progress
         self.bar = None
         if not quiet:
@@ -85,7 +86,10 @@ class Dispatcher:
     def run(self):
         for block in self.program.steps:
             skipping = False
-            for command in block.commands:
+            commands = block.commands
+            for i, command in enumerate(commands):
+                # a recorded cycle and the reading right after it make one snapshot of the run file
+                self._reading_next = i + 1 < len(commands) and isinstance(commands[i + 1], Read)
                 if self._check_due and not isinstance(command, Read):
                     skipping = self._stopped_on_strain() or skipping
                 if skipping and isinstance(command, CYCLE_COMMANDS):
@@ -192,7 +196,7 @@ class Dispatcher:
         if res.failed:
             self.tick(1, pulse.period)
             return self._failed()
-        if self.sink.cycle(res.cycle, res.truth, self.pending_events()):
+        if self.sink.cycle(res.cycle, res.truth, self.pending_events(), reading_follows=self._reading_next):
             self.rows.append({"repetition": res.repetition, "label": command.label,
                               "sigma3 [psi]": rig.sigma3 / PSI, "deviator peak [psi]": res.peak_deviator / PSI,
                               "eps1 after [%]": 100 * res.strain[0], "flags": ";".join(res.cycle.flags)})

@@ -72,11 +72,13 @@ class _Sink:
         self.n_cycles = 0
         self.n_readings = 0
 
-    def cycle(self, cycle, truth, events=()):
+    def cycle(self, cycle, truth, events=(), reading_follows=False):
+        """``reading_follows``: the next command reads the burette and dial (no cycle between),
+        so the cycle waits for that reading and the two are published as one snapshot."""
         self.n_cycles += 1
         self.writer.add_events(events)  # published with the cycle (or the next publish)
         if self.n_cycles > self.skip_cycles:
-            self.writer.append(cycle, truth)
+            self.writer.append(cycle, truth, publish=not reading_follows)
             return True
         return False
 
@@ -85,7 +87,7 @@ class _Sink:
         self.writer.add_events(events)
         if self.n_readings > self.skip_readings:
             self.writer.add_reading(reading)
-        elif events:
+        else:  # replayed: nothing new but events (and a held cycle, if any); a no-op otherwise
             self.writer.publish()
 
 

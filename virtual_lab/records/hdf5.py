@@ -24,10 +24,12 @@ checked for valid UTF-8).
 
 Crash safety: a record file on disk is only ever replaced whole, by ``os.replace`` of a complete,
 closed (and fsynced) temporary file ``<name>.tmp-<pid>-<random>`` in the same directory. The
-incremental :class:`RecordWriter` publishes each snapshot the same way: copy the published file to a
-temporary file, append the new cycles there, close, fsync, rename over the published file. A reader
-therefore sees either the previous snapshot or the next one, never a half-written file, whatever
-moment the writing process is killed at (SIGKILL included). HDF5 SWMR was not used: it cannot create
+incremental :class:`RecordWriter` publishes each snapshot the same way: it keeps a copy of the
+record file in memory (HDF5's core driver, no backing store), appends the new cycles there, and
+writes that copy's image whole to a temporary file, fsyncs it and renames it over the published
+file; a published file is never modified in place. A reader therefore sees either the previous
+snapshot or the next one, never a half-written file, whatever moment the writing process is killed
+at (SIGKILL included). HDF5 SWMR was not used: it cannot create
 new groups (one per cycle) once in SWMR mode, and a killed SWMR writer leaves the file marked as
 open, needing ``h5clear`` before it can be read.
 
@@ -314,21 +316,39 @@ def write_record(record: Record, path: str | os.PathLike, *, compression: str | 
     return path
 
 
+def _memory_file(path: Path, source: Path | None = None) -> h5py.File:
+    """An HDF5 file held in memory only (the core driver without a backing store): new, or a copy
+    of the record file ``source`` (its bytes read whole; the file is not kept open, or locked)."""
+    name = os.fsencode(path.with_name(f"{path.name}.memory-{os.getpid()}-{secrets.token_hex(4)}"))
+    if source is None:
+        return h5py.File(name, "w", driver="core", backing_store=False, libver=LIBVER)
+    fapl = h5py.h5p.create(h5py.h5p.FILE_ACCESS)
+    fapl.set_fapl_core(backing_store=False)
+    fapl.set_libver_bounds(h5py.h5f.LIBVER_V110, h5py.h5f.LIBVER_V110)
+    fapl.set_file_image(Path(source).read_bytes())
+    return h5py.File(h5py.h5f.open(name, h5py.h5f.ACC_RDWR, fapl=fapl))
+
+
 class RecordWriter:
     """Write a record cycle by cycle during a long run; the file on disk is always a valid record.
 
     ``RecordWriter(path, start, channels)`` publishes at once a record with no cycles. Each
     :meth:`append` adds one cycle (and optionally its truth); every ``publish_every`` cycles the
-    new cycles, readings and events are published atomically (copy of the published file, append,
-    close, fsync, ``os.replace``), so after a published append the file reads back with every
+    new cycles, readings and events are published atomically (appended to the writer's copy of the
+    file in memory, whose image is written whole to a temporary file, fsynced and renamed over the
+    published file with ``os.replace``), so after a published append the file reads back with every
     cycle appended so far, and a process killed at any moment leaves the last published snapshot.
+    ``append(..., publish=False)`` holds a cycle for the next publish (a run publishes a recorded
+    cycle together with the reading taken right after it). A publish that fails leaves the
+    published file as it was, and the copy in memory is read again from it.
     :meth:`add_reading` publishes at once by default (readings cannot be taken again); events wait
     for the next publish. :meth:`close` publishes the rest and the stop block; a file without a
     stop block is a run that did not finish. Used as a context manager, an exception closes the
     record as ``"failed"`` (``"aborted"`` for KeyboardInterrupt) and propagates.
 
-    Each publish copies the whole file, so a run of N published cycles writes O(N^2) bytes in all;
-    raise ``publish_every`` for runs with very many recorded cycles.
+    Each publish writes the whole file, so a run of N published cycles writes O(N^2) bytes in all
+    (and the writer holds one copy of the file in memory); raise ``publish_every`` for runs with very
+    many recorded cycles.
 
     Parameters
     ----------
@@ -366,9 +386,13 @@ class RecordWriter:
         self._readings: list[Reading] = []
         self._events: list[Event] = []
         self._closed = False
-        with atomic_path(self.path, fsync=fsync) as tmp:
-            with h5py.File(tmp, "w", libver=LIBVER) as f:
-                _create_layout(f, self.start, self.channels, truth_metadata)
+        self._mem: h5py.File | None = _memory_file(self.path)
+        try:
+            _create_layout(self._mem, self.start, self.channels, truth_metadata)
+            self._publish_image()
+        except BaseException:
+            self._drop_memory()
+            raise
 
     @property
     def n_cycles(self) -> int:
@@ -388,8 +412,13 @@ class RecordWriter:
         if self._closed:
             raise RecordError(self.path, "the RecordWriter is closed")
 
-    def append(self, cycle: CycleRecord, truth: TruthCycle | None = None) -> int:
-        """Append one recorded cycle (and its truth, synthetic records); returns its index."""
+    def append(self, cycle: CycleRecord, truth: TruthCycle | None = None, *, publish: bool = True) -> int:
+        """Append one recorded cycle (and its truth, synthetic records); returns its index.
+
+        ``publish=False`` holds the cycle for the next publish whatever ``publish_every`` says:
+        for a caller that publishes it, at once, with what comes with it (the burette reading
+        taken right after it), so that the two make one snapshot.
+        """
         self._check_open()
         index = self._n_cycles
         check_cycle(cycle, self.channels, f"cycles[{index}]")
@@ -400,7 +429,7 @@ class RecordWriter:
             self._truth[index] = truth
         self._cycles.append(cycle)
         self._n_cycles += 1
-        if len(self._cycles) >= self.publish_every:
+        if publish and len(self._cycles) >= self.publish_every:
             self.publish()
         return index
 
@@ -430,20 +459,52 @@ class RecordWriter:
             return
         if not self.path.is_file():
             raise RecordError(self.path, "the published record disappeared while it was being written")
-        with atomic_path(self.path, fsync=self.fsync, copy_from=self.path) as tmp:
-            with h5py.File(tmp, "a", libver=LIBVER) as f:
-                _append(f, self._n_published, self._cycles, self._truth, self._readings, self._events,
-                        self.compression)
-                if stop is not None:
-                    _write_stop(f, stop)
+        if self._mem is None:  # a failed publish could not reload the published snapshot
+            self._mem = _memory_file(self.path, self.path)
+        try:
+            _append(self._mem, self._n_published, self._cycles, self._truth, self._readings, self._events,
+                    self.compression)
+            if stop is not None:
+                _write_stop(self._mem, stop)
+            self._publish_image()
+        except BaseException:
+            # the copy in memory may hold part of this publish: start again from the published file
+            self._drop_memory()
+            with suppress(Exception):
+                self._mem = _memory_file(self.path, self.path)
+            raise
         self._n_published += len(self._cycles)
         self._cycles, self._truth, self._readings, self._events = [], {}, [], []
+
+    def _publish_image(self) -> None:
+        """Write the copy in memory, whole, as the published file (temporary file, fsync, rename)."""
+        self._mem.flush()
+        image = self._mem.id.get_file_image()
+        with atomic_path(self.path, fsync=False) as tmp:
+            fd = os.open(tmp, os.O_WRONLY)
+            try:
+                view = memoryview(image)
+                while view:
+                    view = view[os.write(fd, view):]
+                if self.fsync:
+                    os.fsync(fd)
+            finally:
+                os.close(fd)
+        if self.fsync:
+            _fsync_path(self.path.parent, directory=True)
+
+    def _drop_memory(self) -> None:
+        mem, self._mem = self._mem, None
+        if mem is not None:
+            with suppress(Exception):
+                mem.close()
 
     def close(self, exit_status: str = "success", reason: str = "") -> None:
         """Publish what is left with the stop block; the writer cannot be used afterwards."""
         stop = Stop(exit_status, reason)
         self.publish(stop)
         self._closed = True
+        self._drop_memory()
 
     def __enter__(self) -> "RecordWriter":
         return self
@@ -460,6 +521,7 @@ class RecordWriter:
                 self.close("failed", f"{exc_type.__name__}: {exc}")
             except Exception:  # keep the original exception; the last snapshot stays readable
                 self._closed = True
+                self._drop_memory()
 
 
 # =========================================================================== reading

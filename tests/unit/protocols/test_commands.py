@@ -207,10 +207,11 @@ class StubRig:
 
 class CountingSink:
     def __init__(self):
-        self.n_cycles, self.readings = 0, []
+        self.n_cycles, self.readings, self.reading_follows = 0, [], []
 
-    def cycle(self, cycle, truth, events=()):
+    def cycle(self, cycle, truth, events=(), reading_follows=False):
         self.n_cycles += 1
+        self.reading_follows.append(reading_follows)
         return False
 
     def reading(self, reading, events=()):
@@ -266,6 +267,22 @@ def test_dispatcher_jumps_only_what_is_unobserved(stub_readings):
     assert rig.calls == [("advance", 1)] * 3 + [("jump", 6), ("advance", 1), ("jump", 9), ("record", 1)] + [
         ("advance", 1)] * 3 + [("jump", 16), ("advance", 1)]
     assert [r.repetition for r in sink.readings] == [10, 20]
+
+
+def test_dispatcher_says_when_a_reading_follows_a_record(stub_readings):
+    """A recorded cycle with a reading right after it is told so (the run file publishes the two
+    as one snapshot); a record comes with its reading, so a record without one is only a command
+    executed on its own."""
+    proto = parse_protocol(SPECIMEN + "load deviator=10 cycles=40 read=10 record=20,30\n"
+                                      "load deviator=10 cycles=5 read=2 record=1,2\n", "r.protocol")
+    program = compile_protocol(proto)
+    d, sink, rig = dispatch(proto)
+    assert sink.reading_follows == [True] * 4
+    assert [r.repetition for r in sink.readings] == [10, 20, 30, 41, 42]
+    record = next(c for block in program.steps for c in block.commands if isinstance(c, Record))
+    sink = CountingSink()
+    Dispatcher(program, StubRig(), sink, SceneFidelity()).execute(record)
+    assert sink.reading_follows == [False] and sink.readings == []
 
 
 def test_stop_on_strain_ends_the_step_not_the_protocol(stub_readings):

@@ -203,6 +203,62 @@ def test_writer_records_a_failed_run(record, tmp_path):
     assert len(back.cycles) == 1 and back.events == [Event("collapse", step=4)]
 
 
+def test_writer_held_cycle_is_published_with_its_reading(record, tmp_path):
+    path = tmp_path / "held.h5"
+    w = RecordWriter(path, *_parts(record), truth_metadata=record.truth.metadata, fsync=False)
+    w.append(record.cycles[0], record.truth.cycles.get(0))
+    before = path.read_bytes()
+    assert w.append(record.cycles[1], publish=False) == 1
+    assert path.read_bytes() == before and w.n_published == 1  # held: the file did not change
+    w.add_reading(record.readings[0])  # one snapshot: the held cycle and the reading
+    back = read_record(path)
+    assert back.cycles == record.cycles[:2] and back.readings == record.readings[:1] and w.n_published == 2
+    w.close()
+    assert read_record(path).cycles == record.cycles[:2]
+
+
+def test_writer_failed_publish_keeps_the_snapshot_and_goes_on(record, tmp_path, monkeypatch):
+    """A publish that fails half-way (here in the truth of its second cycle) changes nothing on
+    disk, and the next publish starts again from the published snapshot: no cycle twice, none lost."""
+    path = tmp_path / "retry.h5"
+    w = RecordWriter(path, *_parts(record), truth_metadata=record.truth.metadata, fsync=False)
+    w.append(record.cycles[0], record.truth.cycles.get(0))
+    before = path.read_bytes()
+    original = hdf5_module._write_truth_cycle
+
+    def failing(f, index, truth, compression):
+        raise OSError("disk full (simulated)")
+
+    w.append(record.cycles[1], publish=False)
+    monkeypatch.setattr(hdf5_module, "_write_truth_cycle", failing)
+    with pytest.raises(OSError, match="simulated"):
+        w.append(record.cycles[2], record.truth.cycles[0])
+    assert path.read_bytes() == before and w.n_published == 1 and _leftovers(tmp_path) == []
+    with RecordReadable(path) as back:  # the published file is not held open or locked by the writer
+        assert back.cycles == record.cycles[:1]
+    monkeypatch.setattr(hdf5_module, "_write_truth_cycle", original)
+    w.close()
+    back = read_record(path)
+    assert back.cycles == record.cycles[:3] and back.stop == Stop("success")
+    assert back.truth.cycles == {0: record.truth.cycles[0], 2: record.truth.cycles[0]}
+    assert _leftovers(tmp_path) == []
+
+
+class RecordReadable:
+    """``read_record`` and a plain h5py open (which fails on a file another handle has locked)."""
+
+    def __init__(self, path):
+        self.path = path
+
+    def __enter__(self):
+        with h5py.File(self.path, "r"):
+            pass
+        return read_record(self.path)
+
+    def __exit__(self, *exc):
+        return False
+
+
 def test_writer_checks_its_input(record, tmp_path):
     path = write_record(record, tmp_path / "exists.h5")
     with pytest.raises(InputError, match="path"):
