@@ -150,16 +150,44 @@ def _attr(attrs: h5py.AttributeManager, name: str, value: Any, units: str | None
         attrs[f"{name}_units"] = units
 
 
+#: dataset creation property lists by (shape, dtype, compression), as h5py made them for the first
+#: array of that kind (chunks, Fletcher-32, NaN fill value, no time stamps): the arrays after it are
+#: made with h5py's low-level calls and that same list, the same dataset for a third of the time
+_DCPL: dict[tuple, Any] = {}
+_UNITS_TYPES = (h5py.h5t.py_create(_STR, logical=True), h5py.h5t.py_create(_STR))
+
+
+def _units_attr(dsid: Any, units: str) -> None:
+    """``ds.attrs["units"] = units`` on a new dataset, as h5py's ``AttributeManager.create`` does it
+    (variable-length UTF-8 text in a scalar dataspace), without its Python overhead."""
+    htype, mtype = _UNITS_TYPES
+    attr = h5py.h5a.create(dsid, b"units", htype, h5py.h5s.create_simple(()))
+    try:
+        attr.write(np.array(units, dtype=_STR), mtype=mtype)
+    finally:
+        attr.close()
+
+
 def _array(group: h5py.Group, name: str, data: np.ndarray, units: str, compression: str | None) -> None:
     data = np.ascontiguousarray(data)
     kwargs: dict[str, Any] = {}
     if data.size:
+        key = (data.shape, data.dtype.str, compression)
+        dcpl = _DCPL.get(key)
+        if dcpl is not None:
+            dsid = h5py.h5d.create(group.id, name.encode(), h5py.h5t.py_create(data.dtype, logical=1),
+                                   h5py.h5s.create_simple(data.shape), dcpl=dcpl)
+            dsid.write(h5py.h5s.ALL, h5py.h5s.ALL, data)
+            _units_attr(dsid, units)
+            return
         # NaN fill: data lost to a damaged chunk index reads as NaN (flagged), never as zeros
         kwargs = {"chunks": (min(data.size, CHUNK),), "fletcher32": True, "fillvalue": np.nan}
         if compression:
             kwargs["compression"] = compression
     ds = group.create_dataset(name, data=data, **kwargs)
-    ds.attrs["units"] = units
+    if data.size:
+        _DCPL[key] = ds.id.get_create_plist()
+    _units_attr(ds.id, units)
 
 
 def _create_table(group: h5py.Group, columns: Mapping[str, tuple[Any, str]]) -> None:
@@ -173,14 +201,19 @@ def _create_table(group: h5py.Group, columns: Mapping[str, tuple[Any, str]]) -> 
 
 
 def _append_table(group: h5py.Group, columns: Mapping[str, tuple[Any, str]], rows: Mapping[str, list]) -> None:
+    """Append rows to the columns of a readings or events table (what ``ds.resize``, then
+    ``ds[n:] = values`` does, through h5py's low-level calls)."""
     n_new = len(next(iter(rows.values())))
     if n_new == 0:
         return
     for name, (dtype, _) in columns.items():
-        ds = group[name]
-        n = ds.shape[0]
-        ds.resize((n + n_new,))
-        ds[n:] = np.array(rows[name], dtype=object if dtype is _STR else dtype)
+        dsid = group[name].id
+        n = dsid.shape[0]
+        dsid.set_extent((n + n_new,))
+        space = dsid.get_space()
+        space.select_hyperslab((n,), (n_new,))
+        # _STR: object dtype carrying h5py's variable-length UTF-8 mark, the column's own dtype
+        dsid.write(h5py.h5s.create_simple((n_new,)), space, np.array(rows[name], dtype=dtype))
 
 
 def _create_layout(f: h5py.File, start: Start, channels: Mapping[str, Channel],
@@ -267,17 +300,20 @@ def _append(f: h5py.File, first: int, cycles: list[CycleRecord], truth: Mapping[
     for index, tc in sorted(truth.items()):
         _write_truth_cycle(f, index, tc, compression)
     nan = float("nan")
-    _append_table(f["readings"], READING_COLUMNS, {
-        "repetition": [r.repetition for r in readings], "label": [r.label for r in readings],
-        **{k: [nan if getattr(r, k) is None else getattr(r, k) for r in readings]
-           for k in ("burette_water", "burette_air", "dial_height")}})
-    _append_table(f["events"], EVENT_COLUMNS, {
-        "kind": [e.kind for e in events],
-        "time": [nan if e.time is None else float(e.time) for e in events],
-        "step": [NO_STEP if e.step is None else int(e.step) for e in events],
-        "detail": [e.detail for e in events],
-        "values_json": [to_json(e.values) for e in events]})
-    f.attrs["n_cycles"] = np.int64(first + len(cycles))
+    if readings:
+        _append_table(f["readings"], READING_COLUMNS, {
+            "repetition": [r.repetition for r in readings], "label": [r.label for r in readings],
+            **{k: [nan if getattr(r, k) is None else getattr(r, k) for r in readings]
+               for k in ("burette_water", "burette_air", "dial_height")}})
+    if events:
+        _append_table(f["events"], EVENT_COLUMNS, {
+            "kind": [e.kind for e in events],
+            "time": [nan if e.time is None else float(e.time) for e in events],
+            "step": [NO_STEP if e.step is None else int(e.step) for e in events],
+            "detail": [e.detail for e in events],
+            "values_json": [to_json(e.values) for e in events]})
+    if cycles:
+        f.attrs["n_cycles"] = np.int64(first + len(cycles))
 
 
 def _write_stop(f: h5py.File, stop: Stop) -> None:

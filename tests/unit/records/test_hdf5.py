@@ -88,6 +88,60 @@ def test_every_dataset_and_numeric_attribute_has_units(record, tmp_path):
     assert checked["datasets"] > 40 and checked["numeric attributes"] > 15
 
 
+def _layout(path):
+    """Every object's creation properties, attribute types and values (what a file's reader sees)."""
+    out = {}
+
+    def visit(name, obj):
+        d = {}
+        if isinstance(obj, h5py.Dataset):
+            pl = obj.id.get_create_plist()
+            d.update(dtype=obj.dtype.str, shape=obj.shape, maxshape=obj.maxshape, chunks=obj.chunks,
+                     compression=obj.compression, opts=obj.compression_opts, fletcher32=obj.fletcher32,
+                     fill=repr(obj.fillvalue), fill_time=pl.get_fill_time(), alloc=pl.get_alloc_time(),
+                     times=pl.get_obj_track_times(), order=pl.get_attr_creation_order(),
+                     values=repr(obj[()].tolist()))
+        for key in obj.attrs:
+            t, space = obj.attrs.get_id(key).get_type(), obj.attrs.get_id(key).get_space()
+            text = t.get_class() == h5py.h5t.STRING
+            d["@" + key] = (t.get_class(), space.get_simple_extent_type(), space.shape, repr(obj.attrs[key]),
+                            (t.get_cset(), t.is_variable_str()) if text else t.get_size())
+        out[name] = d
+
+    with h5py.File(path, "r") as f:
+        f.visititems(visit)
+    return out
+
+
+@pytest.mark.parametrize("compression", [None, "gzip"])
+def test_low_level_writes_make_what_h5py_makes(record, tmp_path, monkeypatch, compression):
+    """The cycle arrays after the first of their kind and the table rows go through h5py's
+    low-level calls; the file must hold the same objects, properties and attribute types as
+    the plain h5py calls make (the reference: the writer with those shortcuts undone)."""
+    monkeypatch.setattr(hdf5_module, "_DCPL", {})
+    fast = _layout(write_record(record, tmp_path / "fast.h5", compression=compression, fsync=False))
+    assert 0 < len(hdf5_module._DCPL) < sum(1 for v in fast.values() if v.get("chunks")) / 2  # mostly shortcuts
+
+    def plain_array(group, name, data, units, compression):
+        data = np.ascontiguousarray(data)
+        kwargs = {"chunks": (min(data.size, hdf5_module.CHUNK),), "fletcher32": True, "fillvalue": np.nan,
+                  **({"compression": compression} if compression else {})} if data.size else {}
+        group.create_dataset(name, data=data, **kwargs).attrs["units"] = units
+
+    def plain_table(group, columns, rows):
+        n_new = len(next(iter(rows.values())))
+        for name, (dtype, _) in columns.items():
+            ds = group[name]
+            n = ds.shape[0]
+            ds.resize((n + n_new,))
+            ds[n:] = np.array(rows[name], dtype=object if dtype is hdf5_module._STR else dtype)
+
+    monkeypatch.setattr(hdf5_module, "_array", plain_array)
+    monkeypatch.setattr(hdf5_module, "_append_table", plain_table)
+    plain = _layout(write_record(record, tmp_path / "plain.h5", compression=compression, fsync=False))
+    assert fast == plain and len(fast) > 40
+
+
 def test_readable_with_plain_h5py(record, tmp_path):
     path = write_record(record, tmp_path / "run.h5")
     with h5py.File(path, "r") as f:
