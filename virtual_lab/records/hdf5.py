@@ -586,6 +586,29 @@ def _open(parent: h5py.Group, name: str) -> tuple[Any, str]:
         return None, f"cannot be opened, the file is damaged ({type(exc).__name__}: {exc})"
 
 
+def _healthy_array(gid: Any, name: str, units: str) -> np.ndarray | None:
+    """What :meth:`_Reader.dataset` reads from a 1-D numeric dataset with the right ``units``
+    attribute, through h5py's low-level calls (the same values: the stored array as float64); None
+    for anything else (absent, damaged, another shape, type or units), which the reader's
+    high-level path then reports."""
+    try:
+        dsid = h5py.h5d.open(gid, name.encode())
+        attr = h5py.h5a.open(dsid, b"units")
+        stored = np.zeros(attr.shape, dtype=attr.dtype)
+        attr.read(stored, mtype=h5py.h5t.py_create(attr.dtype))
+        stored = stored[()]
+        if isinstance(stored, bytes):
+            stored = stored.decode("utf-8")
+        dtype = dsid.dtype
+        if stored != units or len(dsid.shape) != 1 or dtype.kind not in "fiu":
+            return None
+        data = np.empty(dsid.shape, dtype=dtype)
+        dsid.read(h5py.h5s.ALL, h5py.h5s.ALL, data)
+    except Exception:  # noqa: BLE001 -- every problem is the high-level path's to name
+        return None
+    return np.asarray(data, dtype=np.float64)
+
+
 class _Reader:
     """Reads one open file; every structural problem becomes a RecordError naming file and place."""
 
@@ -704,6 +727,11 @@ class _Reader:
 
     def dataset(self, group: h5py.Group | None, name: str, units: str) -> tuple[np.ndarray | None, str]:
         """``(array, "")`` or ``(None, problem)`` for a 1-D numeric dataset with the right units."""
+        if group is not None:
+            data = _healthy_array(group.id, name, units)
+            if data is not None:
+                return data, ""
+        # absent, damaged or not what it should be: the high-level calls say how
         where = f"{group.name}/{name}" if group is not None else name
         try:
             obj, problem = _open(group, name) if group is not None else (None, "absent")
@@ -805,8 +833,9 @@ class _Reader:
             index, raw = int(name), raws[int(name)]
             prefix = f"cycle {index} (repetition {raw['repetition']})"
             values, ok = {}, True
+            group = tc[name]
             for field_, units in TruthCycle.UNITS.items():
-                arr, problem = self.dataset(tc[name], field_, units)
+                arr, problem = self.dataset(group, field_, units)
                 if arr is None or arr.shape != raw["time"].shape or not np.all(np.isfinite(arr)):
                     problem = problem or (f"{where}/{field_}: {arr.size} samples for {raw['time'].size} sample times"
                                           if arr.shape != raw["time"].shape else f"{where}/{field_}: non-finite")

@@ -393,6 +393,36 @@ def test_corrupted_trace_is_flagged_not_dropped(record, tmp_path):
     assert back.cycles[0] == record.cycles[0] and back.cycles[4] == record.cycles[4]
 
 
+def test_low_level_reads_give_what_the_high_level_reads_give(record, tmp_path, monkeypatch):
+    """The reader takes a healthy dataset through h5py's low-level calls and anything else through
+    the high-level ones, which name the problem; both must read the same record, from a file as
+    this writer makes it and from one written otherwise (big-endian float32 and integer arrays,
+    fixed-length units text, a corrupted chunk, wrong units)."""
+    path = write_record(record, tmp_path / "other.h5")
+    with h5py.File(path, "r+") as f:
+        load = f["cycles/000000/traces/load"][()]
+        del f["cycles/000000/traces/load"]
+        f["cycles/000000/traces"].create_dataset("load", data=load.astype(">f4"))
+        f["cycles/000000/traces/load"].attrs["units"] = np.bytes_(b"m")
+        lines = f["cycles/000003/timing_lines"][()]
+        del f["cycles/000003/timing_lines"]
+        f["cycles/000003"].create_dataset("timing_lines", data=np.round(lines).astype("<i8"))
+        f["cycles/000003/timing_lines"].attrs["units"] = "s"
+        f["cycles/000004/traces/deflection"].attrs["units"] = "mm"
+        offset = f["cycles/000001/traces/load"].id.get_chunk_info(0).byte_offset
+    with open(path, "r+b") as fh:
+        fh.seek(offset + 64)
+        fh.write(b"\x13\x37" * 8)
+    fast = read_record(path)
+    monkeypatch.setattr(hdf5_module, "_healthy_array", lambda gid, name, units: None)
+    slow = read_record(path)
+    assert fast == slow
+    assert fast.cycles[0].traces["load"].tobytes() == load.astype(">f4").astype(np.float64).tobytes()
+    assert "load" not in fast.cycles[1].traces and "deflection" not in fast.cycles[4].traces
+    assert fast.cycles[2] == record.cycles[2]
+    assert fast.truth == slow.truth and fast.cycles[4].flags == slow.cycles[4].flags
+
+
 def test_missing_trace_and_bad_data_are_flagged(record, tmp_path):
     path = write_record(record, tmp_path / "run.h5")
     with h5py.File(path, "r+") as f:
