@@ -102,8 +102,9 @@ def compare_with_truth(record: Record, reduction: Reduction) -> TruthComparison:
     rows, curve_rows = [], []
     curves = reduction.curves
     by_cycle = {int(k): g for k, g in curves.groupby("cycle")} if not curves.empty else {}
+    reduced_rows = reduction.cycles.to_dict("records")  # plain values: the row lookups below cost less
     for i, c in enumerate(record.cycles):
-        red = reduction.cycles.iloc[i]
+        red = reduced_rows[i]
         tc = record.truth.cycles.get(i)
         row = {"cycle": i, "repetition": int(c.repetition), "reduced": bool(red["reduced"])}
         branch, w = (true_quantities(c.time, tc, settle) if tc is not None else (None, None))
@@ -138,8 +139,10 @@ def compare_with_truth(record: Record, reduction: Reduction) -> TruthComparison:
                 "truth axial strain at deviator [-]": e_same_q,
             })
             curve_rows.append(df)
-            diff = df["axial strain [-]"] - df["truth axial strain [-]"]
-            row["curve max abs strain error [-]"] = float(np.max(np.abs(diff)))
+            # the largest |difference| over the points, NaN points skipped (as pandas' max does)
+            diff = np.abs(df["axial strain [-]"].to_numpy(float) - df["truth axial strain [-]"].to_numpy(float))
+            diff = diff[~np.isnan(diff)]
+            row["curve max abs strain error [-]"] = float(diff.max()) if diff.size else math.nan
         rows.append(row)
     cyc = pd.DataFrame(rows)
     cur = pd.concat(curve_rows, ignore_index=True) if curve_rows else pd.DataFrame(

@@ -197,9 +197,23 @@ def resolution_band(row: pd.Series, curve: pd.DataFrame, reduction, load_sensiti
     return np.full(n, dF / float(row["area [m^2]"])), (d_head + slope * dF / 2.0) / strain_height
 
 
-def _true_loop(data: ReportData, i: int, curve: pd.DataFrame):
+def _first_truth_points(data: ReportData) -> dict[int, tuple[float, float]]:
+    """Cycle -> (time [s], truth axial strain [-]) of its first row in the comparison's curves
+    (one pass over the table, instead of a mask of the whole table for every cycle)."""
+    if data.comparison is None:
+        return {}
+    tcv = data.comparison.curves
+    if tcv.empty:
+        return {}
+    cycles, first = np.unique(tcv["cycle"].to_numpy(), return_index=True)
+    time, strain = tcv["time [s]"].to_numpy(), tcv["truth axial strain [-]"].to_numpy()
+    return {int(c): (time[k], strain[k]) for c, k in zip(cycles, first)}
+
+
+def _true_loop(data: ReportData, i: int, curve: pd.DataFrame, first: dict[int, tuple[float, float]] | None = None):
     """The true loop of cycle ``i``: deviator [Pa] and strain [-] from the same rest reference as
-    the reduced strain (the comparison's truth at the branch's first point), or None."""
+    the reduced strain (the comparison's truth at the branch's first point), or None.
+    ``first``: :func:`_first_truth_points` of ``data``, if already made."""
     rec = data.record
     if rec.truth is None or i not in rec.truth.cycles:
         return None
@@ -209,11 +223,10 @@ def _true_loop(data: ReportData, i: int, curve: pd.DataFrame):
     e = np.asarray(tc.eps1, float)
     ref = None
     if data.comparison is not None and not curve.empty:
-        tcv = data.comparison.curves
-        rows = tcv[tcv["cycle"] == i]
-        if not rows.empty:
-            k = int(np.searchsorted(t, float(rows["time [s]"].iloc[0])))
-            ref = float(e[min(k, e.size - 1)] - rows["truth axial strain [-]"].iloc[0])
+        point = (first if first is not None else _first_truth_points(data)).get(i)
+        if point is not None:
+            k = int(np.searchsorted(t, float(point[0])))
+            ref = float(e[min(k, e.size - 1)] - point[1])
     if ref is None:
         start = float(curve["time [s]"].iloc[0]) if not curve.empty else t[0]
         before = e[t <= start]
@@ -244,6 +257,7 @@ def loops(data: ReportData) -> tuple[Figure | None, list[str]]:
     fig = Figure(WIDTH, 270.0, cols=cols)
     stress_u = u.label("stress")
     explanations = []
+    first = _first_truth_points(data)
     for g, (title, idx) in enumerate(groups):
         p = fig.panel(title=title, xlabel="axial strain [%]", ylabel=u.head("deviator q", "stress"), legend=None)
         why = ""
@@ -251,7 +265,7 @@ def loops(data: ReportData) -> tuple[Figure | None, list[str]]:
             c = by_cycle.get(i)
             row = cyc.iloc[i]
             col = colour(0) if len(idx) == 1 else colour(j)
-            truth = _true_loop(data, i, c if c is not None else pd.DataFrame())
+            truth = _true_loop(data, i, c if c is not None else pd.DataFrame(), first)
             if truth is not None:
                 p.line(100 * truth[1], u.show(truth[0], "stress"), color="#777777", width=1.0)
             if c is None or c.empty:
