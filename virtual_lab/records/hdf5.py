@@ -200,14 +200,21 @@ def _create_table(group: h5py.Group, columns: Mapping[str, tuple[Any, str]]) -> 
         ds.attrs["units"] = units
 
 
-def _append_table(group: h5py.Group, columns: Mapping[str, tuple[Any, str]], rows: Mapping[str, list]) -> None:
+def _append_table(group: h5py.Group, columns: Mapping[str, tuple[Any, str]], rows: Mapping[str, list],
+                  open_columns: dict[str, Any] | None = None) -> None:
     """Append rows to the columns of a readings or events table (what ``ds.resize``, then
-    ``ds[n:] = values`` does, through h5py's low-level calls)."""
+    ``ds[n:] = values`` does, through h5py's low-level calls). ``open_columns``: the columns'
+    dataset identifiers kept open from one call to the next (their chunks stay in HDF5's chunk
+    cache instead of being read and checksummed again), filled as needed."""
     n_new = len(next(iter(rows.values())))
     if n_new == 0:
         return
     for name, (dtype, _) in columns.items():
-        dsid = group[name].id
+        dsid = open_columns.get(name) if open_columns is not None else None
+        if dsid is None:
+            dsid = group[name].id
+            if open_columns is not None:
+                open_columns[name] = dsid
         n = dsid.shape[0]
         dsid.set_extent((n + n_new,))
         space = dsid.get_space()
@@ -291,8 +298,11 @@ def _write_truth_cycle(f: h5py.File, index: int, truth: TruthCycle, compression:
 
 
 def _append(f: h5py.File, first: int, cycles: list[CycleRecord], truth: Mapping[int, TruthCycle],
-            readings: list[Reading], events: list[Event], compression: str | None) -> None:
-    """Append cycles (indices ``first``, ``first + 1``, ...), their truth, readings and events."""
+            readings: list[Reading], events: list[Event], compression: str | None,
+            open_tables: dict[str, dict[str, Any]] | None = None) -> None:
+    """Append cycles (indices ``first``, ``first + 1``, ...), their truth, readings and events
+    (``open_tables``: the tables' columns kept open by the caller, see :func:`_append_table`)."""
+    tables = open_tables if open_tables is not None else {}
     for k, cycle in enumerate(cycles):
         _write_cycle(f["cycles"], first + k, cycle, compression)
     if truth and "truth" not in f:
@@ -304,14 +314,14 @@ def _append(f: h5py.File, first: int, cycles: list[CycleRecord], truth: Mapping[
         _append_table(f["readings"], READING_COLUMNS, {
             "repetition": [r.repetition for r in readings], "label": [r.label for r in readings],
             **{k: [nan if getattr(r, k) is None else getattr(r, k) for r in readings]
-               for k in ("burette_water", "burette_air", "dial_height")}})
+               for k in ("burette_water", "burette_air", "dial_height")}}, tables.setdefault("readings", {}))
     if events:
         _append_table(f["events"], EVENT_COLUMNS, {
             "kind": [e.kind for e in events],
             "time": [nan if e.time is None else float(e.time) for e in events],
             "step": [NO_STEP if e.step is None else int(e.step) for e in events],
             "detail": [e.detail for e in events],
-            "values_json": [to_json(e.values) for e in events]})
+            "values_json": [to_json(e.values) for e in events]}, tables.setdefault("events", {}))
     if cycles:
         f.attrs["n_cycles"] = np.int64(first + len(cycles))
 
@@ -422,6 +432,7 @@ class RecordWriter:
         self._readings: list[Reading] = []
         self._events: list[Event] = []
         self._closed = False
+        self._open_tables: dict[str, dict[str, Any]] = {}  # the tables' columns, kept open in the copy
         self._mem: h5py.File | None = _memory_file(self.path)
         try:
             _create_layout(self._mem, self.start, self.channels, truth_metadata)
@@ -499,7 +510,7 @@ class RecordWriter:
             self._mem = _memory_file(self.path, self.path)
         try:
             _append(self._mem, self._n_published, self._cycles, self._truth, self._readings, self._events,
-                    self.compression)
+                    self.compression, self._open_tables)
             if stop is not None:
                 _write_stop(self._mem, stop)
             self._publish_image()
@@ -530,6 +541,7 @@ class RecordWriter:
             _fsync_path(self.path.parent, directory=True)
 
     def _drop_memory(self) -> None:
+        self._open_tables = {}
         mem, self._mem = self._mem, None
         if mem is not None:
             with suppress(Exception):

@@ -128,7 +128,7 @@ def test_low_level_writes_make_what_h5py_makes(record, tmp_path, monkeypatch, co
                   **({"compression": compression} if compression else {})} if data.size else {}
         group.create_dataset(name, data=data, **kwargs).attrs["units"] = units
 
-    def plain_table(group, columns, rows):
+    def plain_table(group, columns, rows, open_columns=None):
         n_new = len(next(iter(rows.values())))
         for name, (dtype, _) in columns.items():
             ds = group[name]
