@@ -57,7 +57,7 @@ class TruthComparison:
     def json_cycles(self) -> list[dict]:
         """Per cycle ``{"cycle", "truth": {...}, "relative_error": {...}, "absolute_error": {...}}``."""
         out = []
-        for _, row in self.cycles.iterrows():
+        for row in self.cycles.to_dict("records"):  # the same values as iterrows, without a Series per row
             item = {"cycle": int(row["cycle"]), "truth": {}, "relative_error": {}, "absolute_error": {}}
             for q in COMPARED:
                 k, _ = json_key(q)
