@@ -157,15 +157,22 @@ _DCPL: dict[tuple, Any] = {}
 _UNITS_TYPES = (h5py.h5t.py_create(_STR, logical=True), h5py.h5t.py_create(_STR))
 
 
-def _units_attr(dsid: Any, units: str) -> None:
-    """``ds.attrs["units"] = units`` on a new dataset, as h5py's ``AttributeManager.create`` does it
-    (variable-length UTF-8 text in a scalar dataspace), without its Python overhead."""
-    htype, mtype = _UNITS_TYPES
-    attr = h5py.h5a.create(dsid, b"units", htype, h5py.h5s.create_simple(()))
+def _new_attr(objid: Any, name: bytes, data: np.ndarray, types: tuple | None = None) -> None:
+    """``obj.attrs[name] = data`` on an object without that attribute, as h5py's
+    ``AttributeManager.create`` does it (logical file type, native memory type, a dataspace of
+    the array's shape), without its Python overhead; ``data`` already has the attribute's dtype
+    (``_STR`` for text)."""
+    htype, mtype = types or (h5py.h5t.py_create(data.dtype, logical=True), h5py.h5t.py_create(data.dtype))
+    attr = h5py.h5a.create(objid, name, htype, h5py.h5s.create_simple(data.shape))
     try:
-        attr.write(np.array(units, dtype=_STR), mtype=mtype)
+        attr.write(data, mtype=mtype)
     finally:
         attr.close()
+
+
+def _units_attr(dsid: Any, units: str) -> None:
+    """``ds.attrs["units"] = units`` on a new dataset (variable-length UTF-8 text, scalar)."""
+    _new_attr(dsid, b"units", np.array(units, dtype=_STR), _UNITS_TYPES)
 
 
 def _array(group: h5py.Group, name: str, data: np.ndarray, units: str, compression: str | None) -> None:
@@ -281,9 +288,11 @@ def _create_truth(f: h5py.File, metadata: Mapping[str, Any]) -> None:
 
 def _write_cycle(group: h5py.Group, index: int, cycle: CycleRecord, compression: str | None) -> None:
     g = group.create_group(cycle_name(index))
-    _attr(g.attrs, "repetition", np.int64(cycle.repetition), "")
-    g.attrs["label"] = cycle.label
-    g.attrs["flags"] = np.array(cycle.flags, dtype=_STR)
+    gid = g.id
+    _new_attr(gid, b"repetition", np.asarray(np.int64(cycle.repetition)))
+    _new_attr(gid, b"repetition_units", np.array("", dtype=_STR), _UNITS_TYPES)
+    _new_attr(gid, b"label", np.array(cycle.label, dtype=_STR), _UNITS_TYPES)
+    _new_attr(gid, b"flags", np.array(cycle.flags, dtype=_STR), _UNITS_TYPES)
     _array(g, "time", cycle.time, "s", compression)
     _array(g, "timing_lines", cycle.timing_lines, "s", compression)
     tg = g.create_group("traces", track_order=True)

@@ -115,10 +115,12 @@ def _layout(path):
 
 @pytest.mark.parametrize("compression", [None, "gzip"])
 def test_low_level_writes_make_what_h5py_makes(record, tmp_path, monkeypatch, compression):
-    """The cycle arrays after the first of their kind and the table rows go through h5py's
-    low-level calls; the file must hold the same objects, properties and attribute types as
-    the plain h5py calls make (the reference: the writer with those shortcuts undone)."""
+    """The cycle arrays after the first of their kind, the cycles' attributes and the table rows
+    go through h5py's low-level calls; the file must hold the same objects, properties and
+    attribute types as the plain h5py calls make (the reference: the writer with those shortcuts
+    undone). The record has a cycle with flags and one without."""
     monkeypatch.setattr(hdf5_module, "_DCPL", {})
+    assert any(c.flags for c in record.cycles) and not all(c.flags for c in record.cycles)
     fast = _layout(write_record(record, tmp_path / "fast.h5", compression=compression, fsync=False))
     assert 0 < len(hdf5_module._DCPL) < sum(1 for v in fast.values() if v.get("chunks")) / 2  # mostly shortcuts
 
@@ -136,8 +138,21 @@ def test_low_level_writes_make_what_h5py_makes(record, tmp_path, monkeypatch, co
             ds.resize((n + n_new,))
             ds[n:] = np.array(rows[name], dtype=object if dtype is hdf5_module._STR else dtype)
 
+    def plain_cycle(group, index, cycle, compression):
+        g = group.create_group(hdf5_module.cycle_name(index))
+        g.attrs["repetition"] = np.int64(cycle.repetition)
+        g.attrs["repetition_units"] = ""
+        g.attrs["label"] = cycle.label
+        g.attrs["flags"] = np.array(cycle.flags, dtype=hdf5_module._STR)
+        plain_array(g, "time", cycle.time, "s", compression)
+        plain_array(g, "timing_lines", cycle.timing_lines, "s", compression)
+        tg = g.create_group("traces", track_order=True)
+        for name, values in cycle.traces.items():
+            plain_array(tg, name, values, "m", compression)
+
     monkeypatch.setattr(hdf5_module, "_array", plain_array)
     monkeypatch.setattr(hdf5_module, "_append_table", plain_table)
+    monkeypatch.setattr(hdf5_module, "_write_cycle", plain_cycle)
     plain = _layout(write_record(record, tmp_path / "plain.h5", compression=compression, fsync=False))
     assert fast == plain and len(fast) > 40
 
