@@ -9,7 +9,8 @@ shakedown jumps, the whole chain for recorded cycles).
 
 The run file is written with :class:`~virtual_lab.records.RecordWriter`: after every
 recorded cycle and reading the file on disk is a valid record holding everything done so
-far; a kill at any moment leaves the last published snapshot; ``resume=True`` replays the
+far (a recorded cycle and the reading taken right after it are published as one snapshot);
+a kill at any moment leaves the last published snapshot; ``resume=True`` replays the
 protocol silently (deterministically: the same seed gives the same specimen path) up to
 what the file holds, then continues writing it.
 """
