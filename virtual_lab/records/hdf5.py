@@ -24,10 +24,12 @@ checked for valid UTF-8).
 
 Crash safety: a record file on disk is only ever replaced whole, by ``os.replace`` of a complete,
 closed (and fsynced) temporary file ``<name>.tmp-<pid>-<random>`` in the same directory. The
-incremental :class:`RecordWriter` publishes each snapshot the same way: copy the published file to a
-temporary file, append the new cycles there, close, fsync, rename over the published file. A reader
-therefore sees either the previous snapshot or the next one, never a half-written file, whatever
-moment the writing process is killed at (SIGKILL included). HDF5 SWMR was not used: it cannot create
+incremental :class:`RecordWriter` publishes each snapshot the same way: it keeps a copy of the
+record file in memory (HDF5's core driver, no backing store), appends the new cycles there, and
+writes that copy's image whole to a temporary file, fsyncs it and renames it over the published
+file; a published file is never modified in place. A reader therefore sees either the previous
+snapshot or the next one, never a half-written file, whatever moment the writing process is killed
+at (SIGKILL included). HDF5 SWMR was not used: it cannot create
 new groups (one per cycle) once in SWMR mode, and a killed SWMR writer leaves the file marked as
 open, needing ``h5clear`` before it can be read.
 
@@ -148,16 +150,51 @@ def _attr(attrs: h5py.AttributeManager, name: str, value: Any, units: str | None
         attrs[f"{name}_units"] = units
 
 
+#: dataset creation property lists by (shape, dtype, compression), as h5py made them for the first
+#: array of that kind (chunks, Fletcher-32, NaN fill value, no time stamps): the arrays after it are
+#: made with h5py's low-level calls and that same list, the same dataset for a third of the time
+_DCPL: dict[tuple, Any] = {}
+_UNITS_TYPES = (h5py.h5t.py_create(_STR, logical=True), h5py.h5t.py_create(_STR))
+
+
+def _new_attr(objid: Any, name: bytes, data: np.ndarray, types: tuple | None = None) -> None:
+    """``obj.attrs[name] = data`` on an object without that attribute, as h5py's
+    ``AttributeManager.create`` does it (logical file type, native memory type, a dataspace of
+    the array's shape), without its Python overhead; ``data`` already has the attribute's dtype
+    (``_STR`` for text)."""
+    htype, mtype = types or (h5py.h5t.py_create(data.dtype, logical=True), h5py.h5t.py_create(data.dtype))
+    attr = h5py.h5a.create(objid, name, htype, h5py.h5s.create_simple(data.shape))
+    try:
+        attr.write(data, mtype=mtype)
+    finally:
+        attr.close()
+
+
+def _units_attr(dsid: Any, units: str) -> None:
+    """``ds.attrs["units"] = units`` on a new dataset (variable-length UTF-8 text, scalar)."""
+    _new_attr(dsid, b"units", np.array(units, dtype=_STR), _UNITS_TYPES)
+
+
 def _array(group: h5py.Group, name: str, data: np.ndarray, units: str, compression: str | None) -> None:
     data = np.ascontiguousarray(data)
     kwargs: dict[str, Any] = {}
     if data.size:
+        key = (data.shape, data.dtype.str, compression)
+        dcpl = _DCPL.get(key)
+        if dcpl is not None:
+            dsid = h5py.h5d.create(group.id, name.encode(), h5py.h5t.py_create(data.dtype, logical=1),
+                                   h5py.h5s.create_simple(data.shape), dcpl=dcpl)
+            dsid.write(h5py.h5s.ALL, h5py.h5s.ALL, data)
+            _units_attr(dsid, units)
+            return
         # NaN fill: data lost to a damaged chunk index reads as NaN (flagged), never as zeros
         kwargs = {"chunks": (min(data.size, CHUNK),), "fletcher32": True, "fillvalue": np.nan}
         if compression:
             kwargs["compression"] = compression
     ds = group.create_dataset(name, data=data, **kwargs)
-    ds.attrs["units"] = units
+    if data.size:
+        _DCPL[key] = ds.id.get_create_plist()
+    _units_attr(ds.id, units)
 
 
 def _create_table(group: h5py.Group, columns: Mapping[str, tuple[Any, str]]) -> None:
@@ -170,15 +207,27 @@ def _create_table(group: h5py.Group, columns: Mapping[str, tuple[Any, str]]) -> 
         ds.attrs["units"] = units
 
 
-def _append_table(group: h5py.Group, columns: Mapping[str, tuple[Any, str]], rows: Mapping[str, list]) -> None:
+def _append_table(group: h5py.Group, columns: Mapping[str, tuple[Any, str]], rows: Mapping[str, list],
+                  open_columns: dict[str, Any] | None = None) -> None:
+    """Append rows to the columns of a readings or events table (what ``ds.resize``, then
+    ``ds[n:] = values`` does, through h5py's low-level calls). ``open_columns``: the columns'
+    dataset identifiers kept open from one call to the next (their chunks stay in HDF5's chunk
+    cache instead of being read and checksummed again), filled as needed."""
     n_new = len(next(iter(rows.values())))
     if n_new == 0:
         return
     for name, (dtype, _) in columns.items():
-        ds = group[name]
-        n = ds.shape[0]
-        ds.resize((n + n_new,))
-        ds[n:] = np.array(rows[name], dtype=object if dtype is _STR else dtype)
+        dsid = open_columns.get(name) if open_columns is not None else None
+        if dsid is None:
+            dsid = group[name].id
+            if open_columns is not None:
+                open_columns[name] = dsid
+        n = dsid.shape[0]
+        dsid.set_extent((n + n_new,))
+        space = dsid.get_space()
+        space.select_hyperslab((n,), (n_new,))
+        # _STR: object dtype carrying h5py's variable-length UTF-8 mark, the column's own dtype
+        dsid.write(h5py.h5s.create_simple((n_new,)), space, np.array(rows[name], dtype=dtype))
 
 
 def _create_layout(f: h5py.File, start: Start, channels: Mapping[str, Channel],
@@ -239,9 +288,11 @@ def _create_truth(f: h5py.File, metadata: Mapping[str, Any]) -> None:
 
 def _write_cycle(group: h5py.Group, index: int, cycle: CycleRecord, compression: str | None) -> None:
     g = group.create_group(cycle_name(index))
-    _attr(g.attrs, "repetition", np.int64(cycle.repetition), "")
-    g.attrs["label"] = cycle.label
-    g.attrs["flags"] = np.array(cycle.flags, dtype=_STR)
+    gid = g.id
+    _new_attr(gid, b"repetition", np.asarray(np.int64(cycle.repetition)))
+    _new_attr(gid, b"repetition_units", np.array("", dtype=_STR), _UNITS_TYPES)
+    _new_attr(gid, b"label", np.array(cycle.label, dtype=_STR), _UNITS_TYPES)
+    _new_attr(gid, b"flags", np.array(cycle.flags, dtype=_STR), _UNITS_TYPES)
     _array(g, "time", cycle.time, "s", compression)
     _array(g, "timing_lines", cycle.timing_lines, "s", compression)
     tg = g.create_group("traces", track_order=True)
@@ -256,8 +307,11 @@ def _write_truth_cycle(f: h5py.File, index: int, truth: TruthCycle, compression:
 
 
 def _append(f: h5py.File, first: int, cycles: list[CycleRecord], truth: Mapping[int, TruthCycle],
-            readings: list[Reading], events: list[Event], compression: str | None) -> None:
-    """Append cycles (indices ``first``, ``first + 1``, ...), their truth, readings and events."""
+            readings: list[Reading], events: list[Event], compression: str | None,
+            open_tables: dict[str, dict[str, Any]] | None = None) -> None:
+    """Append cycles (indices ``first``, ``first + 1``, ...), their truth, readings and events
+    (``open_tables``: the tables' columns kept open by the caller, see :func:`_append_table`)."""
+    tables = open_tables if open_tables is not None else {}
     for k, cycle in enumerate(cycles):
         _write_cycle(f["cycles"], first + k, cycle, compression)
     if truth and "truth" not in f:
@@ -265,17 +319,20 @@ def _append(f: h5py.File, first: int, cycles: list[CycleRecord], truth: Mapping[
     for index, tc in sorted(truth.items()):
         _write_truth_cycle(f, index, tc, compression)
     nan = float("nan")
-    _append_table(f["readings"], READING_COLUMNS, {
-        "repetition": [r.repetition for r in readings], "label": [r.label for r in readings],
-        **{k: [nan if getattr(r, k) is None else getattr(r, k) for r in readings]
-           for k in ("burette_water", "burette_air", "dial_height")}})
-    _append_table(f["events"], EVENT_COLUMNS, {
-        "kind": [e.kind for e in events],
-        "time": [nan if e.time is None else float(e.time) for e in events],
-        "step": [NO_STEP if e.step is None else int(e.step) for e in events],
-        "detail": [e.detail for e in events],
-        "values_json": [to_json(e.values) for e in events]})
-    f.attrs["n_cycles"] = np.int64(first + len(cycles))
+    if readings:
+        _append_table(f["readings"], READING_COLUMNS, {
+            "repetition": [r.repetition for r in readings], "label": [r.label for r in readings],
+            **{k: [nan if getattr(r, k) is None else getattr(r, k) for r in readings]
+               for k in ("burette_water", "burette_air", "dial_height")}}, tables.setdefault("readings", {}))
+    if events:
+        _append_table(f["events"], EVENT_COLUMNS, {
+            "kind": [e.kind for e in events],
+            "time": [nan if e.time is None else float(e.time) for e in events],
+            "step": [NO_STEP if e.step is None else int(e.step) for e in events],
+            "detail": [e.detail for e in events],
+            "values_json": [to_json(e.values) for e in events]}, tables.setdefault("events", {}))
+    if cycles:
+        f.attrs["n_cycles"] = np.int64(first + len(cycles))
 
 
 def _write_stop(f: h5py.File, stop: Stop) -> None:
@@ -314,21 +371,39 @@ def write_record(record: Record, path: str | os.PathLike, *, compression: str | 
     return path
 
 
+def _memory_file(path: Path, source: Path | None = None) -> h5py.File:
+    """An HDF5 file held in memory only (the core driver without a backing store): new, or a copy
+    of the record file ``source`` (its bytes read whole; the file is not kept open, or locked)."""
+    name = os.fsencode(path.with_name(f"{path.name}.memory-{os.getpid()}-{secrets.token_hex(4)}"))
+    if source is None:
+        return h5py.File(name, "w", driver="core", backing_store=False, libver=LIBVER)
+    fapl = h5py.h5p.create(h5py.h5p.FILE_ACCESS)
+    fapl.set_fapl_core(backing_store=False)
+    fapl.set_libver_bounds(h5py.h5f.LIBVER_V110, h5py.h5f.LIBVER_V110)
+    fapl.set_file_image(Path(source).read_bytes())
+    return h5py.File(h5py.h5f.open(name, h5py.h5f.ACC_RDWR, fapl=fapl))
+
+
 class RecordWriter:
     """Write a record cycle by cycle during a long run; the file on disk is always a valid record.
 
     ``RecordWriter(path, start, channels)`` publishes at once a record with no cycles. Each
     :meth:`append` adds one cycle (and optionally its truth); every ``publish_every`` cycles the
-    new cycles, readings and events are published atomically (copy of the published file, append,
-    close, fsync, ``os.replace``), so after a published append the file reads back with every
+    new cycles, readings and events are published atomically (appended to the writer's copy of the
+    file in memory, whose image is written whole to a temporary file, fsynced and renamed over the
+    published file with ``os.replace``), so after a published append the file reads back with every
     cycle appended so far, and a process killed at any moment leaves the last published snapshot.
+    ``append(..., publish=False)`` holds a cycle for the next publish (a run publishes a recorded
+    cycle together with the reading taken right after it). A publish that fails leaves the
+    published file as it was, and the copy in memory is read again from it.
     :meth:`add_reading` publishes at once by default (readings cannot be taken again); events wait
     for the next publish. :meth:`close` publishes the rest and the stop block; a file without a
     stop block is a run that did not finish. Used as a context manager, an exception closes the
     record as ``"failed"`` (``"aborted"`` for KeyboardInterrupt) and propagates.
 
-    Each publish copies the whole file, so a run of N published cycles writes O(N^2) bytes in all;
-    raise ``publish_every`` for runs with very many recorded cycles.
+    Each publish writes the whole file, so a run of N published cycles writes O(N^2) bytes in all
+    (and the writer holds one copy of the file in memory); raise ``publish_every`` for runs with very
+    many recorded cycles.
 
     Parameters
     ----------
@@ -366,9 +441,14 @@ class RecordWriter:
         self._readings: list[Reading] = []
         self._events: list[Event] = []
         self._closed = False
-        with atomic_path(self.path, fsync=fsync) as tmp:
-            with h5py.File(tmp, "w", libver=LIBVER) as f:
-                _create_layout(f, self.start, self.channels, truth_metadata)
+        self._open_tables: dict[str, dict[str, Any]] = {}  # the tables' columns, kept open in the copy
+        self._mem: h5py.File | None = _memory_file(self.path)
+        try:
+            _create_layout(self._mem, self.start, self.channels, truth_metadata)
+            self._publish_image()
+        except BaseException:
+            self._drop_memory()
+            raise
 
     @property
     def n_cycles(self) -> int:
@@ -388,8 +468,13 @@ class RecordWriter:
         if self._closed:
             raise RecordError(self.path, "the RecordWriter is closed")
 
-    def append(self, cycle: CycleRecord, truth: TruthCycle | None = None) -> int:
-        """Append one recorded cycle (and its truth, synthetic records); returns its index."""
+    def append(self, cycle: CycleRecord, truth: TruthCycle | None = None, *, publish: bool = True) -> int:
+        """Append one recorded cycle (and its truth, synthetic records); returns its index.
+
+        ``publish=False`` holds the cycle for the next publish whatever ``publish_every`` says:
+        for a caller that publishes it, at once, with what comes with it (the burette reading
+        taken right after it), so that the two make one snapshot.
+        """
         self._check_open()
         index = self._n_cycles
         check_cycle(cycle, self.channels, f"cycles[{index}]")
@@ -400,7 +485,7 @@ class RecordWriter:
             self._truth[index] = truth
         self._cycles.append(cycle)
         self._n_cycles += 1
-        if len(self._cycles) >= self.publish_every:
+        if publish and len(self._cycles) >= self.publish_every:
             self.publish()
         return index
 
@@ -430,20 +515,53 @@ class RecordWriter:
             return
         if not self.path.is_file():
             raise RecordError(self.path, "the published record disappeared while it was being written")
-        with atomic_path(self.path, fsync=self.fsync, copy_from=self.path) as tmp:
-            with h5py.File(tmp, "a", libver=LIBVER) as f:
-                _append(f, self._n_published, self._cycles, self._truth, self._readings, self._events,
-                        self.compression)
-                if stop is not None:
-                    _write_stop(f, stop)
+        if self._mem is None:  # a failed publish could not reload the published snapshot
+            self._mem = _memory_file(self.path, self.path)
+        try:
+            _append(self._mem, self._n_published, self._cycles, self._truth, self._readings, self._events,
+                    self.compression, self._open_tables)
+            if stop is not None:
+                _write_stop(self._mem, stop)
+            self._publish_image()
+        except BaseException:
+            # the copy in memory may hold part of this publish: start again from the published file
+            self._drop_memory()
+            with suppress(Exception):
+                self._mem = _memory_file(self.path, self.path)
+            raise
         self._n_published += len(self._cycles)
         self._cycles, self._truth, self._readings, self._events = [], {}, [], []
+
+    def _publish_image(self) -> None:
+        """Write the copy in memory, whole, as the published file (temporary file, fsync, rename)."""
+        self._mem.flush()
+        image = self._mem.id.get_file_image()
+        with atomic_path(self.path, fsync=False) as tmp:
+            fd = os.open(tmp, os.O_WRONLY)
+            try:
+                view = memoryview(image)
+                while view:
+                    view = view[os.write(fd, view):]
+                if self.fsync:
+                    os.fsync(fd)
+            finally:
+                os.close(fd)
+        if self.fsync:
+            _fsync_path(self.path.parent, directory=True)
+
+    def _drop_memory(self) -> None:
+        self._open_tables = {}
+        mem, self._mem = self._mem, None
+        if mem is not None:
+            with suppress(Exception):
+                mem.close()
 
     def close(self, exit_status: str = "success", reason: str = "") -> None:
         """Publish what is left with the stop block; the writer cannot be used afterwards."""
         stop = Stop(exit_status, reason)
         self.publish(stop)
         self._closed = True
+        self._drop_memory()
 
     def __enter__(self) -> "RecordWriter":
         return self
@@ -460,6 +578,7 @@ class RecordWriter:
                 self.close("failed", f"{exc_type.__name__}: {exc}")
             except Exception:  # keep the original exception; the last snapshot stays readable
                 self._closed = True
+                self._drop_memory()
 
 
 # =========================================================================== reading
@@ -486,6 +605,29 @@ def _open(parent: h5py.Group, name: str) -> tuple[Any, str]:
         return parent[name], ""
     except (KeyError, OSError, ValueError, RuntimeError) as exc:
         return None, f"cannot be opened, the file is damaged ({type(exc).__name__}: {exc})"
+
+
+def _healthy_array(gid: Any, name: str, units: str) -> np.ndarray | None:
+    """What :meth:`_Reader.dataset` reads from a 1-D numeric dataset with the right ``units``
+    attribute, through h5py's low-level calls (the same values: the stored array as float64); None
+    for anything else (absent, damaged, another shape, type or units), which the reader's
+    high-level path then reports."""
+    try:
+        dsid = h5py.h5d.open(gid, name.encode())
+        attr = h5py.h5a.open(dsid, b"units")
+        stored = np.zeros(attr.shape, dtype=attr.dtype)
+        attr.read(stored, mtype=h5py.h5t.py_create(attr.dtype))
+        stored = stored[()]
+        if isinstance(stored, bytes):
+            stored = stored.decode("utf-8")
+        dtype = dsid.dtype
+        if stored != units or len(dsid.shape) != 1 or dtype.kind not in "fiu":
+            return None
+        data = np.empty(dsid.shape, dtype=dtype)
+        dsid.read(h5py.h5s.ALL, h5py.h5s.ALL, data)
+    except Exception:  # noqa: BLE001 -- every problem is the high-level path's to name
+        return None
+    return np.asarray(data, dtype=np.float64)
 
 
 class _Reader:
@@ -606,6 +748,11 @@ class _Reader:
 
     def dataset(self, group: h5py.Group | None, name: str, units: str) -> tuple[np.ndarray | None, str]:
         """``(array, "")`` or ``(None, problem)`` for a 1-D numeric dataset with the right units."""
+        if group is not None:
+            data = _healthy_array(group.id, name, units)
+            if data is not None:
+                return data, ""
+        # absent, damaged or not what it should be: the high-level calls say how
         where = f"{group.name}/{name}" if group is not None else name
         try:
             obj, problem = _open(group, name) if group is not None else (None, "absent")
@@ -707,8 +854,9 @@ class _Reader:
             index, raw = int(name), raws[int(name)]
             prefix = f"cycle {index} (repetition {raw['repetition']})"
             values, ok = {}, True
+            group = tc[name]
             for field_, units in TruthCycle.UNITS.items():
-                arr, problem = self.dataset(tc[name], field_, units)
+                arr, problem = self.dataset(group, field_, units)
                 if arr is None or arr.shape != raw["time"].shape or not np.all(np.isfinite(arr)):
                     problem = problem or (f"{where}/{field_}: {arr.size} samples for {raw['time'].size} sample times"
                                           if arr.shape != raw["time"].shape else f"{where}/{field_}: non-finite")

@@ -88,6 +88,75 @@ def test_every_dataset_and_numeric_attribute_has_units(record, tmp_path):
     assert checked["datasets"] > 40 and checked["numeric attributes"] > 15
 
 
+def _layout(path):
+    """Every object's creation properties, attribute types and values (what a file's reader sees)."""
+    out = {}
+
+    def visit(name, obj):
+        d = {}
+        if isinstance(obj, h5py.Dataset):
+            pl = obj.id.get_create_plist()
+            d.update(dtype=obj.dtype.str, shape=obj.shape, maxshape=obj.maxshape, chunks=obj.chunks,
+                     compression=obj.compression, opts=obj.compression_opts, fletcher32=obj.fletcher32,
+                     fill=repr(obj.fillvalue), fill_time=pl.get_fill_time(), alloc=pl.get_alloc_time(),
+                     times=pl.get_obj_track_times(), order=pl.get_attr_creation_order(),
+                     values=repr(obj[()].tolist()))
+        for key in obj.attrs:
+            t, space = obj.attrs.get_id(key).get_type(), obj.attrs.get_id(key).get_space()
+            text = t.get_class() == h5py.h5t.STRING
+            d["@" + key] = (t.get_class(), space.get_simple_extent_type(), space.shape, repr(obj.attrs[key]),
+                            (t.get_cset(), t.is_variable_str()) if text else t.get_size())
+        out[name] = d
+
+    with h5py.File(path, "r") as f:
+        f.visititems(visit)
+    return out
+
+
+@pytest.mark.parametrize("compression", [None, "gzip"])
+def test_low_level_writes_make_what_h5py_makes(record, tmp_path, monkeypatch, compression):
+    """The cycle arrays after the first of their kind, the cycles' attributes and the table rows
+    go through h5py's low-level calls; the file must hold the same objects, properties and
+    attribute types as the plain h5py calls make (the reference: the writer with those shortcuts
+    undone). The record has a cycle with flags and one without."""
+    monkeypatch.setattr(hdf5_module, "_DCPL", {})
+    assert any(c.flags for c in record.cycles) and not all(c.flags for c in record.cycles)
+    fast = _layout(write_record(record, tmp_path / "fast.h5", compression=compression, fsync=False))
+    assert 0 < len(hdf5_module._DCPL) < sum(1 for v in fast.values() if v.get("chunks")) / 2  # mostly shortcuts
+
+    def plain_array(group, name, data, units, compression):
+        data = np.ascontiguousarray(data)
+        kwargs = {"chunks": (min(data.size, hdf5_module.CHUNK),), "fletcher32": True, "fillvalue": np.nan,
+                  **({"compression": compression} if compression else {})} if data.size else {}
+        group.create_dataset(name, data=data, **kwargs).attrs["units"] = units
+
+    def plain_table(group, columns, rows, open_columns=None):
+        n_new = len(next(iter(rows.values())))
+        for name, (dtype, _) in columns.items():
+            ds = group[name]
+            n = ds.shape[0]
+            ds.resize((n + n_new,))
+            ds[n:] = np.array(rows[name], dtype=object if dtype is hdf5_module._STR else dtype)
+
+    def plain_cycle(group, index, cycle, compression):
+        g = group.create_group(hdf5_module.cycle_name(index))
+        g.attrs["repetition"] = np.int64(cycle.repetition)
+        g.attrs["repetition_units"] = ""
+        g.attrs["label"] = cycle.label
+        g.attrs["flags"] = np.array(cycle.flags, dtype=hdf5_module._STR)
+        plain_array(g, "time", cycle.time, "s", compression)
+        plain_array(g, "timing_lines", cycle.timing_lines, "s", compression)
+        tg = g.create_group("traces", track_order=True)
+        for name, values in cycle.traces.items():
+            plain_array(tg, name, values, "m", compression)
+
+    monkeypatch.setattr(hdf5_module, "_array", plain_array)
+    monkeypatch.setattr(hdf5_module, "_append_table", plain_table)
+    monkeypatch.setattr(hdf5_module, "_write_cycle", plain_cycle)
+    plain = _layout(write_record(record, tmp_path / "plain.h5", compression=compression, fsync=False))
+    assert fast == plain and len(fast) > 40
+
+
 def test_readable_with_plain_h5py(record, tmp_path):
     path = write_record(record, tmp_path / "run.h5")
     with h5py.File(path, "r") as f:
@@ -203,6 +272,62 @@ def test_writer_records_a_failed_run(record, tmp_path):
     assert len(back.cycles) == 1 and back.events == [Event("collapse", step=4)]
 
 
+def test_writer_held_cycle_is_published_with_its_reading(record, tmp_path):
+    path = tmp_path / "held.h5"
+    w = RecordWriter(path, *_parts(record), truth_metadata=record.truth.metadata, fsync=False)
+    w.append(record.cycles[0], record.truth.cycles.get(0))
+    before = path.read_bytes()
+    assert w.append(record.cycles[1], publish=False) == 1
+    assert path.read_bytes() == before and w.n_published == 1  # held: the file did not change
+    w.add_reading(record.readings[0])  # one snapshot: the held cycle and the reading
+    back = read_record(path)
+    assert back.cycles == record.cycles[:2] and back.readings == record.readings[:1] and w.n_published == 2
+    w.close()
+    assert read_record(path).cycles == record.cycles[:2]
+
+
+def test_writer_failed_publish_keeps_the_snapshot_and_goes_on(record, tmp_path, monkeypatch):
+    """A publish that fails half-way (here in the truth of its second cycle) changes nothing on
+    disk, and the next publish starts again from the published snapshot: no cycle twice, none lost."""
+    path = tmp_path / "retry.h5"
+    w = RecordWriter(path, *_parts(record), truth_metadata=record.truth.metadata, fsync=False)
+    w.append(record.cycles[0], record.truth.cycles.get(0))
+    before = path.read_bytes()
+    original = hdf5_module._write_truth_cycle
+
+    def failing(f, index, truth, compression):
+        raise OSError("disk full (simulated)")
+
+    w.append(record.cycles[1], publish=False)
+    monkeypatch.setattr(hdf5_module, "_write_truth_cycle", failing)
+    with pytest.raises(OSError, match="simulated"):
+        w.append(record.cycles[2], record.truth.cycles[0])
+    assert path.read_bytes() == before and w.n_published == 1 and _leftovers(tmp_path) == []
+    with RecordReadable(path) as back:  # the published file is not held open or locked by the writer
+        assert back.cycles == record.cycles[:1]
+    monkeypatch.setattr(hdf5_module, "_write_truth_cycle", original)
+    w.close()
+    back = read_record(path)
+    assert back.cycles == record.cycles[:3] and back.stop == Stop("success")
+    assert back.truth.cycles == {0: record.truth.cycles[0], 2: record.truth.cycles[0]}
+    assert _leftovers(tmp_path) == []
+
+
+class RecordReadable:
+    """``read_record`` and a plain h5py open (which fails on a file another handle has locked)."""
+
+    def __init__(self, path):
+        self.path = path
+
+    def __enter__(self):
+        with h5py.File(self.path, "r"):
+            pass
+        return read_record(self.path)
+
+    def __exit__(self, *exc):
+        return False
+
+
 def test_writer_checks_its_input(record, tmp_path):
     path = write_record(record, tmp_path / "exists.h5")
     with pytest.raises(InputError, match="path"):
@@ -281,6 +406,36 @@ def test_corrupted_trace_is_flagged_not_dropped(record, tmp_path):
     [flag] = bad.flags_for("load")
     assert flag.startswith("bad_data:load: cycle 1 (repetition 650)") and "unreadable" in flag
     assert back.cycles[0] == record.cycles[0] and back.cycles[4] == record.cycles[4]
+
+
+def test_low_level_reads_give_what_the_high_level_reads_give(record, tmp_path, monkeypatch):
+    """The reader takes a healthy dataset through h5py's low-level calls and anything else through
+    the high-level ones, which name the problem; both must read the same record, from a file as
+    this writer makes it and from one written otherwise (big-endian float32 and integer arrays,
+    fixed-length units text, a corrupted chunk, wrong units)."""
+    path = write_record(record, tmp_path / "other.h5")
+    with h5py.File(path, "r+") as f:
+        load = f["cycles/000000/traces/load"][()]
+        del f["cycles/000000/traces/load"]
+        f["cycles/000000/traces"].create_dataset("load", data=load.astype(">f4"))
+        f["cycles/000000/traces/load"].attrs["units"] = np.bytes_(b"m")
+        lines = f["cycles/000003/timing_lines"][()]
+        del f["cycles/000003/timing_lines"]
+        f["cycles/000003"].create_dataset("timing_lines", data=np.round(lines).astype("<i8"))
+        f["cycles/000003/timing_lines"].attrs["units"] = "s"
+        f["cycles/000004/traces/deflection"].attrs["units"] = "mm"
+        offset = f["cycles/000001/traces/load"].id.get_chunk_info(0).byte_offset
+    with open(path, "r+b") as fh:
+        fh.seek(offset + 64)
+        fh.write(b"\x13\x37" * 8)
+    fast = read_record(path)
+    monkeypatch.setattr(hdf5_module, "_healthy_array", lambda gid, name, units: None)
+    slow = read_record(path)
+    assert fast == slow
+    assert fast.cycles[0].traces["load"].tobytes() == load.astype(">f4").astype(np.float64).tobytes()
+    assert "load" not in fast.cycles[1].traces and "deflection" not in fast.cycles[4].traces
+    assert fast.cycles[2] == record.cycles[2]
+    assert fast.truth == slow.truth and fast.cycles[4].flags == slow.cycles[4].flags
 
 
 def test_missing_trace_and_bad_data_are_flagged(record, tmp_path):
