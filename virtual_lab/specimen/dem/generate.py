@@ -18,6 +18,26 @@ The recipe of the DEM literature (Thornton 2000; Agnolin & Roux 2007, Phys. Rev.
    criterion; then the friction is set to the material's ``friction`` and the servo runs again
    (a contact beyond the new Coulomb limit slides).
 
+**Dense packings** (``prep_friction`` = 0 below a material friction > 0; ``method`` ``auto`` =
+``overcompress``, packings made since 2026-12-25): steps 2–3 above (``method="servo"``, the dense
+packings made before) spend nearly all their steps in the frictionless servo at σ3: a frictionless
+packing compressed at I = 1e-2 carries a dynamic pressure and, held, relaxes towards zero pressure
+(0.95 σ3 to 0.30 σ3 in 120,000 steps, 500 spheres), so the servo creeps towards jamming, and near
+jamming its shear stiffness is 1/25 of its bulk stiffness (probed), so every correction of a 1–3 %
+deviatoric stress error rearranges it (docs/dem.md, "Dense packings made faster").  Instead:
+
+2'. the gas is compressed frictionless to ``jam_factor`` · σ3 (step 2 with that target, the rate
+    at its inertial number), where the packing is jammed well past its jamming point, and the
+    servo settles it there (unbalanced force to the servo's criterion, stresses to
+    ``jam_stress_tol`` = 1 %);
+3'. it is unloaded isotropically to σ3 in moves of the Hertzian strain ε_c (1 − (p/σ3)^{2/3})
+    (ε_c the contact strain at σ3, :func:`~.servo.contact_strain`), each relaxed with the cell held
+    to the servo's unbalanced-force criterion, until the mean stress is within ``unload_tol`` of
+    σ3 (two moves for 500 spheres); the contact network stays jammed on the way;
+4'. the friction is set to the material's and the servo brings the three stresses to σ3 to the
+    same criterion as before (the last 1–3 % of the deviatoric error is then taken by the
+    tangential springs: a few hundred steps instead of rearrangements).
+
 The result is a :class:`~.packing.Packing` at σ3 with the LAMMPS restart of its state (contact
 history included), its reference cell the cell at σ3 (strains of a test count from there), and in
 its metadata the PSD, the seed, the preparation friction, the material, σ3, the servo's reports
@@ -27,6 +47,7 @@ packing (the gas is drawn from ``numpy.random.default_rng(seed)``; LAMMPS is det
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -41,6 +62,13 @@ MIN_PARTICLES, MAX_PARTICLES = 50, 2_000_000
 
 #: the time step of the preparation, as a fraction of √(m_min / k_max) (see random_packing)
 PREP_DT_FRACTION = 0.25
+
+
+#: the dense preparation (module docstring): the frictionless gas is jammed at this multiple of
+#: sigma3, then unloaded (16: the servo there took 8,600 steps on 500 spheres, against 277,700 at
+#: sigma3; docs/dem.md, "Dense packings made faster")
+JAM_FACTOR = 16.0
+METHODS = ("auto", "servo", "overcompress")
 
 
 class PackingFailed(VirtualLabError):
@@ -87,12 +115,16 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
                    inertial_number: float = 1e-2, first_step: float = 0.02, chunk_steps: int = 200,
                    relax_steps: int = 4000, handover: float = 0.5, overshoot: float = 2.0, settle_from: float = 0.01,
                    max_steps: int = 5_000_000, settings: ServoSettings | None = None,
-                   engine_options: dict | None = None, progress=None) -> Packing:
+                   engine_options: dict | None = None, progress=None, method: str = "auto",
+                   jam_factor: float = JAM_FACTOR, jam_stress_tol: float = 0.01, unload_tol: float = 0.02, unload_moves: int = 10,
+                   unload_relax_steps: int = 200_000) -> Packing:
     """A random packing of ``particles`` spheres of the PSD ``psd`` (a :class:`~.packing.PSD` or
     its text, :func:`~.packing.parse_psd`) compressed to the confining pressure ``sigma3`` [Pa]
     with the contact friction ``prep_friction`` (default: ``friction``), then given the material
     (``modulus`` E [Pa], ``poisson`` ν, ``friction`` f); see the module docstring.  ``progress``:
-    optional callable(text) told of each stage."""
+    optional callable(text) told of each stage.  ``method``: ``servo`` (steps 2–3 of the module
+    docstring), ``overcompress`` (the dense preparation 2'–4', frictionless ``prep_friction`` and a
+    material ``friction`` > 0 only) or ``auto`` (``overcompress`` where it applies)."""
     from .engine import LammpsEngine
 
     psd = parse_psd(psd) if not isinstance(psd, PSD) else psd
@@ -107,10 +139,20 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
             ("sigma3", sigma3, lambda v: v > 0, "a confining pressure > 0 (a random packing needs one)"),
             ("prep_friction", friction if prep_friction is None else prep_friction, lambda v: v >= 0, "f >= 0"),
             ("inertial_number", inertial_number, lambda v: 0 < v <= 0.1, "0 < I <= 0.1"),
-            ("handover", handover, lambda v: 0 < v < 1, "0 < fraction < 1")):
+            ("handover", handover, lambda v: 0 < v < 1, "0 < fraction < 1"),
+            ("jam_factor", jam_factor, lambda v: 2 <= v <= 1000, "2 <= factor <= 1000"),
+            ("unload_tol", unload_tol, lambda v: 0 < v < 0.5, "0 < tolerance < 0.5"),
+            ("jam_stress_tol", jam_stress_tol, lambda v: 0 < v < 0.5, "0 < tolerance < 0.5")):
         if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and ok(value)):
             raise InputError(name, value, allowed)
     prep = float(friction if prep_friction is None else prep_friction)
+    if method not in METHODS:
+        raise InputError("method", method, "one of " + ", ".join(METHODS))
+    dense = prep == 0.0 and float(friction) > 0.0
+    if method == "overcompress" and not dense:
+        raise InputError("method", method, "overcompress only with prep_friction 0 and a friction > 0 "
+                         f"(here prep_friction {prep!r}, friction {float(friction)!r})")
+    overcompress = method == "overcompress" or (method == "auto" and dense)
     tell = progress or (lambda text: None)
     rng = np.random.default_rng(int(seed))
     radii = sample_radii(psd, int(particles), rng)
@@ -130,49 +172,48 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
     options = {"dt_fraction": PREP_DT_FRACTION, **(engine_options or {})}
     engine = LammpsEngine(positions, radii, box, modulus=modulus, poisson=poisson, friction=prep, **options)
     try:
-        # 2. compression in isotropic moves, each followed by a relaxation; a move that overshoots
-        #    (relaxed mean stress above overshoot · sigma3) is undone from its restart and
-        #    quartered, so the steps refine by themselves near jamming
-        d = 2.0 * float(np.mean(radii))
-        rate = inertial_number / (d * math.sqrt(engine.density / sigma3))
-        step = float(first_step)
-        tell(f"compressing {radii.size} spheres from a gas at solid fraction {gas_fraction}")
-        compression = {"moves": 0, "undone": 0}
-        while True:
-            if engine.steps > max_steps:
-                raise PackingFailed(f"the gas did not jam within {max_steps} steps")
-            before = engine.save_state("compress")
-            engine.move(np.full(3, step), max(chunk_steps, int(math.ceil(step / (rate * engine.dt)))))
-            state = engine.measure()
-            if float(np.mean(state["stress"])) >= settle_from * sigma3:
-                state = _settle(engine, relax_steps)
-            p = float(np.mean(state["stress"]))
-            compression["moves"] += 1
-            if p > overshoot * sigma3:
-                engine.load_state(before)
-                step *= 0.25
-                compression["undone"] += 1
-                continue
-            if p >= handover * sigma3:
-                # a packing held by the transient chains of a compression unjams as it settles:
-                # judge it settled to the servo's criterion
-                settled = _settle(engine, 2 * relax_steps, calm=10 * servo_settings.force_tol)
-                if float(np.mean(settled["stress"])) >= handover * sigma3:
-                    break
-        # 3. the servo to sigma3 with the preparation friction, then with the material's
+        # 2. compression (to jam_factor · sigma3 for the dense preparation)
+        target_p = float(jam_factor) * float(sigma3) if overcompress else sigma3
+        tell(f"compressing {radii.size} spheres from a gas at solid fraction {gas_fraction}"
+             + (f" to {float(jam_factor):g} sigma3" if overcompress else ""))
+        compression = _compress(engine, radii, target_p, inertial_number, first_step, chunk_steps, relax_steps,
+                                handover, overshoot, settle_from, max_steps, 10 * servo_settings.force_tol)
         servo = Servo(engine, servo_settings)
         reports = []
-        pk = _packing_of(engine, {})
-        desc = describe(pk)
-        eps_c = contact_strain(sigma3, float(np.mean(radii)), modulus, poisson, desc["coordination"], desc["solid_fraction"])
-        target = np.full(3, float(sigma3))
-        tell(f"servo to sigma3 with the preparation friction {prep} (after {engine.steps} steps, "
-             f"{compression['moves']} moves)")
-        reports.append(servo.solve(target, eps_c).to_dict())
-        if prep != float(friction):
+        extra = {}
+        if overcompress:
+            eps_c = _contact_strain_of(engine, radii, target_p, modulus, poisson)
+            tell(f"servo to {float(jam_factor):g} sigma3 without friction (after {engine.steps} steps, "
+                 f"{compression['moves']} moves)")
+            # the jammed state is an intermediate one: its stresses need not be within 1e-3 of
+            # each other (the friction servo at sigma3 takes the deviatoric error), only settled;
+            # to 1e-3 the 60-sphere seed 1 did not settle there within 2e6 steps
+            jam_servo = Servo(engine, dataclasses.replace(servo_settings, stress_tol=max(servo_settings.stress_tol, jam_stress_tol)))
+            reports.append(jam_servo.solve(np.full(3, target_p), eps_c).to_dict())
+            if not reports[-1]["converged"]:
+                raise PackingFailed(f"the frictionless packing did not settle at {float(jam_factor):g} sigma3 "
+                                    f"({reports[-1]['reason']}); try another seed or more particles")
+            tell(f"unloading to sigma3 (after {engine.steps} steps)")
+            extra["unloading"] = _unload(engine, radii, float(sigma3), modulus, poisson, servo_settings.force_tol,
+                                         float(unload_tol), int(unload_moves), int(unload_relax_steps))
             engine.set_friction(float(friction))
-            tell(f"servo to sigma3 with the material friction {friction}")
+            eps_c = _contact_strain_of(engine, radii, sigma3, modulus, poisson)
+            servo = Servo(engine, servo_settings)  # the tangent of the frictional packing at sigma3
+            tell(f"servo to sigma3 with the material friction {friction} (after {engine.steps} steps)")
+            reports.append(servo.solve(np.full(3, float(sigma3)), eps_c).to_dict())
+        else:
+            pk = _packing_of(engine, {})
+            desc = describe(pk)
+            eps_c = contact_strain(sigma3, float(np.mean(radii)), modulus, poisson, desc["coordination"],
+                                   desc["solid_fraction"])
+            target = np.full(3, float(sigma3))
+            tell(f"servo to sigma3 with the preparation friction {prep} (after {engine.steps} steps, "
+                 f"{compression['moves']} moves)")
             reports.append(servo.solve(target, eps_c).to_dict())
+            if prep != float(friction):
+                engine.set_friction(float(friction))
+                tell(f"servo to sigma3 with the material friction {friction}")
+                reports.append(servo.solve(target, eps_c).to_dict())
         tell(f"settled at sigma3 after {engine.steps} steps")
         if not reports[-1]["converged"]:
             raise PackingFailed(f"the packing did not settle at sigma3 ({reports[-1]['reason']}); "
@@ -186,12 +227,84 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
                 "settle_from": float(settle_from),
                 "material": {"modulus": float(modulus), "poisson": float(poisson), "friction": float(friction)},
                 "sigma3": float(sigma3), "steps": int(engine.steps), "ranks": int(engine.ranks),
-                "servo": reports}
+                "servo": reports,
+                # how it was made: "servo" for every packing made before 2026-12-25 (their files
+                # have no "method"); "overcompress": the dense preparation (module docstring)
+                "method": "overcompress" if overcompress else "servo", **extra}
+        if overcompress:
+            meta.update({"jam_factor": float(jam_factor), "jam_stress_tol": float(jam_stress_tol),
+                         "unload_tol": float(unload_tol)})
         packing = _packing_of(engine, meta, restart)
         packing.metadata["description"] = describe(packing)
         return packing
     finally:
         engine.close()
+
+
+def _compress(engine, radii, target_p, inertial_number, first_step, chunk_steps, relax_steps, handover, overshoot,
+              settle_from, max_steps, calm) -> dict:
+    """Step 2 of the module docstring with the target pressure ``target_p`` [Pa]: compression in
+    isotropic moves, each followed by a relaxation; a move that overshoots (relaxed mean stress
+    above overshoot · target) is undone from its restart and quartered, so the steps refine by
+    themselves near jamming.  Returns {moves, undone}."""
+    d = 2.0 * float(np.mean(radii))
+    rate = inertial_number / (d * math.sqrt(engine.density / target_p))
+    step = float(first_step)
+    compression = {"moves": 0, "undone": 0}
+    while True:
+        if engine.steps > max_steps:
+            raise PackingFailed(f"the gas did not jam within {max_steps} steps")
+        before = engine.save_state("compress")
+        engine.move(np.full(3, step), max(chunk_steps, int(math.ceil(step / (rate * engine.dt)))))
+        state = engine.measure()
+        if float(np.mean(state["stress"])) >= settle_from * target_p:
+            state = _settle(engine, relax_steps)
+        p = float(np.mean(state["stress"]))
+        compression["moves"] += 1
+        if p > overshoot * target_p:
+            engine.load_state(before)
+            step *= 0.25
+            compression["undone"] += 1
+            continue
+        if p >= handover * target_p:
+            # a packing held by the transient chains of a compression unjams as it settles:
+            # judge it settled to the servo's criterion
+            settled = _settle(engine, 2 * relax_steps, calm=calm)
+            if float(np.mean(settled["stress"])) >= handover * target_p:
+                return compression
+
+
+def _contact_strain_of(engine, radii, pressure, modulus, poisson) -> float:
+    """The Hertzian contact strain at ``pressure`` for the engine's current Z and φ."""
+    desc = describe(_packing_of(engine, {}))
+    return contact_strain(pressure, float(np.mean(radii)), modulus, poisson, desc["coordination"],
+                          desc["solid_fraction"])
+
+
+def _unload(engine, radii, sigma3, modulus, poisson, force_tol, tol, moves, relax_steps) -> dict:
+    """Step 3' of the module docstring: isotropic moves of ε_c (1 − (p/σ3)^{2/3}) (Hertz: p ∝
+    (ε − ε_J)^{3/2}, and the cell strain from jamming is the contact strain within 4 % on 500
+    spheres), each over 400 steps per ε_c (at least 200), relaxed with the cell held to
+    ``force_tol``, until |p/σ3 − 1| <= ``tol``.  Returns {moves, steps, pressure (relative)}."""
+    steps0 = engine.steps
+    state = engine.measure()
+    done = 0
+    while True:
+        ratio = float(np.mean(state["stress"])) / sigma3
+        if abs(ratio - 1.0) <= tol and state["unbalanced"] <= force_tol:
+            break
+        if done >= moves:
+            raise PackingFailed(f"the jammed packing did not unload to sigma3 within {moves} moves "
+                                f"(mean stress {ratio:.4g} sigma3)")
+        eps_c = _contact_strain_of(engine, radii, sigma3, modulus, poisson)
+        de = eps_c * (1.0 - max(ratio, 0.0) ** (2.0 / 3.0))
+        engine.move(np.full(3, de), max(200, int(math.ceil(400.0 * abs(de) / eps_c))))
+        state = _settle(engine, relax_steps, chunk=500, calm=force_tol)
+        done += 1
+        if state["unbalanced"] > force_tol:
+            raise PackingFailed(f"the unloaded packing did not settle within {relax_steps} steps "
+                                f"(unbalanced force {state['unbalanced']:.3g})")
+    return {"moves": done, "steps": engine.steps - steps0, "pressure": float(np.mean(state["stress"])) / sigma3}
 
 
 def _settle(engine, steps: int, chunk: int = 200, calm: float = 1e-2) -> dict:

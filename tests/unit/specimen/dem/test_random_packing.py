@@ -69,3 +69,59 @@ def test_dem_specimen_on_a_random_packing(packing):
     assert 0 < curve.eps1[0, 0] < 1e-3  # stiffer than 1000 psi, softer than the spheres
     report = model.reports[-1]
     assert report["converged"] and report["stress_error"] <= 1e-3 and report["unbalanced"] <= 1e-3
+
+
+# --------------------------------------------------------------------------- dense preparation
+def _dense(seed=3):
+    return random_packing("uniform", 60, seed, modulus=10e6 * PSI, poisson=0.2, friction=0.5, sigma3=30 * PSI,
+                          prep_friction=0.0)
+
+
+@pytest.fixture(scope="module")
+def dense():
+    return _dense()
+
+
+def test_dense_packing_reaches_sigma3_to_the_servo_criterion(dense):
+    """The dense preparation (jammed frictionless at 16 sigma3, unloaded, friction given, servo):
+    the three stresses within the servo's 1e-3 of sigma3 and the unbalanced force within its
+    1e-4, read back from the restart by a fresh engine, not only from the servo's report."""
+    import os
+
+    from virtual_lab.specimen.dem.engine import LammpsEngine
+
+    meta = dense.metadata
+    assert meta["method"] == "overcompress" and meta["jam_factor"] == 16.0 and meta["prep_friction"] == 0.0
+    jam, final = meta["servo"]
+    np.testing.assert_allclose(jam["stress"], 16 * 30 * PSI, rtol=1e-2)
+    assert final["converged"] and abs(meta["unloading"]["pressure"] - 1.0) <= 0.02
+    engine = LammpsEngine(dense.positions, dense.radii, dense.box, modulus=10e6 * PSI, poisson=0.2, friction=0.5)
+    try:
+        path = os.path.join(engine.workdir, "dense.restart")
+        with open(path, "wb") as fh:
+            fh.write(dense.restart)
+        engine.load_state(path)
+        state = engine.measure()
+    finally:
+        engine.close()
+    np.testing.assert_allclose(state["stress"], 30 * PSI, rtol=1e-3)
+    assert state["unbalanced"] <= 1e-4
+    d = meta["description"]
+    # denser than the loose packing of the same 60 spheres compressed with friction (above), near
+    # random close packing (0.64) and the frictionless isostatic Z = 6 (with a few rattlers)
+    assert 0.62 < d["solid_fraction"] < 0.65 and d["mechanical_coordination"] >= 5.5
+    assert abs(d["fabric_anisotropy"]) < 0.1
+
+
+def test_dense_packing_is_deterministic(dense):
+    again = _dense()
+    assert np.array_equal(again.positions, dense.positions) and np.array_equal(again.box, dense.box)
+    assert again.metadata["steps"] == dense.metadata["steps"]
+    assert again.metadata["servo"] == dense.metadata["servo"]
+
+
+@pytest.mark.parametrize("kwargs", [{"method": "fast"}, {"method": "overcompress", "prep_friction": 0.5},
+                                    {"jam_factor": 1.0}])
+def test_bad_dense_input(kwargs):
+    with pytest.raises(InputError):
+        random_packing("uniform", 60, 1, modulus=10e6 * PSI, poisson=0.2, friction=0.5, sigma3=30 * PSI, **kwargs)
