@@ -33,7 +33,7 @@ deviatoric stress error rearranges it (docs/dem.md, "Dense packings made faster"
 3'. it is unloaded isotropically to σ3 in moves of the Hertzian strain ε_c (1 − (p/σ3)^{2/3})
     (ε_c the contact strain at σ3, :func:`~.servo.contact_strain`), each relaxed with the cell held
     to the servo's unbalanced-force criterion, until the mean stress is within ``unload_tol`` of
-    σ3 (two moves for 500 spheres); the contact network stays jammed on the way;
+    σ3 (2–3 moves for 500 spheres); the contact network stays jammed on the way;
 4'. the friction is set to the material's and the servo brings the three stresses to σ3 to the
     same criterion as before (the last 1–3 % of the deviatoric error is then taken by the
     tangential springs: a few hundred steps instead of rearrangements).
@@ -65,8 +65,8 @@ PREP_DT_FRACTION = 0.25
 
 
 #: the dense preparation (module docstring): the frictionless gas is jammed at this multiple of
-#: sigma3, then unloaded (16: the servo there took 8,600 steps on 500 spheres, against 277,700 at
-#: sigma3; docs/dem.md, "Dense packings made faster")
+#: sigma3, then unloaded (16: the servo there took 11,600-12,500 steps on 500 spheres, against
+#: 162,400-401,400 at sigma3; docs/dem.md, "Dense packings made faster")
 JAM_FACTOR = 16.0
 METHODS = ("auto", "servo", "overcompress")
 
