@@ -53,7 +53,9 @@ def _dir(args) -> str:
 
 #: the preparation friction of the packings of this run (``--prep-friction``): 0.5 (= f, loose:
 #: Z_mech ≈ 4.4, files ``uniform-…``) or 0 (dense: Z ≈ 6, files ``dense-…``; the dem-vs-arrays
-#: study's recipe)
+#: study's recipe; made since 2026-12-25 by generate's method ``overcompress``, the default for a
+#: preparation friction 0: packings of the older method ``servo`` are a different preparation,
+#: docs/dem.md "Dense packings made faster"; the file's metadata says which)
 PREP = {"friction": 0.5}
 #: the servo criterion of the curves (``--servo-tol``): None = the random packings' default
 #: (1e-3 stress error and unbalanced force); a tighter one is written as ``curve-tol<T>-…``
