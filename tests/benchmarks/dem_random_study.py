@@ -53,10 +53,10 @@ def _dir(args) -> str:
 
 #: the preparation friction of the packings of this run (``--prep-friction``): 0.5 (= f, loose:
 #: Z_mech ≈ 4.4, files ``uniform-…``) or 0 (dense: Z ≈ 6, files ``dense-…``; the dem-vs-arrays
-#: study's recipe; made since 2026-12-25 by generate's method ``overcompress``, the default for a
-#: preparation friction 0: packings of the older method ``servo`` are a different preparation,
+#: study's recipe; ``--method overcompress`` makes them by generate's faster, experimental method
+#: (the default is ``servo``, the older one): the two are different preparations,
 #: docs/dem.md "Dense packings made faster"; the file's metadata says which)
-PREP = {"friction": 0.5}
+PREP = {"friction": 0.5, "method": "auto"}
 #: the servo criterion of the curves (``--servo-tol``): None = the random packings' default
 #: (1e-3 stress error and unbalanced force); a tighter one is written as ``curve-tol<T>-…``
 SERVO = {"tol": None}
@@ -92,6 +92,7 @@ def make(root: str, n: int, seed: int) -> str:
         return path
     t0, c0 = time.perf_counter(), time.process_time()
     pk = random_packing("uniform", n, seed, sigma3=SIGMA3, **MATERIAL, prep_friction=PREP["friction"],
+                        method=PREP["method"],
                         progress=lambda text: print(f"{time.perf_counter() - t0:8.1f} s  {text}", flush=True))
     pk.metadata["generation_seconds"] = time.perf_counter() - t0
     pk.metadata["generation_cpu_seconds"] = time.process_time() - c0
@@ -317,12 +318,15 @@ def main(argv=None) -> int:
     ap.add_argument("--pressures", default=None, help="mean stresses [psi] of the moduli (default: PRESSURES)")
     ap.add_argument("--prep-friction", type=float, default=MATERIAL["friction"],
                     help="friction while compressing (default: the material's 0.5, loose; 0: dense)")
+    ap.add_argument("--method", choices=("auto", "servo", "overcompress"), default="auto",
+                    help="dense preparation method of generate.random_packing (default auto: servo)")
     ap.add_argument("--servo-tol", type=float, default=None,
                     help="servo stress and unbalanced-force tolerance of the curves (default: the random packings' 1e-3)")
     ap.add_argument("--dsigma1", default=None, help="deviator stresses [psi] of the curve (default: DSIGMA1)")
     args = ap.parse_args(argv)
     root = _dir(args)
     PREP["friction"] = args.prep_friction
+    PREP["method"] = args.method
     SERVO["tol"] = args.servo_tol
     if args.what == "report":
         report(root)

@@ -18,8 +18,9 @@ The recipe of the DEM literature (Thornton 2000; Agnolin & Roux 2007, Phys. Rev.
    criterion; then the friction is set to the material's ``friction`` and the servo runs again
    (a contact beyond the new Coulomb limit slides).
 
-**Dense packings** (``prep_friction`` = 0 below a material friction > 0; ``method`` ``auto`` =
-``overcompress``, packings made since 2026-12-25): steps 2–3 above (``method="servo"``, the dense
+**Dense packings** (``prep_friction`` = 0 below a material friction > 0; ``method="overcompress"``,
+opt-in and experimental: at 16 σ3 its frictionless servo did not settle 60-sphere seeds 1 and 2, a
+100-sphere seed 3 and two of three 2,000-sphere seeds within the session, so ``auto`` stays ``servo``): steps 2–3 above (``method="servo"``, the dense
 packings made before) spend nearly all their steps in the frictionless servo at σ3: a frictionless
 packing compressed at I = 1e-2 carries a dynamic pressure and, held, relaxes towards zero pressure
 (0.95 σ3 to 0.30 σ3 in 120,000 steps, 500 spheres), so the servo creeps towards jamming, and near
@@ -124,7 +125,7 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
     (``modulus`` E [Pa], ``poisson`` ν, ``friction`` f); see the module docstring.  ``progress``:
     optional callable(text) told of each stage.  ``method``: ``servo`` (steps 2–3 of the module
     docstring), ``overcompress`` (the dense preparation 2'–4', frictionless ``prep_friction`` and a
-    material ``friction`` > 0 only) or ``auto`` (``overcompress`` where it applies)."""
+    material ``friction`` > 0 only; experimental, opt-in) or ``auto`` (``servo``, the dependable one)."""
     from .engine import LammpsEngine
 
     psd = parse_psd(psd) if not isinstance(psd, PSD) else psd
@@ -152,7 +153,7 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
     if method == "overcompress" and not dense:
         raise InputError("method", method, "overcompress only with prep_friction 0 and a friction > 0 "
                          f"(here prep_friction {prep!r}, friction {float(friction)!r})")
-    overcompress = method == "overcompress" or (method == "auto" and dense)
+    overcompress = method == "overcompress"  # opt-in: it does not yet settle every seed (module docstring)
     tell = progress or (lambda text: None)
     rng = np.random.default_rng(int(seed))
     radii = sample_radii(psd, int(particles), rng)

@@ -74,7 +74,7 @@ def test_dem_specimen_on_a_random_packing(packing):
 # --------------------------------------------------------------------------- dense preparation
 def _dense(seed=3):
     return random_packing("uniform", 60, seed, modulus=10e6 * PSI, poisson=0.2, friction=0.5, sigma3=30 * PSI,
-                          prep_friction=0.0)
+                          prep_friction=0.0, method="overcompress")
 
 
 @pytest.fixture(scope="module")
