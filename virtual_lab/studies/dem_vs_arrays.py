@@ -96,6 +96,19 @@ def packing_file(folder: Path, psd: str, particles: int, seed: int) -> Path:
     return Path(folder) / f"{psd}-{particles}-seed{seed}.npz"
 
 
+def reusable(meta: dict, size: int, psd: str, particles: int, seed: int, sigma3: float, prep_friction: float) -> bool:
+    """True if a saved packing (its metadata and ``size`` spheres) is the one :func:`packing_task`
+    would make: the same seed, count, PSD, material friction, σ3 [Pa], preparation friction and
+    preparation method (``make_packing``'s default, ``servo``; files from before the ``method``
+    field are ``servo``)."""
+    material = meta.get("material")
+    return bool(meta.get("seed") == seed and size == particles and meta.get("psd_spec", psd) == psd
+                and material and abs(material["friction"] - MATERIAL["friction"]) < 1e-12
+                and abs(meta.get("sigma3", 0.0) / sigma3 - 1.0) < 1e-12
+                and abs(float(meta.get("prep_friction", -1.0)) - prep_friction) < 1e-12
+                and meta.get("method", "servo") == "servo")
+
+
 def packing_task(path: str, psd: str, particles: int, seed: int, sigma3: float, prep_friction: float = 0.0) -> dict:
     """Make (or reuse) the random packing ``path`` [made at σ3 = ``sigma3`` Pa with the
     preparation friction ``prep_friction``]; its description."""
@@ -107,11 +120,7 @@ def packing_task(path: str, psd: str, particles: int, seed: int, sigma3: float, 
     if p.exists():
         try:
             pk = load_packing(p)
-            meta = pk.metadata
-            if (meta.get("seed") == seed and pk.radii.size == particles and meta.get("psd_spec", psd) == psd
-                    and meta.get("material") and abs(meta["material"]["friction"] - MATERIAL["friction"]) < 1e-12
-                    and abs(meta.get("sigma3", 0.0) / sigma3 - 1.0) < 1e-12
-                    and abs(float(meta.get("prep_friction", -1.0)) - prep_friction) < 1e-12):
+            if reusable(pk.metadata, pk.radii.size, psd, particles, seed, sigma3, prep_friction):
                 return {"path": str(p), "made": False, "seconds": 0.0, **wanted, **_fabric(describe(pk))}
         except InputError:
             pass

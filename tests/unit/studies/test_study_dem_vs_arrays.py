@@ -69,6 +69,23 @@ def test_reduced_study(tmp_path):
     assert "Power law" in (out / "summary.md").read_text() and math.isfinite(n)
 
 
+def test_a_saved_packing_is_reused_only_if_made_the_same_way():
+    """packing_task's reuse check: every field that makes the packing counts, the preparation
+    method included (an overcompressed dense packing is a different preparation: docs/dem.md)."""
+    s3 = 30 * 6894.757293168
+    meta = {"seed": 1, "psd_spec": "uniform", "material": {"friction": DVA.MATERIAL["friction"]}, "sigma3": s3,
+            "prep_friction": 0.0}
+    args = ("uniform", 200, 1, s3, 0.0)
+    assert DVA.reusable(meta, 200, *args)  # a file from before the method field: servo
+    assert DVA.reusable({**meta, "method": "servo"}, 200, *args)
+    assert not DVA.reusable({**meta, "method": "overcompress"}, 200, *args)
+    assert not DVA.reusable(meta, 199, *args)
+    assert not DVA.reusable({**meta, "seed": 2}, 200, *args)
+    assert not DVA.reusable({**meta, "prep_friction": 0.5}, 200, *args)
+    assert not DVA.reusable({**meta, "sigma3": 2 * s3}, 200, *args)
+    assert not DVA.reusable({**meta, "material": None}, 200, *args)
+
+
 def test_seed_scatter():
     """Mean and sample standard deviation over the seeds, per specimen, rig and sigma3; the arrays
     (no seed) are left out, one seed gives sd 0."""
