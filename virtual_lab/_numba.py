@@ -290,39 +290,27 @@ def _pow(x, y):
             return float(np.float64(x) ** np.float64(y))
 
 
-def _sqrt(x):
-    try:
-        return math.sqrt(x)
-    except ValueError:
-        return math.nan
+def _guarded(fn, pole=None):
+    """``fn`` with the C library's results where Python's ``math`` raises: inf on overflow; on a
+    domain error -inf at the function's ``pole`` (log at 0, log1p at -1), NaN elsewhere."""
+
+    def guarded(x):
+        try:
+            return fn(x)
+        except OverflowError:
+            return math.inf
+        except ValueError:
+            return -math.inf if x == pole else math.nan
+
+    guarded.__name__ = "_" + fn.__name__
+    return guarded
 
 
-def _log(x):
-    try:
-        return math.log(x)
-    except ValueError:
-        return -math.inf if x == 0.0 else math.nan
-
-
-def _log1p(x):
-    try:
-        return math.log1p(x)
-    except ValueError:
-        return -math.inf if x == -1.0 else math.nan
-
-
-def _exp(x):
-    try:
-        return math.exp(x)
-    except OverflowError:
-        return math.inf
-
-
-def _expm1(x):
-    try:
-        return math.expm1(x)
-    except OverflowError:
-        return math.inf
+_sqrt = _guarded(math.sqrt)
+_log = _guarded(math.log, 0.0)
+_log1p = _guarded(math.log1p, -1.0)
+_exp = _guarded(math.exp)
+_expm1 = _guarded(math.expm1)
 
 
 class _Namespace(types.ModuleType):
