@@ -1,4 +1,12 @@
 """The suite runs the compiled kernels: with numba imported, ``virtual_lab._numba`` never runs a job
-interpreted in ``auto`` mode (tests/unit/specimen/test_interpreted.py compares both modes)."""
+interpreted in ``auto`` mode (tests/unit/specimen/test_interpreted.py compares both modes).
+
+The command-line runs the tests start as processes use numba's JIT too: ``VIRTUAL_LAB_AOT=off``
+(inherited by them), so that no test waits for the ahead-of-time build of the rig's kernels;
+tests/unit/test_aot.py builds and checks that module itself."""
+
+import os
 
 import numba  # noqa: F401
+
+os.environ["VIRTUAL_LAB_AOT"] = "off"

@@ -378,6 +378,7 @@ class LazyKernel:
         self.options = dict(options)
         self.dispatcher = None
         self._python = None
+        self._aot = None  # ((guard, function), ...) of virtual_lab._aot, once looked up
         for name in ("__module__", "__name__", "__qualname__", "__doc__"):
             setattr(self, name, getattr(py_func, name, None))
         self.__wrapped__ = py_func
@@ -403,10 +404,19 @@ class LazyKernel:
             with np.errstate(all="ignore"):
                 return _box(self.python()(*args, **kwargs))
         dispatcher = self.dispatcher
-        return (self.compiled() if dispatcher is None else dispatcher)(*args, **kwargs)
+        if dispatcher is None:
+            aot = self._aot
+            if aot is None:
+                aot = self._aot = _aot_entry(self)
+            if not kwargs:
+                for guard, function in aot:
+                    if guard(*args):
+                        return function(*args)
+            dispatcher = self.compiled()
+        return dispatcher(*args, **kwargs)
 
     def __getattr__(self, name):  # .signatures, .overloads, .nopython_signatures, .stats, ...
-        if name.startswith("__") or name in ("dispatcher", "py_func", "options", "_python"):
+        if name.startswith("__") or name in ("dispatcher", "py_func", "options", "_python", "_aot"):
             raise AttributeError(name)
         return getattr(self.compiled(), name)
 
@@ -416,6 +426,16 @@ class LazyKernel:
     def __repr__(self) -> str:
         state = "compiled" if self.dispatcher is not None else "lazy"
         return f"<{state} kernel {self.__module__}.{self.__qualname__}>"
+
+
+def _aot_entry(kernel) -> tuple:
+    """The kernel's ahead-of-time functions (``virtual_lab._aot``; empty without a module)."""
+    from . import _aot
+
+    try:
+        return _aot.entry(kernel)
+    except (OSError, ValueError, KeyError):
+        return ()
 
 
 def _lookup(module: str, qualname: str):

@@ -1,0 +1,416 @@
+"""The rig's kernels compiled ahead of time: a protocol run without numba (issue 11, item 1).
+
+Why
+---
+A protocol run calls about fifteen compiled kernels.  Through numba's just-in-time machinery, even
+with every kernel in numba's on-disk cache, that costs about 0.7 s of CPU before the first cycle:
+importing numba (0.22 s), its typing and lowering registries (0.3 s) and unpickling and linking the
+cached machine code (0.2 s) — more than the whole run's own work (docs/performance.md, "Start-up").
+Compiled ahead of time (numba's ``pycc``) into one C extension module, the same kernels load in a
+few milliseconds and numba is never imported.
+
+What
+----
+:data:`SIGNATURES_FILE` (``_aot_kernels.json``, committed) names the *entry* kernels — the ones
+Python code calls in the shipped protocols' runs — with the argument types of their calls
+and results (recorded by ``tests/regression/record_aot_signatures.py``: every shipped protocol but
+the DEM one, on both shipped rigs; ``--check`` says whether the file is up to date).  :func:`build` compiles them, each with its callees, into the extension module
+``_virtual_lab_aot`` with numba's own compiler (the same numba IR, the same LLVM passes as the
+JIT, for numba's generic target CPU of this architecture), under a folder whose name is a hash of
+everything the machine code depends on: the content of every virtual_lab file the kernels' modules
+import from (transitively, as :mod:`virtual_lab._kernel_cache` stamps numba's cache), the
+signatures, numba's, NumPy's and Python's versions and the machine architecture.  An edit of any
+such file therefore builds a new module instead of running stale code.
+
+When
+----
+``VIRTUAL_LAB_AOT`` (environment): ``auto`` (default) — a protocol run (:func:`prepare`, called by
+the protocol engine) builds the module if it is missing, in a child process (once per install and
+source version: about as long as numba's first compile of the same kernels, which it replaces),
+then uses it; ``off`` — never (the JIT, as before); any other value is an InputError.  A build
+that fails (no C compiler, say) is reported once on stderr and the run goes on with the JIT.
+
+How a call is dispatched
+------------------------
+:class:`virtual_lab._numba.LazyKernel` asks :func:`entry` for its ahead-of-time function the
+first time it is called compiled while numba is not imported.  An exported function converts its
+arguments without checking them (a wrong dtype reads garbage), so each comes with a *guard*
+generated from its signature: the argument count, and for every argument its Python type, and for
+an array its dtype, dimension count, C-contiguity and — where the kernel may write — that it is
+writeable (tuples element by element).  A call the guard refuses, or any call with keyword
+arguments, goes to numba's dispatcher as before (numba is imported then).  Once numba is imported
+for any reason the dispatchers take over (the kernel modules' names are rebound to them), so a
+process never mixes the two for one kernel after that point.  The results are the same doubles:
+``tests/unit/test_aot.py`` compares ahead-of-time and JIT kernels bit for bit, and
+``tests/regression/compare_runs.py`` whole runs (it runs the command line, which uses the module).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.machinery
+import importlib.util
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import threading
+from pathlib import Path
+
+from .errors import InputError
+
+MODULE_NAME = "_virtual_lab_aot"
+AOT_VARIABLE = "VIRTUAL_LAB_AOT"
+AOT_MODES = ("auto", "off")
+SIGNATURES_FILE = Path(__file__).with_name("_aot_kernels.json")
+_PACKAGE = Path(__file__).resolve().parent
+
+_LOCK = threading.RLock()
+_STATE: dict = {"module": None, "tried": False, "signatures": None, "warned": False}
+
+
+def mode() -> str:
+    value = os.environ.get(AOT_VARIABLE, "auto").strip().lower() or "auto"
+    if value not in AOT_MODES:
+        raise InputError(AOT_VARIABLE, os.environ.get(AOT_VARIABLE), "one of " + ", ".join(AOT_MODES))
+    return value
+
+
+# ============================================================================ signatures
+#: type codes: scalars ``f8`` (float64), ``i8`` (int64), ``b1`` (bool), ``none`` (a result); arrays
+#: ``DTYPE[NDIM LAYOUT]`` with ``r`` appended when read-only (``f8[1C]``, ``i8[2C]r``);
+#: tuples as JSON lists of codes
+_SCALARS = {"f8": "float64", "i8": "int64", "b1": "boolean"}
+_DTYPES = {"f8": "float64", "i8": "int64", "b1": "bool_"}
+
+
+def encode_type(t) -> object:
+    """The code of a numba type (see :data:`_SCALARS`); ValueError for a type without one."""
+    from numba.core import types
+
+    if isinstance(t, types.BaseTuple):
+        return [encode_type(x) for x in t.types]
+    if t == types.none:
+        return "none"
+    if isinstance(t, types.Array):
+        for code, name in _DTYPES.items():
+            if t.dtype == getattr(types, name if name != "bool_" else "boolean"):
+                if not t.aligned:
+                    break
+                return f"{code}[{t.ndim}{t.layout}]" + ("r" if not t.mutable else "")
+        raise ValueError(f"no code for {t!r}")
+    for code, name in _SCALARS.items():
+        if t == getattr(types, name):
+            return code
+    raise ValueError(f"no code for {t!r}")
+
+
+def decode_type(code):
+    """The numba type of a code (inverse of :func:`encode_type`)."""
+    from numba.core import types
+
+    if isinstance(code, list):
+        return types.Tuple(tuple(decode_type(c) for c in code))
+    if code == "none":
+        return types.none
+    if code in _SCALARS:
+        return getattr(types, _SCALARS[code])
+    dtype, rest = code.split("[", 1)
+    shape, flag = rest.split("]", 1)
+    return types.Array(getattr(types, _SCALARS[dtype]), int(shape[:-1]), shape[-1], readonly=flag == "r")
+
+
+def signatures() -> dict[str, list[dict]]:
+    """``{"module:name": [{"args": [codes], "result": code}, ...]}`` from :data:`SIGNATURES_FILE`
+    (the rig's kernels have one specialisation each)."""
+    sigs = _STATE["signatures"]
+    if sigs is None:
+        with open(SIGNATURES_FILE, encoding="utf-8") as f:
+            sigs = _STATE["signatures"] = json.load(f)["kernels"]
+    return sigs
+
+
+def export_name(key: str, index: int) -> str:
+    module, name = key.split(":")
+    return module.replace("virtual_lab.", "").replace(".", "__") + "__" + name + f"__{index}"
+
+
+# ============================================================================ guards
+def _guard_terms(code, expr: str, np_names: dict) -> list[str]:
+    if isinstance(code, list):
+        terms = [f"type({expr}) is tuple", f"len({expr}) == {len(code)}"]
+        for i, c in enumerate(code):
+            terms += _guard_terms(c, f"{expr}[{i}]", np_names)
+        return terms
+    if code == "f8":
+        return [f"type({expr}) in _FLOATS"]
+    if code == "i8":
+        return [f"type({expr}) in _INTS"]
+    if code == "b1":
+        return [f"type({expr}) in _BOOLS"]
+    dtype, rest = code.split("[", 1)
+    shape, flag = rest.split("]", 1)
+    ndim, layout = int(shape[:-1]), shape[-1]
+    if layout != "C":
+        raise ValueError(f"guard for layout {layout!r}")
+    # an array numba allocated has an equal dtype that is not numpy's canonical instance
+    terms = [f"type({expr}) is _ndarray", f"({expr}.dtype is _DT_{dtype} or {expr}.dtype == _DT_{dtype})",
+             f"{expr}.ndim == {ndim}",
+             f"{expr}.flags.c_contiguous"]
+    if flag != "r":
+        terms.append(f"{expr}.flags.writeable")
+    return terms
+
+
+def make_guard(codes: list):
+    """``guard(*args) -> bool``: whether a call with ``args`` matches the signature ``codes``
+    exactly as the exported function reads them (see the module's docstring)."""
+    import numpy as np
+
+    args = [f"a{i}" for i in range(len(codes))]
+    terms = []
+    for code, arg in zip(codes, args):
+        terms += _guard_terms(code, arg, {})
+    body = " and ".join(terms) or "True"
+    src = (f"def guard(*args):\n"
+           f"    if len(args) != {len(codes)}:\n        return False\n"
+           + (f"    {', '.join(args)}, = args\n" if args else "")
+           + f"    return {body}\n")
+    namespace = {"_ndarray": np.ndarray, "_DT_f8": np.dtype(np.float64), "_DT_i8": np.dtype(np.int64),
+                 "_DT_b1": np.dtype(np.bool_), "_FLOATS": (float, np.float64),
+                 "_INTS": (int, np.int64), "_BOOLS": (bool, np.bool_)}
+    exec(compile(src, f"<aot guard {codes!r}>", "exec"), namespace)
+    return namespace["guard"]
+
+
+# ============================================================================ the module's key and place
+def _module_files() -> list[str]:
+    return sorted({k.split(":")[0] for k in signatures()})
+
+
+def key() -> str:
+    """Hash of everything the module's machine code depends on (see the module's docstring)."""
+    from . import _kernel_cache
+    import numpy
+
+    h = hashlib.sha256()
+    h.update(SIGNATURES_FILE.read_bytes())
+    files = set()
+    for module in _module_files():
+        path = _PACKAGE.joinpath(*module.split(".")[1:]).with_suffix(".py")
+        for name, digest in _kernel_cache.dependency_stamp(path):
+            files.add((os.path.relpath(name, _PACKAGE), digest))
+    for name, digest in sorted(files):
+        h.update(f"{name}={digest};".encode())
+    try:
+        from importlib.metadata import version
+        numba_version = version("numba")
+    except Exception:  # noqa: BLE001 - no numba: no build either
+        numba_version = "none"
+    h.update(f"numba {numba_version}; numpy {numpy.__version__}; python {sys.version}; "
+             f"{platform.machine()} {sys.platform}".encode())
+    return h.hexdigest()[:20]
+
+
+def cache_root() -> Path:
+    """Where built modules live: ``$NUMBA_CACHE_DIR/virtual_lab_aot`` if numba's cache folder is
+    set, else the package's ``__pycache__/aot`` (numba's default place for its cache), else the
+    user's cache folder when the package's is not writable."""
+    env = os.environ.get("NUMBA_CACHE_DIR")
+    if env:
+        return Path(env) / "virtual_lab_aot"
+    here = _PACKAGE / "__pycache__" / "aot"
+    try:
+        here.mkdir(parents=True, exist_ok=True)
+        if os.access(here, os.W_OK):
+            return here
+    except OSError:
+        pass
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return base / "virtual_lab" / "aot"
+
+
+def module_path(k: str | None = None) -> Path:
+    suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
+    return cache_root() / (k or key()) / (MODULE_NAME + suffix)
+
+
+# ============================================================================ loading and calling
+def _load(path: Path):
+    spec = importlib.util.spec_from_file_location(MODULE_NAME, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def loaded():
+    """The ahead-of-time module if it is built for this source and loadable, else None (looked
+    up once a process)."""
+    with _LOCK:
+        if not _STATE["tried"]:
+            _STATE["tried"] = True
+            if mode() == "off":
+                return None
+            path = module_path()
+            if path.exists():
+                try:
+                    _STATE["module"] = _load(path)
+                except ImportError:
+                    _STATE["module"] = None
+        return _STATE["module"]
+
+
+def entry(kernel) -> tuple:
+    """``((guard, function), ...)`` of a lazy kernel's signatures in the ahead-of-time module;
+    empty if it has none there or no module is loaded."""
+    module = loaded()
+    if module is None:
+        return ()
+    k = f"{kernel.__module__}:{kernel.__qualname__}"
+    out = []
+    for i, sig in enumerate(signatures().get(k, ())):
+        fn = getattr(module, export_name(k, i), None)
+        if fn is not None:
+            out.append((make_guard(sig["args"]), fn))
+    return tuple(out)
+
+
+# ============================================================================ building
+def build(out: Path | None = None, *, kernels=None, verbose: bool = False) -> Path:
+    """Compile the entry kernels (or those of ``kernels``, keys ``"module:name"``) into the
+    extension module at ``out`` (default :func:`module_path`), atomically: built in a temporary
+    folder beside it, then renamed into place.  Imports numba."""
+    from . import _numba
+    import importlib as _importlib
+
+    target = Path(out) if out is not None else module_path()
+    _numba.materialise()
+    from numba.pycc import CC
+
+    with tempfile.TemporaryDirectory(prefix=".build-", dir=_ensure(target.parent.parent)) as tmp:
+        cc = CC(MODULE_NAME)
+        cc.output_dir = tmp
+        cc.verbose = verbose
+        chosen = signatures() if kernels is None else {k: signatures()[k] for k in kernels}
+        for k, sigs in chosen.items():
+            module_name, name = k.split(":")
+            dispatcher = getattr(_importlib.import_module(module_name), name)  # rebound by materialise()
+            for i, sig in enumerate(sigs):
+                argtypes = tuple(decode_type(c) for c in sig["args"])
+                cc.export(export_name(k, i), decode_type(sig["result"])(*argtypes))(_forwarder(dispatcher, len(argtypes)))
+        cc.compile()
+        built = Path(tmp) / (MODULE_NAME + importlib.machinery.EXTENSION_SUFFIXES[0])
+        if not built.exists():
+            raise RuntimeError(f"pycc wrote no {built.name}")
+        final_dir = _ensure(target.parent)
+        os.replace(built, final_dir / target.name)
+    return target
+
+
+def _forwarder(dispatcher, n: int):
+    """``f(a0, ..., a(n-1)) -> dispatcher(a0, ...)``: what is exported.  The kernel itself is
+    compiled as the wrapper's callee, by its own dispatcher with its own options
+    (``error_model``, ``inline`` of its callees) and from numba's cache when it is there —
+    exactly the machine code of the JIT; the wrapper only passes the arguments on."""
+    args = ", ".join(f"a{i}" for i in range(n))
+    namespace = {"_kernel": dispatcher}
+    exec(compile(f"def forward({args}):\n    return _kernel({args})\n", f"<aot {dispatcher.__qualname__}>", "exec"),
+         namespace)
+    return namespace["forward"]
+
+
+def _ensure(folder: Path) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
+def prepare() -> bool:
+    """Make sure the ahead-of-time module exists, building it in a child process when it is
+    missing (``auto`` mode; one process builds while the others wait for it, under a lock file
+    beside the modules); True if this process's compiled kernel calls will use it.  Never raises
+    for a failed build: the kernels then run through numba's JIT, as before."""
+    if mode() == "off" or _numba_materialised():
+        return False
+    if loaded() is not None:
+        return True
+    import fcntl
+
+    path = module_path()
+    root = _ensure(cache_root())
+    with open(root / "build.lock", "a+b") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            if not path.exists():
+                _build_in_child(path)
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+    with _LOCK:
+        _STATE["tried"] = False
+    return loaded() is not None
+
+
+def _build_in_child(path: Path) -> None:
+    print("virtual_lab: compiling the rig's kernels ahead of time (once per install and source version; "
+          "about a minute)", file=sys.stderr, flush=True)
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(_PACKAGE.parent)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    proc = subprocess.run([sys.executable, "-m", "virtual_lab._aot", "build", str(path)], env=env,
+                          capture_output=True, text=True)
+    if (proc.returncode != 0 or not path.exists()) and not _STATE["warned"]:
+        _STATE["warned"] = True
+        last = (proc.stderr.strip().splitlines() or ["no message"])[-1]
+        print(f"virtual_lab: the ahead-of-time build failed ({last}); the kernels run through numba's JIT",
+              file=sys.stderr, flush=True)
+
+
+def _numba_materialised() -> bool:
+    """Whether the kernels are numba dispatchers already (then they stay so in this process)."""
+    from . import _numba
+
+    return _numba._numba is not None
+
+
+def _main(argv=None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m virtual_lab._aot")
+    sub = parser.add_subparsers(dest="cmd", required=True)
+    b = sub.add_parser("build", help="compile the module (to PATH, default its cache place)")
+    b.add_argument("path", nargs="?")
+    b.add_argument("--verbose", action="store_true")
+    sub.add_parser("key", help="print the module's key and place")
+    args = parser.parse_args(argv)
+    if args.cmd == "build":
+        print(build(Path(args.path) if args.path else None, verbose=args.verbose))
+    else:
+        print(key(), module_path())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(_main())
+
+
+def explain(kernel, *args) -> list[str]:
+    """The guard's terms that a call with ``args`` fails, for each of the kernel's signatures
+    (diagnostics: why a call went to the JIT)."""
+    import numpy as np
+
+    k = f"{kernel.__module__}:{kernel.__qualname__}"
+    out = []
+    for sig in signatures().get(k, ()):
+        codes = sig["args"]
+        if len(args) != len(codes):
+            out.append(f"{len(args)} arguments, not {len(codes)}")
+            continue
+        namespace = {"_ndarray": np.ndarray, "_DT_f8": np.dtype(np.float64), "_DT_i8": np.dtype(np.int64),
+                     "_DT_b1": np.dtype(np.bool_), "_FLOATS": (float, np.float64),
+                     "_INTS": (int, np.int64), "_BOOLS": (bool, np.bool_)}
+        for i, (code, arg) in enumerate(zip(codes, args)):
+            namespace[f"a{i}"] = arg
+            for term in _guard_terms(code, f"a{i}", {}):
+                if not eval(term, namespace):
+                    out.append(term)
+    return out
