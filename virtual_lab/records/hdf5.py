@@ -41,9 +41,11 @@ HDF5 User Guide, "Datasets: filters" (Fletcher-32) and "File locking"; rename(2)
 from __future__ import annotations
 
 import json
+import math
 import os
 import secrets
 import shutil
+import time
 from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Mapping
@@ -84,6 +86,11 @@ EVENT_COLUMNS: dict[str, tuple[Any, str]] = {
     "kind": (_STR, ""), "time": (np.float64, "s"), "step": (np.int64, ""), "detail": (_STR, ""),
     "values_json": (_STR, ""),
 }
+
+
+#: default :class:`RecordWriter` ``fsync_interval`` [s]: a snapshot is flushed to disk at most
+#: this long after the last flushed one (see :class:`RecordWriter`, "Durability")
+FSYNC_INTERVAL = 2.0
 
 
 def cycle_name(index: int) -> str:
@@ -414,16 +421,38 @@ class RecordWriter:
                      (synthetic records); otherwise it is created with the first truth cycle
     publish_every  : publish after this many appended cycles (>= 1)
     compression    : None, "gzip" or "lzf" for the cycle arrays
-    fsync          : flush each snapshot to disk before publishing it
+    fsync          : flush snapshots to disk (``os.fsync`` of the file and of its folder)
+    fsync_interval : with ``fsync``, flush a snapshot only if this many seconds [s] (>= 0) have
+                     passed since the last flushed one; the first snapshot and the closing one
+                     are always flushed; 0 flushes every snapshot.  Default
+                     :data:`FSYNC_INTERVAL`.
     overwrite      : replace an existing file at ``path``
+
+    Durability: the rename makes every snapshot whole and visible to other processes at once, so a
+    *process* killed at any moment (Ctrl-C, SIGKILL, a crash) leaves the last published snapshot
+    whatever the flushing.  The flush matters only when the *operating system* stops (power loss,
+    kernel panic): then a snapshot renamed but not flushed may be lost, and the file is the last
+    flushed snapshot or a later one — at most ``fsync_interval`` seconds of cycles are lost (ext4,
+    the default Linux file system, also writes a file renamed over another before the rename
+    itself, ``auto_da_alloc``).  A flush costs 5-10 ms on this machine's disk (two ``fsync``
+    calls), more than the rest of a publish: flushing every snapshot was 0.6 s of the AASHTO T 307
+    run's 2.6 s (docs/performance.md, "Start-up").
     """
 
     def __init__(self, path: str | os.PathLike, start: Start, channels: Mapping[str, Channel] | Iterable[Channel],
                  *, truth_metadata: Mapping[str, Any] | None = None, publish_every: int = 1,
-                 compression: str | None = None, fsync: bool = True, overwrite: bool = False):
+                 compression: str | None = None, fsync: bool = True, fsync_interval: float | None = None,
+                 overwrite: bool = False):
         self.path = Path(path)
         if isinstance(publish_every, bool) or not isinstance(publish_every, int) or publish_every < 1:
             raise InputError("publish_every", publish_every, "an integer >= 1")
+        if fsync_interval is None:
+            fsync_interval = FSYNC_INTERVAL
+        if (isinstance(fsync_interval, bool) or not isinstance(fsync_interval, (int, float))
+                or not math.isfinite(fsync_interval) or fsync_interval < 0):
+            raise InputError("fsync_interval", fsync_interval, "[0, inf) s")
+        self.fsync_interval = float(fsync_interval)
+        self._last_sync = None  # time.monotonic() of the last flushed snapshot
         _check_compression(compression)
         if self.path.exists() and not overwrite:
             raise InputError("path", os.fspath(self.path), "a file that does not exist yet (or overwrite=True)")
@@ -522,7 +551,7 @@ class RecordWriter:
                     self.compression, self._open_tables)
             if stop is not None:
                 _write_stop(self._mem, stop)
-            self._publish_image()
+            self._publish_image(final=stop is not None)
         except BaseException:
             # the copy in memory may hold part of this publish: start again from the published file
             self._drop_memory()
@@ -532,22 +561,27 @@ class RecordWriter:
         self._n_published += len(self._cycles)
         self._cycles, self._truth, self._readings, self._events = [], {}, [], []
 
-    def _publish_image(self) -> None:
-        """Write the copy in memory, whole, as the published file (temporary file, fsync, rename)."""
+    def _publish_image(self, final: bool = False) -> None:
+        """Write the copy in memory, whole, as the published file (temporary file, fsync when due,
+        rename)."""
         self._mem.flush()
         image = self._mem.id.get_file_image()
+        now = time.monotonic()
+        sync = self.fsync and (final or self._last_sync is None or self.fsync_interval == 0
+                               or now - self._last_sync >= self.fsync_interval)
         with atomic_path(self.path, fsync=False) as tmp:
             fd = os.open(tmp, os.O_WRONLY)
             try:
                 view = memoryview(image)
                 while view:
                     view = view[os.write(fd, view):]
-                if self.fsync:
+                if sync:
                     os.fsync(fd)
             finally:
                 os.close(fd)
-        if self.fsync:
+        if sync:
             _fsync_path(self.path.parent, directory=True)
+            self._last_sync = now
 
     def _drop_memory(self) -> None:
         self._open_tables = {}

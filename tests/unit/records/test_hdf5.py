@@ -539,3 +539,46 @@ def test_random_damage_is_reported_never_silent(record, tmp_path):
                 assert any(c.startswith("truth.") for c in flagged), (trial, i)
         outcomes["flagged" if back != record else "equal"] += 1
     assert outcomes["error"] and outcomes["flagged"]
+
+
+def test_writer_flushes_at_most_every_interval_and_always_first_and_last(record, tmp_path, monkeypatch):
+    """fsync_interval: the first and the closing snapshots are flushed, the others only when the
+    interval has passed since the last flush; the bytes published do not depend on it."""
+    clock = [100.0]
+    synced = []
+    real_fsync = os.fsync
+    monkeypatch.setattr(hdf5_module.time, "monotonic", lambda: clock[0])
+
+    def counting(fd):
+        synced.append(clock[0])
+        return real_fsync(fd)
+
+    monkeypatch.setattr(hdf5_module.os, "fsync", counting)
+    images = {}
+    for interval in (0.0, 2.0):
+        synced.clear()
+        path = tmp_path / f"sync-{interval}.h5"
+        w = RecordWriter(path, *_parts(record), fsync_interval=interval)  # t = 100: flushed (2 fsyncs)
+        for t, cycle in zip((100.5, 101.0, 102.5, 103.0), record.cycles):
+            clock[0] = t
+            w.append(cycle)
+        clock[0] = 103.1
+        w.close()
+        images[interval] = read_record(path)
+        if interval == 0.0:
+            assert synced == [100.0] * 2 + [100.5] * 2 + [101.0] * 2 + [102.5] * 2 + [103.0] * 2 + [103.1] * 2
+        else:  # 100.5 and 101.0 within 2 s of 100; 102.5 is due; 103.0 within 2 s of it; the close
+            assert synced == [100.0] * 2 + [102.5] * 2 + [103.1] * 2
+        clock[0] = 100.0
+    assert images[0.0] == images[2.0]
+    synced.clear()
+    with RecordWriter(tmp_path / "nosync.h5", *_parts(record), fsync=False) as w:
+        w.append(record.cycles[0])
+    assert synced == []
+
+
+@pytest.mark.parametrize("bad", [-1.0, float("nan"), float("inf"), True, "2"])
+def test_writer_refuses_a_bad_fsync_interval(record, tmp_path, bad):
+    with pytest.raises(InputError, match="fsync_interval"):
+        RecordWriter(tmp_path / "bad.h5", *_parts(record), fsync_interval=bad)
+    assert not (tmp_path / "bad.h5").exists()
