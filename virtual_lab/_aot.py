@@ -14,7 +14,7 @@ What
 :data:`SIGNATURES_FILE` (``_aot_kernels.json``, committed) names the *entry* kernels — the ones
 Python code calls in the shipped protocols' runs — with the argument types of their calls
 and results (recorded by ``tests/regression/record_aot_signatures.py``: every shipped protocol but
-the DEM one, on both shipped rigs; ``--check`` says whether the file is up to date).  :func:`build` compiles them, each with its callees, into the extension module
+the DEM one, on both shipped rigs; ``--check`` says whether the file is up to date).  ``virtual_lab._aot_build.build`` compiles them, each with its callees, into the extension module
 ``_virtual_lab_aot`` with numba's own compiler (the same numba IR, the same LLVM passes as the
 JIT, for numba's generic target CPU of this architecture), under a folder whose name is a hash of
 everything the machine code depends on: the content of every virtual_lab file the kernels' modules
@@ -24,8 +24,8 @@ such file therefore builds a new module instead of running stale code.
 
 When
 ----
-``VIRTUAL_LAB_AOT`` (environment): ``auto`` (default) — a protocol run (:func:`prepare`, called by
-the protocol engine) builds the module if it is missing, in a child process (once per install and
+``VIRTUAL_LAB_AOT`` (environment): ``auto`` (default) — a protocol run (:func:`prepare`, through
+``virtual_lab._numba.use_ahead_of_time`` in the protocol engine) builds the module if it is missing, in a child process (once per install and
 source version: about as long as numba's first compile of the same kernels, which it replaces),
 then uses it; ``off`` — never (the JIT, as before); any other value is an InputError.  A build
 that fails (no C compiler, say) is reported once on stderr and the run goes on with the JIT.
@@ -277,50 +277,7 @@ def entry(kernel) -> tuple:
     return tuple(out)
 
 
-# ============================================================================ building
-def build(out: Path | None = None, *, kernels=None, verbose: bool = False) -> Path:
-    """Compile the entry kernels (or those of ``kernels``, keys ``"module:name"``) into the
-    extension module at ``out`` (default :func:`module_path`), atomically: built in a temporary
-    folder beside it, then renamed into place.  Imports numba."""
-    from . import _numba
-    import importlib as _importlib
-
-    target = Path(out) if out is not None else module_path()
-    _numba.materialise()
-    from numba.pycc import CC
-
-    with tempfile.TemporaryDirectory(prefix=".build-", dir=_ensure(target.parent.parent)) as tmp:
-        cc = CC(MODULE_NAME)
-        cc.output_dir = tmp
-        cc.verbose = verbose
-        chosen = signatures() if kernels is None else {k: signatures()[k] for k in kernels}
-        for k, sigs in chosen.items():
-            module_name, name = k.split(":")
-            dispatcher = getattr(_importlib.import_module(module_name), name)  # rebound by materialise()
-            for i, sig in enumerate(sigs):
-                argtypes = tuple(decode_type(c) for c in sig["args"])
-                cc.export(export_name(k, i), decode_type(sig["result"])(*argtypes))(_forwarder(dispatcher, len(argtypes)))
-        cc.compile()
-        built = Path(tmp) / (MODULE_NAME + importlib.machinery.EXTENSION_SUFFIXES[0])
-        if not built.exists():
-            raise RuntimeError(f"pycc wrote no {built.name}")
-        final_dir = _ensure(target.parent)
-        os.replace(built, final_dir / target.name)
-    return target
-
-
-def _forwarder(dispatcher, n: int):
-    """``f(a0, ..., a(n-1)) -> dispatcher(a0, ...)``: what is exported.  The kernel itself is
-    compiled as the wrapper's callee, by its own dispatcher with its own options
-    (``error_model``, ``inline`` of its callees) and from numba's cache when it is there —
-    exactly the machine code of the JIT; the wrapper only passes the arguments on."""
-    args = ", ".join(f"a{i}" for i in range(n))
-    namespace = {"_kernel": dispatcher}
-    exec(compile(f"def forward({args}):\n    return _kernel({args})\n", f"<aot {dispatcher.__qualname__}>", "exec"),
-         namespace)
-    return namespace["forward"]
-
-
+# ============================================================================ building (virtual_lab._aot_build)
 def _ensure(folder: Path) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     return folder
@@ -331,7 +288,7 @@ def prepare() -> bool:
     missing (``auto`` mode; one process builds while the others wait for it, under a lock file
     beside the modules); True if this process's compiled kernel calls will use it.  Never raises
     for a failed build: the kernels then run through numba's JIT, as before."""
-    if mode() == "off" or _numba_materialised():
+    if mode() == "off":
         return False
     if loaded() is not None:
         return True
@@ -356,41 +313,13 @@ def _build_in_child(path: Path) -> None:
           "about a minute)", file=sys.stderr, flush=True)
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(_PACKAGE.parent)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
-    proc = subprocess.run([sys.executable, "-m", "virtual_lab._aot", "build", str(path)], env=env,
+    proc = subprocess.run([sys.executable, "-m", "virtual_lab._aot_build", str(path)], env=env,
                           capture_output=True, text=True)
     if (proc.returncode != 0 or not path.exists()) and not _STATE["warned"]:
         _STATE["warned"] = True
         last = (proc.stderr.strip().splitlines() or ["no message"])[-1]
         print(f"virtual_lab: the ahead-of-time build failed ({last}); the kernels run through numba's JIT",
               file=sys.stderr, flush=True)
-
-
-def _numba_materialised() -> bool:
-    """Whether the kernels are numba dispatchers already (then they stay so in this process)."""
-    from . import _numba
-
-    return _numba._numba is not None
-
-
-def _main(argv=None) -> int:
-    import argparse
-
-    parser = argparse.ArgumentParser(prog="python -m virtual_lab._aot")
-    sub = parser.add_subparsers(dest="cmd", required=True)
-    b = sub.add_parser("build", help="compile the module (to PATH, default its cache place)")
-    b.add_argument("path", nargs="?")
-    b.add_argument("--verbose", action="store_true")
-    sub.add_parser("key", help="print the module's key and place")
-    args = parser.parse_args(argv)
-    if args.cmd == "build":
-        print(build(Path(args.path) if args.path else None, verbose=args.verbose))
-    else:
-        print(key(), module_path())
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(_main())
 
 
 def explain(kernel, *args) -> list[str]:

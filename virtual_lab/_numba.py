@@ -438,6 +438,17 @@ def _aot_entry(kernel) -> tuple:
         return ()
 
 
+def use_ahead_of_time() -> bool:
+    """Whether this process's compiled kernel calls will use the ahead-of-time module
+    (``virtual_lab._aot``), building it first if it is missing (``virtual_lab._aot.prepare``);
+    False once the kernels are numba dispatchers (numba imported for another reason)."""
+    if _numba is not None:
+        return False
+    from . import _aot
+
+    return _aot.prepare()
+
+
 def _lookup(module: str, qualname: str):
     obj = importlib.import_module(module)
     for part in qualname.split("."):
@@ -517,4 +528,5 @@ class _LazyNumba:
 nb = _LazyNumba()
 
 __all__ = ["nb", "DEFERRED_BLAS_CHECK", "JIT_VARIABLE", "JIT_MODES", "INTERPRETED_WORK", "LazyKernel", "job", "called",
-           "jit_mode", "runs_interpreted", "interpreted_now", "current_mode", "materialise", "dependency_stamps"]
+           "jit_mode", "runs_interpreted", "interpreted_now", "current_mode", "materialise", "dependency_stamps",
+           "use_ahead_of_time"]

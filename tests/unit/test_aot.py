@@ -120,7 +120,8 @@ def built(tmp_path_factory):
     looks for it (about 5 s: the C helpers and three small kernels)."""
     cache = tmp_path_factory.mktemp("numba-cache")
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(ROOT))
-    code = f"from virtual_lab import _aot; print(_aot.build(_aot.module_path(), kernels={list(SUBSET)!r}))"
+    code = ("from virtual_lab import _aot, _aot_build; "
+            f"print(_aot_build.build(_aot.module_path(), kernels={list(SUBSET)!r}))")
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     path = Path(out.stdout.strip().splitlines()[-1])
     assert path.exists() and path.parent.parent == cache / "virtual_lab_aot"

@@ -25,7 +25,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2] / "virtual_lab"
 PKG = "virtual_lab"
-SHARED = {"errors", "events", "constants", "units", "version", "fileio", "_numba", "_kernel_cache"}
+SHARED = {"errors", "events", "constants", "units", "version", "fileio", "_numba", "_kernel_cache", "_aot"}
 
 
 def _module_name(path: Path) -> str:

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import _aot
+from .. import _numba
 from ..errors import InputError
 from ..events import Event
 from ..fileio import partial_path, write_lock
@@ -131,7 +131,7 @@ def run_protocol(protocol: Protocol, rig: RigSpec, out: str | os.PathLike, *, se
         raise InputError("--overwrite", True, "not together with --resume")
     scene = SceneFidelity.for_policy(fidelity, spec.fidelity)
     out = Path(out)
-    _aot.prepare()  # the rig's kernels compiled ahead of time: no numba in the run (issue 11)
+    _numba.use_ahead_of_time()  # the rig's kernels compiled ahead of time: no numba in the run (issue 11)
     with write_lock(out):  # one writer per run file (and its partial file)
         return _run_locked(protocol, spec, out, int(seed), scene, resume, overwrite, quiet, progress)
 
