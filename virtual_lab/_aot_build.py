@@ -41,7 +41,22 @@ def build(out: Path | None = None, *, kernels=None, verbose: bool = False) -> Pa
         if not built.exists():
             raise RuntimeError(f"pycc wrote no {built.name}")
         os.replace(built, _ensure(target.parent) / target.name)
+    _prune(target.parent)
     return target
+
+
+#: built modules kept beside the newest (other source versions: a checkout switched back and
+#: forth between branches keeps its modules; older ones are removed, 1.5 MB each)
+KEEP = 3
+
+
+def _prune(current: Path) -> None:
+    import shutil
+
+    others = [d for d in current.parent.iterdir() if d.is_dir() and d != current and not d.name.startswith(".")]
+    others.sort(key=lambda d: d.stat().st_mtime, reverse=True)
+    for old in others[KEEP:]:
+        shutil.rmtree(old, ignore_errors=True)
 
 
 def _forwarder(dispatcher, n: int):
