@@ -10,3 +10,6 @@ import os
 import numba  # noqa: F401
 
 os.environ["VIRTUAL_LAB_AOT"] = "off"
+# the run command writes its report in process (no forked helper) in the tests' processes;
+# tests/unit/test_report_worker.py checks the helper against it
+os.environ["VIRTUAL_LAB_REPORT_WORKER"] = "off"

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
+from ._report_worker import ReportWorker
 from .common import load_rig_file, option_names
 
 DEFAULT_RIG = Path(__file__).resolve().parents[2] / "rigs" / "tti-1966.toml"
@@ -94,15 +95,25 @@ def run_outputs(args) -> tuple[Path, Path]:
 
 
 def run_cmd(args) -> int:
-    from ..api.runs import run_protocol
-    from ..fileio import partial_path
-    from ..report import write_report
     from ..report.units import display_units
 
     units = display_units(args.units)
     if args.seed < 0:
         raise InputError("--seed", args.seed, "an integer >= 0")
     out, report = run_outputs(args)
+    # the report's modules imported by a child on the other core while the run goes on
+    worker = ReportWorker.start()
+    try:
+        return _run_and_report(args, units, out, report, worker)
+    finally:
+        if worker is not None:
+            worker.cancel()
+
+
+def _run_and_report(args, units, out, report, worker) -> int:
+    from ..api.runs import run_protocol
+    from ..fileio import partial_path
+
     load_rig_file(args.rig)  # checked first, so that its errors name --rig and the file
     try:
         with option_names(RUN_OPTIONS):
@@ -118,7 +129,12 @@ def run_cmd(args) -> int:
                              "(continue it with --resume)\n")
         return 130
     out = Path(summary.path)
-    written = write_report(out, report, units=units.system)  # after the run has closed the run file
+    # after the run has closed the run file; in process if the worker could not
+    written = worker.write(out, report, units.system) if worker is not None else None
+    if written is None:
+        from ..report import write_report
+
+        written = write_report(out, report, units=units.system)
     print(f"run file: {out}  ({summary.exit_status}{': ' + summary.reason if summary.reason else ''})")
     print(f"{summary.repetitions} repetitions, {summary.simulated_time / 86400:.3f} simulated days, "
           f"{summary.recorded} dynamic records, {summary.readings} readings")

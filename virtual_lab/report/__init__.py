@@ -15,6 +15,17 @@ machine tables of the reduction in SI (``reduction/``).  It reads the run file o
 """
 
 from .units import UNIT_SYSTEMS, DisplayUnits, display_units
-from .writer import INDEX, Report, default_folder, write_report
+
+#: loaded from :mod:`.writer` on first use (PEP 562): the units alone (``run`` needs them before
+#: the run) do not import the writer's pandas
+_FROM_WRITER = ("INDEX", "Report", "default_folder", "write_report")
+
+
+def __getattr__(name):
+    if name in _FROM_WRITER:
+        from . import writer
+
+        return getattr(writer, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = ["write_report", "Report", "default_folder", "INDEX", "UNIT_SYSTEMS", "DisplayUnits", "display_units"]

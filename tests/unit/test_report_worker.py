@@ -1,0 +1,109 @@
+"""The run command's report written by a child forked when the command starts
+(virtual_lab/cli/_report_worker.py): the same report as in process, and every failure of the
+child leaves the report to the command."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from virtual_lab.cli import _report_worker
+from virtual_lab.errors import InputError
+
+ROOT = Path(__file__).resolve().parents[1].parent
+STEPS = ['specimen array=fcc formulation=consistent modulus="10e6 psi" poisson=0.2 friction=0.5',
+         'seat sigma3="3 psi" air_release=yes', 'confine sigma3="30 psi"',
+         'load deviator="20 psi" on="0.2 s" off="1.8 s" cycles=5 read=1,5 record=1,5']
+
+pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="the worker is forked")
+
+
+def _run(folder: Path, worker: str) -> tuple[str, dict[str, bytes]]:
+    folder.mkdir()
+    (folder / "short.protocol").write_text("".join(s + "\n" for s in STEPS))
+    env = dict(os.environ, VIRTUAL_LAB_REPORT_WORKER=worker, PYTHONPATH=str(ROOT))
+    done = subprocess.run([sys.executable, "-m", "virtual_lab", "run", "short.protocol", "--out", "short.h5",
+                           "--seed", "3", "--quiet"], cwd=folder, env=env, capture_output=True, text=True,
+                          check=True)
+    report = folder / "short-report"
+    files = {str(p.relative_to(report)): p.read_bytes() for p in sorted(report.rglob("*")) if p.is_file()}
+    return done.stdout, files
+
+
+def _normalised(data: bytes) -> bytes:
+    # the report names its folder and the time the run file was written (to the minute)
+    return re.sub(rb"\d{4}-\d\d-\d\d \d\d:\d\d UTC", b"TIME", data.replace(b"/auto/", b"/X/").replace(b"/off/", b"/X/"))
+
+
+def test_worker_writes_the_report_the_command_writes(tmp_path):
+    out_off, files_off = _run(tmp_path / "off", "off")
+    out_auto, files_auto = _run(tmp_path / "auto", "auto")
+    assert out_auto.replace("/auto/", "/X/") == out_off.replace("/off/", "/X/")
+    assert sorted(files_auto) == sorted(files_off) and "index.html" in files_auto
+    for name in files_off:
+        assert _normalised(files_auto[name]) == _normalised(files_off[name]), name
+
+
+def _in_child(code: str) -> str:
+    env = dict(os.environ, VIRTUAL_LAB_REPORT_WORKER="auto", PYTHONPATH=str(ROOT))
+    return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], env=env, capture_output=True, text=True,
+                          check=True).stdout
+
+
+def test_a_failing_worker_gives_none_and_no_child_is_left(tmp_path):
+    out = _in_child(f"""
+        import os
+        from virtual_lab.cli._report_worker import ReportWorker
+        w = ReportWorker.start()
+        print(w is not None)
+        print(w.write({str(tmp_path / 'missing.h5')!r}, None, "us"))   # the child's report fails
+        print(w.write({str(tmp_path / 'missing.h5')!r}, None, "us"))   # used up
+        try:
+            os.waitpid(w.pid, 0)
+            print("child left")
+        except ChildProcessError:
+            print("reaped")
+        w2 = ReportWorker.start()
+        w2.cancel()                                                     # the run failed: no report
+        w2.cancel()
+        try:
+            os.waitpid(w2.pid, 0)
+            print("child left")
+        except ChildProcessError:
+            print("reaped")
+    """)
+    assert out.split() == ["True", "None", "None", "reaped", "reaped"]
+
+
+def test_no_worker_with_other_threads_or_when_off(monkeypatch):
+    monkeypatch.setenv(_report_worker.WORKER_VARIABLE, "off")
+    assert _report_worker.ReportWorker.start() is None
+    monkeypatch.setenv(_report_worker.WORKER_VARIABLE, "sometimes")
+    with pytest.raises(InputError, match="VIRTUAL_LAB_REPORT_WORKER"):
+        _report_worker.ReportWorker.start()
+    out = _in_child("""
+        import threading, time
+        from virtual_lab.cli._report_worker import ReportWorker
+        t = threading.Thread(target=time.sleep, args=(1,)); t.start()
+        print(ReportWorker.start())   # forking with another thread running is not safe: none
+    """)
+    assert out.strip() == "None"
+
+
+def test_with_the_worker_the_command_itself_never_imports_pandas(tmp_path):
+    (tmp_path / "short.protocol").write_text("".join(s + "\n" for s in STEPS))
+    out = _in_child(f"""
+        import contextlib, io, os, sys
+        os.chdir({str(tmp_path)!r})
+        from virtual_lab.cli import main
+        with contextlib.redirect_stdout(io.StringIO()) as text:
+            code = main(["run", "short.protocol", "--out", "short.h5", "--quiet"])
+        print(code, "pandas" in sys.modules, os.path.exists("short-report/index.html"), "report:" in text.getvalue())
+    """)
+    assert out.split() == ["0", "False", "True", "True"]

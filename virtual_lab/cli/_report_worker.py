@@ -1,0 +1,162 @@
+"""The run command's report written by a process started with the run (issue 11, item 1).
+
+``virtual-lab run`` writes the report after the run has closed the run file (the report is made
+from the file alone).  Its modules — pandas above all, about 0.3 s of CPU to import, then the
+reduction's and the report's — are not needed before that moment, so a child forked when the
+command starts imports them on the machine's other core while the run goes on, then waits; when
+the run has finished, it is handed the run file and writes the report exactly as
+:func:`virtual_lab.report.write_report` does in process (the same function, the same bytes), and
+sends back what the command prints.  The work is the same; the user waits less for it on a
+machine with more than one core (the main job: about 0.3 s of 1.0).
+
+The child is only a helper: if it cannot be started (no ``os.fork``, other threads running in
+this process, ``VIRTUAL_LAB_REPORT_WORKER=off``) or fails in any way, :meth:`ReportWorker.write`
+returns None and the command writes the report itself, raising what the report raises.  The child
+ignores Ctrl-C (the run's process handles it and tells the child to stop by closing its pipe), and
+exits when its pipe closes, so it never outlives the command.  Nothing of it is visible in the
+report: ``tests/unit/test_report_worker.py`` compares the two ways byte for byte.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import InputError
+
+WORKER_VARIABLE = "VIRTUAL_LAB_REPORT_WORKER"
+WORKER_MODES = ("auto", "off")
+
+
+def mode() -> str:
+    value = os.environ.get(WORKER_VARIABLE, "auto").strip().lower() or "auto"
+    if value not in WORKER_MODES:
+        raise InputError(WORKER_VARIABLE, os.environ.get(WORKER_VARIABLE), "one of " + ", ".join(WORKER_MODES))
+    return value
+
+
+@dataclass
+class WrittenReport:
+    """What the command prints of a report the worker wrote (the attributes of
+    :class:`virtual_lab.report.writer.Report` it uses)."""
+
+    index: Path
+    files: list[Path] = field(default_factory=list)
+    summary: str = ""
+
+    def summary_text(self) -> str:
+        return self.summary
+
+
+def _read_all(fd: int) -> bytes:
+    chunks = []
+    while True:
+        chunk = os.read(fd, 1 << 16)
+        if not chunk:
+            return b"".join(chunks)
+        chunks.append(chunk)
+
+
+def _write_all(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view):]
+
+
+class ReportWorker:
+    """A forked child holding the report's modules, waiting for a run file (see the module)."""
+
+    def __init__(self, pid: int, to_child: int, from_child: int):
+        self.pid, self._to_child, self._from_child = pid, to_child, from_child
+        self._done = False
+
+    @classmethod
+    def start(cls) -> "ReportWorker | None":
+        """Fork the worker; None when it cannot or should not be (see the module's docstring)."""
+        if mode() == "off" or not hasattr(os, "fork") or threading.active_count() > 1:
+            return None
+        sys.stdout.flush()  # what the parent has buffered must not be written twice
+        sys.stderr.flush()
+        job_r, job_w = os.pipe()
+        res_r, res_w = os.pipe()
+        try:
+            pid = os.fork()
+        except OSError:
+            for fd in (job_r, job_w, res_r, res_w):
+                os.close(fd)
+            return None
+        if pid == 0:  # the child: never returns
+            os.close(job_w)
+            os.close(res_r)
+            _child(job_r, res_w)
+        os.close(job_r)
+        os.close(res_w)
+        return cls(pid, job_w, res_r)
+
+    def write(self, source, out_dir, units: str) -> WrittenReport | None:
+        """The report of ``source`` written into ``out_dir`` by the worker; None if it failed
+        (the caller then writes it in process)."""
+        if self._done:
+            return None
+        job = json.dumps({"source": os.fspath(source), "out_dir": None if out_dir is None else os.fspath(out_dir),
+                          "units": units}).encode()
+        try:
+            _write_all(self._to_child, job)
+            os.close(self._to_child)
+            answer = _read_all(self._from_child)
+        except OSError:
+            answer = b""
+        finally:
+            self._finish()
+        try:
+            result = json.loads(answer.decode())
+        except (UnicodeDecodeError, ValueError):
+            return None
+        if not isinstance(result, dict) or "index" not in result:
+            return None
+        return WrittenReport(Path(result["index"]), [Path(f) for f in result["files"]], result["summary"])
+
+    def cancel(self) -> None:
+        """Stop the worker without a report (the run failed or was interrupted)."""
+        if not self._done:
+            for fd in (self._to_child,):
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+            self._finish()
+
+    def _finish(self) -> None:
+        self._done = True
+        try:
+            os.close(self._from_child)
+        except OSError:
+            pass
+        try:
+            os.waitpid(self.pid, 0)
+        except ChildProcessError:
+            pass
+
+
+def _child(job_fd: int, result_fd: int) -> None:
+    status = 0
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        from ..report import write_report  # the report's modules: pandas, the reduction, the page (the point)
+
+        job = _read_all(job_fd)
+        if job:  # empty: the run did not finish, no report
+            request = json.loads(job.decode())
+            written = write_report(request["source"], request["out_dir"], units=request["units"])
+            answer = {"index": os.fspath(written.index), "files": [os.fspath(f) for f in written.files],
+                      "summary": written.summary_text()}
+            _write_all(result_fd, json.dumps(answer).encode())
+    except BaseException:  # noqa: BLE001 - any failure: the command writes the report itself
+        status = 1
+    finally:
+        os._exit(status)  # no atexit handlers, no flush of buffers copied from the parent
