@@ -181,6 +181,7 @@ def surrogate(root: str, n: int, seed: int) -> dict:
     """The Eq 1.1 surrogate fitted on the curves at σ3 = 15 and 60 psi (Δσ1/σ3 = 1/30, 1.5/30,
     2/30: below the yield that the 500-sphere packing showed between Δσ1/σ3 = 2/30 and 4/30),
     measured against the curve at 30 psi (Δσ1 = :data:`DSIGMA1`, held out)."""
+    from virtual_lab.specimen.dem.hybrid import from_samples
     from virtual_lab.specimen.dem.surrogate import errors, fit, samples_from_curve
     from virtual_lab.specimen.dem.table import fit_table
 
@@ -194,9 +195,14 @@ def surrogate(root: str, n: int, seed: int) -> dict:
     held_samples = samples_from_curve(held["sigma3"], held["rows"])
     f = fit(samples)
     table = fit_table(samples)
+    # surrogate=auto on the same points: every other held-out point chooses, the others measure
+    auto = from_samples(samples, held_samples, None, "auto")
     out = {"particles": n, "seed": seed, "fit": f.to_dict(), "fit_on_psi": list(calib),
            "held_out_psi": 30.0, "held_out": errors(f, held_samples), "table_held_out": errors(table, held_samples),
-           "held_out_points": [[s[1] / PSI, s[2], s[3]] for s in held_samples]}
+           "held_out_points": [[s[1] / PSI, s[2], s[3]] for s in held_samples],
+           "auto": {"chosen": auto["fit"].to_dict()["kind"], "selection_error": dict(auto["selection_errors"]),
+                    "selection_points_psi": [[s[0] / PSI, s[1] / PSI] for s in auto["selection"]],
+                    "test_error": auto["held_out"], "other_test_error": dict(auto["alternatives"])}}
     _write(out_path, out)
     return out
 

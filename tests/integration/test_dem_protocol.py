@@ -89,3 +89,20 @@ def test_dem_protocol_runs_dem_where_it_records(tmp_path, monkeypatch):
     table = TableFit.from_dict(sur["constants"])
     d1, _ = table.predict(20 * PSI, 20 * PSI)
     assert abs((20 * PSI / d1) / dem_modulus - 1) < 2 * err["eps1_max"]
+    # surrogate=auto on the same DEM points (hybrid.from_samples replays the calibration without
+    # LAMMPS): every other held-out point chooses, the others measure; the table is chosen, its
+    # test error is of the size of its held-out error above, Eq 1.1's stays at 15-17 %
+    from virtual_lab.specimen.dem.hybrid import from_samples
+
+    hydro = {s: tuple(h) for s, *h in sur["hydrostatic [sigma3 Pa, eps1, eps3]"]}
+    auto = from_samples(sur["fitted samples [sigma3 Pa, dsigma1 Pa, deps1, deps3]"], held, hydro, "auto")
+    assert isinstance(auto["fit"], TableFit) and len(auto["selection"]) == len(auto["held"]) == 6
+
+    def largest(e):
+        return e["eps1_max"], e["eps3_max"]
+
+    sel = dict(auto["selection_errors"])
+    assert largest(sel["table"]) == pytest.approx((7.14e-4, 4.64e-3), abs=2e-4)
+    assert largest(sel["hypothesis"]) == pytest.approx((0.1297, 0.1376), abs=2e-4)
+    assert auto["held_out"]["points"] == 6 and largest(auto["held_out"]) == pytest.approx((4.96e-4, 1.04e-3), abs=2e-4)
+    assert largest(dict(auto["alternatives"])["hypothesis"]) == pytest.approx((0.1532, 0.1724), abs=2e-4)

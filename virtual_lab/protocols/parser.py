@@ -13,7 +13,8 @@ Steps
               particulate specimen (or ``model=hypothesis K1= K2= K3=`` for Eq 1.1, or
               ``model=dem`` with ``packing=FILE`` | ``lattice=fcc cells=2`` |
               ``particles=N psd=SPEC seed=K``, ``stress_tol``, ``force_tol``, ``levels``,
-              ``calibrate``, ``held_out``, ``surrogate=table|hypothesis``, ``outside=extend|refuse``: the DEM specimen on the recorded cycles, its
+              ``calibrate``, ``held_out``, ``surrogate=auto|table|hypothesis``, ``select`` (auto only),
+              ``outside=extend|refuse``: the DEM specimen on the recorded cycles, its
               calibrated surrogate on the others)
 ``seat``      sigma3 (3 psi in 1966), air_release=yes|no — seating and air release
 ``confine``   sigma3 — raise or lower the confining pressure hydrostatically
@@ -256,7 +257,7 @@ def _specimen(ln):
 def _dem_specimen(ln):
     """``specimen model=dem``: a packing file or the packing's parameters (steps.DemSpecimenStep)."""
     from ..specimen.dem.generate import MAX_PARTICLES, MIN_PARTICLES
-    from ..specimen.dem.hybrid import SURROGATES
+    from ..specimen.dem.hybrid import CHOICES
     from ..specimen.dem.packing import LATTICES, PSD_NAMES
     from ..specimen.dem.table import OUTSIDE
 
@@ -289,6 +290,10 @@ def _dem_specimen(ln):
         modulus, poisson, friction = defaults.modulus, defaults.poisson, defaults.friction
     else:
         modulus = poisson = friction = None
+    surrogate = ln.choice("surrogate", CHOICES, CHOICES[0])
+    select = ln.stress_list("select", lo=1e-3) if ln.opts.get("select") else ()
+    if select and surrogate != "auto":
+        raise ln.err("select", ln.opts.get("select"), "only with surrogate=auto (the sigma3 that choose the surrogate)")
     return DemSpecimenStep(
         ln.lineno, "dem", packing=packing, lattice=lattice, cells=ln.integer("cells", 2, 2, 40), particles=particles,
         psd=psd, seed=seed, packing_sigma3=ln.stress("packing_sigma3", 30 * PSI, lo=1e-3, hi=1e8),
@@ -298,7 +303,7 @@ def _dem_specimen(ln):
         levels=ln.integer("levels", 3, 2, 50),
         calibrate=ln.stress_list("calibrate", lo=1e-3) if ln.opts.get("calibrate") else (),
         held_out=ln.stress_list("held_out", lo=1e-3) if ln.opts.get("held_out") else (),
-        surrogate=ln.choice("surrogate", SURROGATES, SURROGATES[0]), outside=ln.choice("outside", OUTSIDE, OUTSIDE[0]))
+        surrogate=surrogate, select=select, outside=ln.choice("outside", OUTSIDE, OUTSIDE[0]))
 
 
 def _seat(ln):

@@ -162,7 +162,8 @@ def surrogate_calibration(program, step) -> dict | None:
         raise InputError("specimen.calibrate", chosen, "load cycles with a deviator > 0 at a confining pressure > 0 "
                          "(the DEM's surrogate is calibrated at them)")
     return {"sigma3": chosen, "deviator": deviator, "levels": step.levels, "held_out_sigma3": tuple(step.held_out),
-            "surrogate": step.surrogate, "outside": step.outside}
+            "surrogate": step.surrogate, "outside": step.outside,
+            **({"selection_sigma3": tuple(step.select)} if step.select else {})}
 
 
 def surrogate_to_start(start: Start, record: dict) -> Start:
@@ -178,10 +179,19 @@ def surrogate_to_start(start: Start, record: dict) -> Start:
         what = f"deformation hypothesis (Eq 1.1): K1 = {k['K1']:.6g}, K2 = {k['K2']:.6g} Pa, K3 = {k['K3']:.6g}"
     other = "; ".join(f"{name} would give eps1 {e['eps1_max']:.3e}, eps3 {e['eps3_max']:.3e}"
                       for name, e in record.get("other surrogates' held-out error", {}).items() if "eps1_max" in e)
+    points, choice = "held-out DEM points", {}
+    if record.get("surrogate requested") == "auto":
+        sel = record.get("selection error", {})
+        n = next((e["points"] for e in sel.values() if "points" in e), 0)
+        scores = "; ".join(f"{name} eps1 {e['eps1_max']:.3e}, eps3 {e['eps3_max']:.3e}" if "eps1_max" in e
+                           else f"{name} not built" for name, e in sel.items())
+        choice = {"specimen.surrogate choice": f"auto: the smaller largest error on {n} selection DEM points "
+                                               f"(not used for the error below): {scores}"}
+        points = "test DEM points (held out of the fit and of the choice)"
     text = {"specimen.recorded cycles": "DEM specimen (LAMMPS)",
             "specimen.unrecorded cycles": f"surrogate calibrated on the DEM specimen: {what}",
-            "specimen.surrogate": record.get("surrogate", "hypothesis"),
-            "specimen.surrogate error": f"{record.get('surrogate', 'hypothesis')}: held-out DEM points: {err['points']}, "
+            "specimen.surrogate": record.get("surrogate", "hypothesis"), **choice,
+            "specimen.surrogate error": f"{record.get('surrogate', 'hypothesis')}: {points}: {err['points']}, "
                                         f"largest error eps1 {err['eps1_max']:.3e}, eps3 {err['eps3_max']:.3e} "
                                         "(relative to the largest DEM increment)" + (f"; {other}" if other else "")}
     return replace(start, fidelity={**start.fidelity, **text}, metadata={**start.metadata, SURROGATE_KEY: record})

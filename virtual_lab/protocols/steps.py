@@ -108,8 +108,10 @@ class DemSpecimenStep(SpecimenStep):
     surrogate's calibration: DEM curves at the σ3 of ``calibrate`` (empty: every σ3 the protocol
     cycles at) and ``held_out`` (σ3 held out whole), ``levels`` fitted deviators each (as many
     held out between them) up to the protocol's largest deviator; ``surrogate`` which one
-    (``table`` | ``hypothesis``, :data:`virtual_lab.specimen.dem.hybrid.SURROGATES`) and
-    ``outside`` the table's extrapolation policy (``extend`` | ``refuse``)."""
+    (``auto`` | ``table`` | ``hypothesis``, :data:`virtual_lab.specimen.dem.hybrid.CHOICES`;
+    ``auto`` chooses on selection points — the curves at ``select``, or every other held-out
+    point — and measures the chosen one's error on the others) and ``outside`` the table's
+    extrapolation policy (``extend`` | ``refuse``)."""
 
     model: str = "dem"
     packing: str | None = None
@@ -127,7 +129,8 @@ class DemSpecimenStep(SpecimenStep):
     levels: int = 3
     calibrate: tuple = ()  # [Pa]
     held_out: tuple = ()  # [Pa]
-    surrogate: str = "table"
+    surrogate: str = "auto"
+    select: tuple = ()  # [Pa]
     outside: str = "extend"
 
     def packing_options(self):
@@ -159,7 +162,8 @@ class DemSpecimenStep(SpecimenStep):
                 f"{self.lattice} lattice, {self.cells}^3 cells" if self.lattice is not None else
                 f"{self.particles} spheres, {self.psd}, seed {self.seed}")
         mat = "" if self.modulus is None else f", E = {self.modulus / PSI:g} psi, nu = {self.poisson:g}, f = {self.friction:g}"
-        sur = "interpolation table" if self.surrogate == "table" else "Eq 1.1"
+        sur = {"table": "interpolation table", "hypothesis": "Eq 1.1",
+               "auto": "interpolation table or Eq 1.1, the smaller error on selection points"}[self.surrogate]
         return f"DEM (LAMMPS) on recorded cycles, {what}{mat}; surrogate ({sur}) elsewhere"
 
 

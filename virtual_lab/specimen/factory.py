@@ -16,8 +16,10 @@ Models (:data:`MODELS`):
                  ``modulus``, ``poisson``, ``friction`` (default: the packing's material),
                  ``servo`` (``ServoSettings``); ``surrogate`` (a dict of the arguments of
                  :func:`~virtual_lab.specimen.dem.hybrid.calibrate`: ``sigma3``, ``deviator``,
-                 ``levels``, ``held_out_sigma3``, ``surrogate`` = ``"table"`` | ``"hypothesis"``,
-                 ``outside`` = ``"extend"`` | ``"refuse"``) wraps it with its calibrated surrogate
+                 ``levels``, ``held_out_sigma3``, ``surrogate`` = ``"auto"`` (default: the smaller
+                 error on selection points, its error measured on others) | ``"table"`` |
+                 ``"hypothesis"``, ``selection_sigma3`` (``auto`` only), ``outside`` =
+                 ``"extend"`` | ``"refuse"``) wraps it with its calibrated surrogate
                  (:class:`~virtual_lab.specimen.dem.hybrid.DemWithSurrogate`)
 """
 
@@ -40,11 +42,11 @@ def make_specimen(model: str = "particulate", *, array: str = "loose-3d", formul
         if packing is None:
             raise InputError("packing", None, "a packing file (virtual-lab packing make) or a Packing")
         if surrogate is not None:  # checked before LAMMPS starts
-            from .dem.hybrid import check_surrogate
+            from .dem.hybrid import DEFAULT, check_surrogate
 
             if not isinstance(surrogate, dict):
                 raise InputError("surrogate", surrogate, "None or a dict of the arguments of specimen.dem.hybrid.calibrate")
-            check_surrogate(surrogate.get("surrogate", "table"), surrogate.get("outside", "extend"))
+            check_surrogate(surrogate.get("surrogate", DEFAULT), surrogate.get("outside", "extend"))
         from .dem.model import DemSpecimen
 
         if isinstance(packing, dict):

@@ -28,8 +28,9 @@ def test_a_lattice_line():
     cal = surrogate_calibration(compile_protocol(proto), s)
     assert cal["sigma3"] == pytest.approx((10 * PSI, 30 * PSI), rel=1e-12)
     assert cal["deviator"] == pytest.approx(20 * PSI, rel=1e-12) and cal["levels"] == 3 and cal["held_out_sigma3"] == ()
-    # the default surrogate: the interpolation table (the smaller measured held-out error), extended outside
-    assert (cal["surrogate"], cal["outside"]) == ("table", "extend") and "interpolation table" in s.describe()
+    # the default surrogate: auto (the smaller error on selection points), extended outside
+    assert (cal["surrogate"], cal["outside"]) == ("auto", "extend") and "selection points" in s.describe()
+    assert "selection_sigma3" not in cal  # the selection points: every other held-out point
 
 
 def test_the_surrogate_is_chosen_on_the_line():
@@ -38,6 +39,10 @@ def test_the_surrogate_is_chosen_on_the_line():
     assert cal["surrogate"] == "hypothesis" and "Eq 1.1" in s.describe()
     proto, s = step("specimen model=dem lattice=fcc surrogate=table outside=refuse")
     assert surrogate_calibration(compile_protocol(proto), s)["outside"] == "refuse"
+    assert "interpolation table" in s.describe()
+    proto, s = step('specimen model=dem lattice=fcc surrogate=auto select="15,20 psi"')
+    cal = surrogate_calibration(compile_protocol(proto), s)
+    assert cal["surrogate"] == "auto" and cal["selection_sigma3"] == pytest.approx((15 * PSI, 20 * PSI), rel=1e-12)
 
 
 def test_a_packing_file_keeps_its_material(tmp_path):
@@ -70,6 +75,8 @@ def test_random_packing_parameters():
     ("specimen model=dem lattice=fcc array=fcc", "array"),
     ("specimen model=dem lattice=fcc surrogate=spline", "surrogate"),
     ("specimen model=dem lattice=fcc outside=clamp", "outside"),
+    ("specimen model=dem lattice=fcc surrogate=table select=15", "select"),
+    ("specimen model=dem lattice=fcc select=-1", "select"),
 ])
 def test_bad_dem_lines_name_the_option(line, key):
     with pytest.raises(ProtocolError) as info:
@@ -81,7 +88,7 @@ def test_a_bad_surrogate_is_one_line_naming_the_allowed_values():
     with pytest.raises(ProtocolError) as info:
         step("specimen model=dem lattice=fcc surrogate=spline")
     text = str(info.value)
-    assert "\n" not in text and "spline" in text and "table, hypothesis" in text
+    assert "\n" not in text and "spline" in text and "auto, table, hypothesis" in text
 
 
 def test_no_surrogate_when_every_cycle_is_recorded():

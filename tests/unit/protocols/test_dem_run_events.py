@@ -56,7 +56,14 @@ def test_servo_reports_and_extrapolation_are_in_the_run_file(tmp_path, monkeypat
     summary = engine.run_protocol(parse_protocol(PROTOCOL, "t.protocol"), spec, out, seed=1)
     assert summary.exit_status == "success"
     rec = read_record(out)
-    assert rec.start.metadata[SURROGATE_KEY]["surrogate"] == "table"
+    sur = rec.start.metadata[SURROGATE_KEY]
+    # surrogate=auto (the default): the choice, both candidates' selection errors and the chosen
+    # one's error on the test points are in the run file, typed and readable
+    assert sur["surrogate"] == "table" and sur["surrogate requested"] == "auto"
+    assert set(sur["selection error"]) == {"table", "hypothesis"} and sur["held_out_error"]["points"] == 3
+    choice = rec.start.fidelity["specimen.surrogate choice"]
+    assert choice.startswith("auto") and "3 selection DEM points" in choice and "hypothesis eps1" in choice
+    assert "test DEM points (held out of the fit and of the choice): 3" in rec.start.fidelity["specimen.surrogate error"]
     extrapolated = [e for e in rec.events if e.kind == "surrogate_extrapolated"]
     assert len(extrapolated) == 1 and extrapolated[0].values["excursion"] == pytest.approx(0.1, rel=1e-9)
     assert extrapolated[0].step == 2  # the unrecorded cycle 2 of the second load step

@@ -5,11 +5,21 @@ DESIGN.md "Scenes and fidelity": an expensive specimen runs only where the scene
 stresses a protocol uses and builds the surrogate on half of their points; the other half — the
 deviators between the fitted ones, and any σ3 held out whole — measures the surrogate's error
 against the DEM (:class:`Calibration`).  Two surrogates (:data:`SURROGATES`): ``"table"``
-(default; :mod:`.table`, the DEM points interpolated in σ3 and the deviator) and
-``"hypothesis"`` (the deformation hypothesis, Eq 1.1, :mod:`.surrogate`).  The default is the
-one of smaller measured held-out error: on the shipped fcc scene 0.46 % against 14 % (docs/dem.md
-"Surrogate"); the calibration measures the other one's error on the same points too
-(``Calibration.alternatives``, no DEM cost).
+(:mod:`.table`, the DEM points interpolated in σ3 and the deviator) and ``"hypothesis"`` (the
+deformation hypothesis, Eq 1.1, :mod:`.surrogate`); the calibration measures the other one's
+error on the same points too (``Calibration.alternatives``, no DEM cost).
+
+``"auto"`` (:data:`CHOICES`, the default) chooses between them per run on a *selection* set of
+DEM points and reports the chosen one's error on a separate *test* set, so the reported error
+is not biased by the choice (a choice made on the points that measure it would report the
+smaller of two noisy errors): both are fitted on the same points, the one of the smaller
+:func:`selection_score` on the selection points is taken (ties: the first of
+:data:`SURROGATES`), and its error — and the other's, for comparison — is measured on the test
+points only.  The selection points are the DEM curves at ``selection_sigma3`` when given; else
+(:func:`split_held_out`) the held-out points ordered by (σ3, Δσ1), dealt alternately to the
+selection (the 1st, 3rd, ...) and to the test set (the 2nd, 4th, ...): no extra DEM point, both
+sets span the held-out deviators and σ3.  On the shipped fcc scene's DEM points the table is
+chosen (largest selection error 0.46 % against the hypothesis' 13.8 %; docs/dem.md "Surrogate").
 
 :class:`DemWithSurrogate` is one specimen model (:class:`~virtual_lab.specimen.base.SpecimenModel`)
 holding both: :meth:`~DemWithSurrogate.use_surrogate` says which one carries the next loads (the rig
@@ -34,8 +44,11 @@ from .surrogate import HypothesisFit, errors, fit
 from .table import OUTSIDE, TableFit, fit_table
 
 MAX_LEVELS = 50
-#: the surrogates of the DEM specimen; the first is the default (the smaller measured held-out error)
+#: the surrogates of the DEM specimen (``auto`` chooses between them; ties go to the first)
 SURROGATES = ("table", "hypothesis")
+#: what a protocol line or ``make_specimen`` accepts as ``surrogate``; the first is the default
+CHOICES = ("auto",) + SURROGATES
+DEFAULT = CHOICES[0]
 _NAMES = {"table": "interpolation table over sigma3 and the deviator (specimen.dem.table)",
           "hypothesis": "deformation hypothesis, Eq 1.1 (specimen.dem.surrogate)"}
 
@@ -50,7 +63,13 @@ class Calibration:
     ``dem_points`` and ``dem_steps`` the DEM's cost; ``fitted`` and ``held`` the DEM samples
     (σ3, Δσ1, Δε1, Δε3) of the fit and of the error; ``hydrostatic`` ((σ3, ε1, ε3), ...) the DEM's
     hydrostatic strains at the calibration pressures; ``alternatives`` {surrogate: held-out error}
-    of the surrogates not chosen, fitted on the same points."""
+    of the surrogates not chosen, fitted on the same points.
+
+    With ``requested == "auto"`` (module docstring) ``held`` and ``held_out`` are the *test*
+    points and the chosen surrogate's error there; ``selection`` the DEM samples the choice was
+    made on (the curves at ``selection_sigma3``, or every other held-out point), and
+    ``selection_errors`` ((surrogate, error on them), ...) of both candidates.  ``requested``
+    None: the surrogate was named, no selection (the run file's entries as before ``auto``)."""
 
     fit: HypothesisFit | TableFit
     held_out: dict
@@ -63,6 +82,10 @@ class Calibration:
     held: tuple = ()
     hydrostatic: tuple = ()
     alternatives: tuple = ()
+    requested: str | None = None
+    selection: tuple = ()
+    selection_errors: tuple = ()
+    selection_sigma3: tuple = ()
 
     @property
     def kind(self) -> str:
@@ -82,6 +105,22 @@ class Calibration:
         return worst
 
     def to_dict(self) -> dict:
+        out = self._named_dict()
+        if self.requested != "auto":
+            return out
+        out.update({
+            "surrogate requested": "auto",
+            "selection rule": SELECTION_RULE + (" (the DEM curves at the selection sigma3)" if self.selection_sigma3
+                                                else " (every other held-out point: the 1st, 3rd, ... by sigma3, "
+                                                     "dsigma1; the 2nd, 4th, ... are the test points)"),
+            "selection error": {k: dict(v) for k, v in self.selection_errors},
+            "selection sigma3 [Pa]": list(self.selection_sigma3),
+            "selection samples [sigma3 Pa, dsigma1 Pa, deps1, deps3]": [list(x) for x in self.selection],
+            "error measure": "largest |surrogate - DEM| of each strain increment over the test points (held out of "
+                             "the fit and of the choice), relative to the largest |DEM increment| among them"})
+        return out
+
+    def _named_dict(self) -> dict:
         return {"surrogate": self.kind, "constants": self.fit.to_dict(), "held_out_error": dict(self.held_out),
                 "other surrogates' held-out error": {k: dict(v) for k, v in self.alternatives},
                 "sigma3 [Pa]": list(self.sigma3), "held_out_sigma3 [Pa]": list(self.held_out_sigma3),
@@ -122,8 +161,8 @@ class _Hydrostatic:
 
 def check_surrogate(surrogate, outside="extend") -> None:
     """The usual one-line error for a surrogate or an extrapolation policy not known."""
-    if surrogate not in SURROGATES:
-        raise InputError("surrogate", surrogate, "one of " + ", ".join(SURROGATES))
+    if surrogate not in CHOICES:
+        raise InputError("surrogate", surrogate, "one of " + ", ".join(CHOICES))
     if outside not in OUTSIDE:
         raise InputError("outside", outside, "one of " + ", ".join(OUTSIDE))
 
@@ -132,28 +171,76 @@ def _build(kind, fitted, hydro, outside):
     return fit_table(fitted, hydro, outside=outside) if kind == "table" else fit(fitted)
 
 
-def calibrate(dem, sigma3, deviator: float, levels: int = 3, held_out_sigma3=(), surrogate: str = SURROGATES[0],
-              outside: str = "extend") -> Calibration:
-    """Build the surrogate ``surrogate`` (:data:`SURROGATES`; ``outside`` the table's
+#: how ``auto`` compares the candidates on the selection points
+SELECTION_RULE = ("the surrogate of the smaller selection score: the larger of eps1_max and eps3_max (errors "
+                  "relative to the largest DEM increment) on the selection points; ties to the first of table, "
+                  "hypothesis")
+
+
+def selection_score(err: dict) -> float:
+    """The number ``auto`` minimises: the larger of the two strains' largest relative errors
+    (:func:`~.surrogate.errors`); infinite for a candidate that could not be built."""
+    if "eps1_max" not in err:
+        return np.inf
+    return max(float(err["eps1_max"]), float(err["eps3_max"]))
+
+
+def split_held_out(held) -> tuple[list, list]:
+    """(selection, test): the held-out DEM samples (σ3, Δσ1, Δε1, Δε3) ordered by σ3 and Δσ1,
+    dealt alternately — the 1st, 3rd, ... to the selection, the 2nd, 4th, ... to the test set."""
+    ordered = sorted(held, key=lambda x: (x[0], x[1]))
+    return ordered[0::2], ordered[1::2]
+
+
+def _choose(fitted, hydro, outside, selection):
+    """The candidate of the smaller :func:`selection_score` on ``selection`` (ties: the first of
+    :data:`SURROGATES`), and ((surrogate, selection error), ...) of every candidate."""
+    built, errs, first_exc = {}, [], None
+    for k in SURROGATES:
+        try:
+            built[k] = _build(k, fitted, hydro, outside)
+            errs.append((k, errors(built[k], selection)))
+        except InputError as exc:  # this one cannot be built on these points: say so, choose the other
+            first_exc = first_exc or exc
+            errs.append((k, {"not built": str(exc)}))
+    scores = [selection_score(e) for _, e in errs]
+    if not built:
+        raise first_exc
+    best = SURROGATES[int(np.argmin(scores))]
+    return best, built[best], tuple(errs)
+
+
+def _pressures(values, field):
+    out = sorted({float(s) for s in np.atleast_1d(np.asarray(values, float))})
+    for s in out:
+        if not (np.isfinite(s) and s > 0):
+            raise InputError(field, s, "confining pressures > 0 [Pa]")
+    return out
+
+
+def calibrate(dem, sigma3, deviator: float, levels: int = 3, held_out_sigma3=(), surrogate: str = DEFAULT,
+              outside: str = "extend", selection_sigma3=()) -> Calibration:
+    """Build the surrogate ``surrogate`` (:data:`CHOICES`; ``outside`` the table's
     extrapolation policy, :mod:`.table`) on the DEM specimen ``dem`` (module docstring): a
-    triaxial curve from the hydrostatic state at each σ3 of ``sigma3`` and ``held_out_sigma3``
-    [Pa] through :func:`calibration_levels`; the model is left at the last curve's end (the
-    rig's ``hydrostatic`` starts it afresh)."""
+    triaxial curve from the hydrostatic state at each σ3 of ``sigma3``, ``held_out_sigma3`` and
+    (``auto`` only) ``selection_sigma3`` [Pa] through :func:`calibration_levels`; the model is
+    left at the last curve's end (the rig's ``hydrostatic`` starts it afresh)."""
     from ..drivers import run_test
 
     check_surrogate(surrogate, outside)
-    fit_s3 = sorted({float(s) for s in np.atleast_1d(np.asarray(sigma3, float))})
-    held_s3 = sorted({float(s) for s in np.atleast_1d(np.asarray(held_out_sigma3, float))} - set(fit_s3))
-    for s in fit_s3 + held_s3:
-        if not (np.isfinite(s) and s > 0):
-            raise InputError("calibrate", s, "confining pressures > 0 [Pa]")
+    fit_s3 = _pressures(sigma3, "calibrate")
+    sel_s3 = [s for s in _pressures(selection_sigma3, "selection_sigma3") if s not in fit_s3]
+    held_s3 = [s for s in _pressures(held_out_sigma3, "calibrate") if s not in fit_s3 and s not in sel_s3]
     if not fit_s3:
         raise InputError("calibrate", "[]", "at least one confining pressure")
+    if sel_s3 and surrogate != "auto":
+        raise InputError("selection_sigma3", [float(s) for s in sel_s3], "none unless surrogate is 'auto' "
+                         "(the selection points choose between the surrogates)")
     d = calibration_levels(deviator, levels)
-    fitted, held, hydro = [], [], {}
+    fitted, held, selection, hydro = [], [], [], {}
     steps0, points0 = sum(r["steps"] for r in dem.reports), len(dem.reports)
     watched = _Hydrostatic(dem)
-    for s3 in fit_s3 + held_s3:
+    for s3 in fit_s3 + held_s3 + sel_s3:
         curve = run_test(watched, "triaxial", s3, d)
         if watched.strains is not None:
             hydro[s3] = tuple(float(e) for e in watched.strains)
@@ -161,23 +248,50 @@ def calibrate(dem, sigma3, deviator: float, levels: int = 3, held_out_sigma3=(),
             if row.get("eps1") is None or row.get("state") == "failed":
                 continue
             sample = (s3, float(row["dsigma1"]), float(row["eps1"]), float(row["eps3"]))
-            (fitted if k % 2 == 1 and s3 in fit_s3 else held).append(sample)
-    if len(fitted) < 3 or not held:
-        raise InputError("calibrate", f"{len(fitted)} fitted and {len(held)} held-out DEM points",
-                         "a deviator the DEM specimen carries at every calibration pressure (at least 3 fitted "
-                         "points and one held out)")
-    chosen = _build(surrogate, fitted, hydro, outside)
+            (fitted if k % 2 == 1 and s3 in fit_s3 else selection if s3 in sel_s3 else held).append(sample)
+    built = from_samples(fitted, held, hydro, surrogate, outside, selection if sel_s3 else None)
+    return Calibration(sigma3=tuple(fit_s3), held_out_sigma3=tuple(held_s3), dsigma1=tuple(float(x) for x in d),
+                       dem_points=len(dem.reports) - points0, dem_steps=sum(r["steps"] for r in dem.reports) - steps0,
+                       fitted=tuple(fitted), hydrostatic=tuple((s, *h) for s, h in sorted(hydro.items())),
+                       selection_sigma3=tuple(sel_s3), **built)
+
+
+def from_samples(fitted, held, hydrostatic=None, surrogate: str = DEFAULT, outside: str = "extend",
+                 selection=None) -> dict:
+    """The surrogate built on DEM samples (σ3, Δσ1, Δε1, Δε3) already measured — ``fitted``, the
+    ``held`` out ones and the ``hydrostatic`` strains {σ3: (ε1, ε3)} — as the :class:`Calibration`
+    fields ``fit``, ``held_out``, ``held``, ``alternatives``, ``requested``, ``selection``,
+    ``selection_errors`` (module docstring).  ``auto`` chooses on ``selection`` (None: every other
+    held-out point, :func:`split_held_out`) and measures on the rest of ``held``.  What
+    :func:`calibrate` does after its DEM curves; a run file's samples replay it without LAMMPS."""
+    check_surrogate(surrogate, outside)
+    fitted, held, hydro = [tuple(x) for x in fitted], [tuple(x) for x in held], dict(hydrostatic or {})
+    if surrogate == "auto" and selection is None:
+        selection, held = split_held_out(held)
+    selection = [tuple(x) for x in selection or ()]
+    if len(fitted) < 3 or not held or (surrogate == "auto" and not selection):
+        what = f"{len(fitted)} fitted and {len(held)} held-out DEM points"
+        need = "at least 3 fitted points and one held out"
+        if surrogate == "auto":
+            what += f", {len(selection)} for the selection"
+            need = "at least 3 fitted points, one for the selection and one for the test"
+        raise InputError("calibrate", what,
+                         f"a deviator the DEM specimen carries at every calibration pressure ({need})")
+    if surrogate == "auto":
+        kind, chosen, selection_errors = _choose(fitted, hydro, outside, selection)
+    else:
+        kind, selection_errors = surrogate, ()
+        chosen = _build(surrogate, fitted, hydro, outside)
     others = []
     for k in SURROGATES:
-        if k != surrogate:
+        if k != kind:
             try:
                 others.append((k, errors(_build(k, fitted, hydro, outside), held)))
             except InputError as exc:  # the other one cannot be built on these points: say so
                 others.append((k, {"not built": str(exc)}))
-    others = tuple(others)
-    return Calibration(chosen, errors(chosen, held), tuple(fit_s3), tuple(held_s3), tuple(float(x) for x in d),
-                       len(dem.reports) - points0, sum(r["steps"] for r in dem.reports) - steps0, tuple(fitted),
-                       tuple(held), tuple((s, *h) for s, h in sorted(hydro.items())), others)
+    return {"fit": chosen, "held_out": errors(chosen, held), "held": tuple(held), "alternatives": tuple(others),
+            "requested": "auto" if surrogate == "auto" else None, "selection": tuple(selection),
+            "selection_errors": selection_errors}
 
 
 class DemWithSurrogate(SequentialPath):

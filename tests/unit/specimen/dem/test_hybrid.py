@@ -13,6 +13,8 @@ import pytest
 from virtual_lab.errors import InputError
 from virtual_lab.specimen.deformation_hypothesis import DeformationHypothesis
 from virtual_lab.specimen.dem.hybrid import DemWithSurrogate, calibrate, calibration_levels
+from virtual_lab.specimen.dem.surrogate import errors
+from virtual_lab.specimen.dem.table import fit_table
 
 PSI = 6894.757293168
 K_TRUE = (0.3, 9000 * PSI, 800.0)
@@ -81,3 +83,90 @@ def test_snapshot_of_the_other_model_is_refused():
 def test_bad_calibration_levels(deviator, levels):
     with pytest.raises(InputError):
         calibration_levels(deviator, levels)
+
+
+# ----------------------------------------------------------------------------- surrogate="auto"
+def _named_held():
+    """The held-out points of the shipped calibration (10, 30 psi fitted; 20 psi held out whole)."""
+    return calibrate(StandIn(K_TRUE), [10 * PSI, 30 * PSI], 20 * PSI, held_out_sigma3=[20 * PSI], surrogate="table").held
+
+
+def test_auto_chooses_on_selection_points_and_measures_on_test_points():
+    # the "DEM" is Eq 1.1 itself: auto must choose the hypothesis (round-off against the table's
+    # 1.8 % on the selection points), and report its error on points the choice did not see
+    cal = calibrate(StandIn(K_TRUE), [10 * PSI, 30 * PSI], 20 * PSI, held_out_sigma3=[20 * PSI])
+    assert cal.requested == "auto" and cal.kind == "hypothesis"
+    sel, test = set(cal.selection), set(cal.held)
+    assert len(sel) == len(test) == 6 and not sel & test and sel | test == set(_named_held())
+    # every other held-out point by (sigma3, dsigma1): both sets span all three sigma3
+    assert {s[0] for s in sel} == {s[0] for s in test} == {10 * PSI, 20 * PSI, 30 * PSI}
+    scores = {k: max(e["eps1_max"], e["eps3_max"]) for k, e in cal.selection_errors}
+    assert scores["hypothesis"] < 1e-12 < 1e-3 < scores["table"]
+    assert cal.held_out == errors(cal.fit, cal.held) and cal.held_out["points"] == 6
+    assert dict(cal.alternatives)["table"] == errors(fit_table(cal.fitted, dict((s, h) for s, *h in cal.hydrostatic)),
+                                                     cal.held)
+
+
+def test_auto_record_holds_both_selection_errors_and_the_test_error():
+    cal = calibrate(StandIn(K_TRUE), [10 * PSI, 30 * PSI], 20 * PSI, held_out_sigma3=[20 * PSI])
+    rec = cal.to_dict()
+    assert rec["surrogate requested"] == "auto" and rec["surrogate"] == "hypothesis"
+    assert set(rec["selection error"]) == {"table", "hypothesis"}
+    sel = [tuple(x) for x in rec["selection samples [sigma3 Pa, dsigma1 Pa, deps1, deps3]"]]
+    test = [tuple(x) for x in rec["held-out samples [sigma3 Pa, dsigma1 Pa, deps1, deps3]"]]
+    assert rec["selection error"]["hypothesis"] == errors(cal.fit, sel)
+    assert rec["held_out_error"] == errors(cal.fit, test) and "test points" in rec["error measure"]
+    assert "every other held-out point" in rec["selection rule"]
+
+
+def test_a_named_surrogate_writes_the_record_of_before():
+    # surrogate=table|hypothesis: no selection, every held-out point measures the error, and the
+    # run file's entries are those written before auto existed (no new keys)
+    cal = calibrate(StandIn(K_TRUE), [10 * PSI, 30 * PSI], 20 * PSI, held_out_sigma3=[20 * PSI], surrogate="hypothesis")
+    assert cal.requested is None and not cal.selection and len(cal.held) == 12
+    assert set(cal.to_dict()) == {
+        "surrogate", "constants", "held_out_error", "other surrogates' held-out error", "sigma3 [Pa]",
+        "held_out_sigma3 [Pa]", "dsigma1 [Pa]", "dem_points", "dem_steps",
+        "fitted samples [sigma3 Pa, dsigma1 Pa, deps1, deps3]", "held-out samples [sigma3 Pa, dsigma1 Pa, deps1, deps3]",
+        "hydrostatic [sigma3 Pa, eps1, eps3]", "hydrostatic held-out error", "model", "error measure"}
+
+
+def test_selection_sigma3_are_whole_curves_of_their_own():
+    dem = StandIn(K_TRUE)
+    cal = calibrate(dem, [10 * PSI, 30 * PSI], 20 * PSI, held_out_sigma3=[20 * PSI], selection_sigma3=[15 * PSI])
+    assert {s[0] for s in cal.selection} == {15 * PSI} and len(cal.selection) == 6
+    assert set(cal.held) == set(_named_held())  # the test points: every held-out point of the named calibration
+    assert cal.dem_points == 4 * 6 and cal.selection_sigma3 == (15 * PSI,)
+    assert "selection sigma3" in cal.to_dict()["selection rule"]
+
+
+def test_selection_sigma3_needs_auto():
+    with pytest.raises(InputError, match="selection_sigma3"):
+        calibrate(StandIn(K_TRUE), [10 * PSI, 30 * PSI], 20 * PSI, selection_sigma3=[15 * PSI], surrogate="table")
+
+
+def test_auto_takes_the_other_when_one_cannot_be_built(monkeypatch):
+    from virtual_lab.specimen.dem import hybrid
+
+    def unbuildable(samples):
+        raise InputError("samples", "none", "points the hypothesis can be fitted on")
+
+    monkeypatch.setattr(hybrid, "fit", unbuildable)
+    cal = calibrate(StandIn(K_TRUE), [10 * PSI, 30 * PSI], 20 * PSI)
+    assert cal.kind == "table" and "not built" in dict(cal.selection_errors)["hypothesis"]
+    assert hybrid.selection_score(dict(cal.selection_errors)["hypothesis"]) == np.inf
+
+
+def test_auto_needs_a_selection_and_a_test_point():
+    # one pressure, levels=2: two fitted points, too few (the message names all three sets)
+    with pytest.raises(InputError, match="one for the selection and one for the test"):
+        calibrate(StandIn(K_TRUE), [30 * PSI], 20 * PSI, levels=2)
+
+
+def test_a_bad_surrogate_names_every_choice():
+    from virtual_lab.specimen.factory import make_specimen
+
+    with pytest.raises(InputError) as info:  # refused before LAMMPS starts (no packing is read)
+        make_specimen("dem", packing="nowhere.npz", surrogate={"sigma3": (PSI,), "deviator": PSI, "surrogate": "best"})
+    text = str(info.value)
+    assert info.value.field == "surrogate" and "auto, table, hypothesis" in text and "best" in text and "\n" not in text

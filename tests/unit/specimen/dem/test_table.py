@@ -163,7 +163,7 @@ class StandIn(TableSurrogate):
 
 
 def test_calibrated_table_on_the_stand_in_and_its_switches():
-    cal = calibrate(StandIn(), list(LEVELS), 20 * PSI, held_out_sigma3=[20 * PSI])
+    cal = calibrate(StandIn(), list(LEVELS), 20 * PSI, held_out_sigma3=[20 * PSI], surrogate="table")
     assert cal.kind == "table" and cal.held_out["eps1_max"] < 2e-3
     assert dict(cal.alternatives)["hypothesis"]["eps1_max"] > cal.held_out["eps1_max"]
     # the hydrostatic strains the calibration saw are the table's
@@ -203,3 +203,13 @@ def test_bad_surrogate_name():
 
     with pytest.raises(InputError, match="outside"):
         make_specimen("dem", packing="nowhere.npz", surrogate={"sigma3": LEVELS, "deviator": 1.0, "outside": "clamp"})
+
+
+def test_auto_chooses_the_table_on_a_hertzian_medium():
+    # the table's selection error is the PCHIP's (8.6e-4 / 1.35e-3), Eq 1.1's 4.8 % / 7.1 % (its
+    # modulus is linear in the stresses, the medium's ∝ p^(1/3)); the test error is the table's own
+    cal = calibrate(StandIn(), list(LEVELS), 20 * PSI, held_out_sigma3=[20 * PSI])
+    sel = dict(cal.selection_errors)
+    assert cal.kind == "table" and max(sel["table"]["eps1_max"], sel["table"]["eps3_max"]) < 2e-3
+    assert min(sel["hypothesis"]["eps1_max"], sel["hypothesis"]["eps3_max"]) > 10 * sel["table"]["eps3_max"]
+    assert cal.held_out == errors(cal.fit, cal.held) and cal.held_out["eps3_max"] < 2e-3
