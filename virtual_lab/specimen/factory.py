@@ -46,7 +46,8 @@ def make_specimen(model: str = "particulate", *, array: str = "loose-3d", formul
 
             if not isinstance(surrogate, dict):
                 raise InputError("surrogate", surrogate, "None or a dict of the arguments of specimen.dem.hybrid.calibrate")
-            check_surrogate(surrogate.get("surrogate", DEFAULT), surrogate.get("outside", "extend"))
+            check_surrogate(surrogate.get("surrogate", DEFAULT), surrogate.get("outside", "extend"),
+                            surrogate.get("selection_sigma3", ()))
         from .dem.model import DemSpecimen
 
         if isinstance(packing, dict):

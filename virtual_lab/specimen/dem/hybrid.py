@@ -159,12 +159,16 @@ class _Hydrostatic:
         return getattr(self.model, name)
 
 
-def check_surrogate(surrogate, outside="extend") -> None:
-    """The usual one-line error for a surrogate or an extrapolation policy not known."""
+def check_surrogate(surrogate, outside="extend", selection_sigma3=()) -> None:
+    """The usual one-line error for a surrogate or an extrapolation policy not known, or for
+    selection pressures given with a named surrogate (they are ``auto``'s)."""
     if surrogate not in CHOICES:
         raise InputError("surrogate", surrogate, "one of " + ", ".join(CHOICES))
     if outside not in OUTSIDE:
         raise InputError("outside", outside, "one of " + ", ".join(OUTSIDE))
+    if np.size(selection_sigma3) and surrogate != "auto":
+        raise InputError("selection_sigma3", np.asarray(selection_sigma3, float).ravel().tolist(),
+                         "none unless surrogate is 'auto' (the selection points choose between the surrogates)")
 
 
 def _build(kind, fitted, hydro, outside):
@@ -227,15 +231,12 @@ def calibrate(dem, sigma3, deviator: float, levels: int = 3, held_out_sigma3=(),
     left at the last curve's end (the rig's ``hydrostatic`` starts it afresh)."""
     from ..drivers import run_test
 
-    check_surrogate(surrogate, outside)
+    check_surrogate(surrogate, outside, selection_sigma3)
     fit_s3 = _pressures(sigma3, "calibrate")
     sel_s3 = [s for s in _pressures(selection_sigma3, "selection_sigma3") if s not in fit_s3]
     held_s3 = [s for s in _pressures(held_out_sigma3, "calibrate") if s not in fit_s3 and s not in sel_s3]
     if not fit_s3:
         raise InputError("calibrate", "[]", "at least one confining pressure")
-    if sel_s3 and surrogate != "auto":
-        raise InputError("selection_sigma3", [float(s) for s in sel_s3], "none unless surrogate is 'auto' "
-                         "(the selection points choose between the surrogates)")
     d = calibration_levels(deviator, levels)
     fitted, held, selection, hydro = [], [], [], {}
     steps0, points0 = sum(r["steps"] for r in dem.reports), len(dem.reports)

@@ -143,6 +143,11 @@ def test_selection_sigma3_are_whole_curves_of_their_own():
 def test_selection_sigma3_needs_auto():
     with pytest.raises(InputError, match="selection_sigma3"):
         calibrate(StandIn(K_TRUE), [10 * PSI, 30 * PSI], 20 * PSI, selection_sigma3=[15 * PSI], surrogate="table")
+    from virtual_lab.specimen.factory import make_specimen
+
+    with pytest.raises(InputError, match="selection_sigma3"):  # before LAMMPS starts (no packing is read)
+        make_specimen("dem", packing="nowhere.npz", surrogate={"sigma3": (PSI,), "deviator": PSI,
+                                                               "surrogate": "hypothesis", "selection_sigma3": (2 * PSI,)})
 
 
 def test_auto_takes_the_other_when_one_cannot_be_built(monkeypatch):
