@@ -138,11 +138,17 @@ def export_name(key: str, index: int) -> str:
 
 
 # ============================================================================ guards
-def _guard_terms(code, expr: str, np_names: dict) -> list[str]:
+def _guard_terms(code, expr: str, names: list) -> list[str]:
+    """The guard's conditions on the argument ``expr`` of type ``code``; ``names`` collects the
+    temporaries bound with ``:=`` (an element or an array's flags is read once)."""
     if isinstance(code, list):
         terms = [f"type({expr}) is tuple", f"len({expr}) == {len(code)}"]
         for i, c in enumerate(code):
-            terms += _guard_terms(c, f"{expr}[{i}]", np_names)
+            v = f"_v{len(names)}"
+            names.append(v)
+            sub = _guard_terms(c, v, names)
+            sub[0] = sub[0].replace(v, f"({v} := {expr}[{i}])", 1)
+            terms += sub
         return terms
     if code == "f8":
         return [f"type({expr}) in _FLOATS"]
@@ -155,12 +161,13 @@ def _guard_terms(code, expr: str, np_names: dict) -> list[str]:
     ndim, layout = int(shape[:-1]), shape[-1]
     if layout != "C":
         raise ValueError(f"guard for layout {layout!r}")
+    f = f"_f{len(names)}"
+    names.append(f)
     # an array numba allocated has an equal dtype that is not numpy's canonical instance
     terms = [f"type({expr}) is _ndarray", f"({expr}.dtype is _DT_{dtype} or {expr}.dtype == _DT_{dtype})",
-             f"{expr}.ndim == {ndim}",
-             f"{expr}.flags.c_contiguous"]
+             f"{expr}.ndim == {ndim}", f"({f} := {expr}.flags).c_contiguous"]
     if flag != "r":
-        terms.append(f"{expr}.flags.writeable")
+        terms.append(f"{f}.writeable")
     return terms
 
 
@@ -171,8 +178,9 @@ def make_guard(codes: list):
 
     args = [f"a{i}" for i in range(len(codes))]
     terms = []
+    names: list = []
     for code, arg in zip(codes, args):
-        terms += _guard_terms(code, arg, {})
+        terms += _guard_terms(code, arg, names)
     body = " and ".join(terms) or "True"
     src = (f"def guard(*args):\n"
            f"    if len(args) != {len(codes)}:\n        return False\n"
@@ -339,7 +347,10 @@ def explain(kernel, *args) -> list[str]:
                      "_INTS": (int, np.int64), "_BOOLS": (bool, np.bool_)}
         for i, (code, arg) in enumerate(zip(codes, args)):
             namespace[f"a{i}"] = arg
-            for term in _guard_terms(code, f"a{i}", {}):
-                if not eval(term, namespace):
-                    out.append(term)
+            for term in _guard_terms(code, f"a{i}", []):
+                try:
+                    if not eval(term, namespace):
+                        out.append(term)
+                except Exception as exc:  # noqa: BLE001 - a term after a failed one (a temporary unbound)
+                    out.append(f"{term}: {type(exc).__name__}")
     return out
