@@ -21,7 +21,7 @@ STEPS = ['specimen array=fcc formulation=consistent modulus="10e6 psi" poisson=0
          'seat sigma3="3 psi" air_release=yes', 'confine sigma3="30 psi"',
          'load deviator="20 psi" on="0.2 s" off="1.8 s" cycles=5 read=1,5 record=1,5']
 
-pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="the worker is forked")
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the worker is forked on Linux only")
 
 
 def _run(folder: Path, worker: str) -> tuple[str, dict[str, bytes]]:

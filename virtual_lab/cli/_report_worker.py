@@ -9,8 +9,8 @@ the run has finished, it is handed the run file and writes the report exactly as
 sends back what the command prints.  The work is the same; the user waits less for it on a
 machine with more than one core (the main job: about 0.3 s of 1.0).
 
-The child is only a helper: if it cannot be started (no ``os.fork``, other threads running in
-this process, ``VIRTUAL_LAB_REPORT_WORKER=off``) or fails in any way, :meth:`ReportWorker.write`
+The child is only a helper: if it cannot be started (not Linux — macOS's system frameworks are not
+safe to fork — other threads running in this process, ``VIRTUAL_LAB_REPORT_WORKER=off``) or fails in any way, :meth:`ReportWorker.write`
 returns None and the command writes the report itself, raising what the report raises.  The child
 ignores Ctrl-C (the run's process handles it and tells the child to stop by closing its pipe), and
 exits when its pipe closes, so it never outlives the command.  Nothing of it is visible in the
@@ -78,7 +78,8 @@ class ReportWorker:
     @classmethod
     def start(cls) -> "ReportWorker | None":
         """Fork the worker; None when it cannot or should not be (see the module's docstring)."""
-        if mode() == "off" or not hasattr(os, "fork") or threading.active_count() > 1:
+        if (mode() == "off" or not hasattr(os, "fork") or not sys.platform.startswith("linux")
+                or threading.active_count() > 1):
             return None
         sys.stdout.flush()  # what the parent has buffered must not be written twice
         sys.stderr.flush()
