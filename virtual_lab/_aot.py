@@ -261,12 +261,12 @@ def loaded():
             _STATE["tried"] = True
             if mode() == "off":
                 return None
-            path = module_path()
-            if path.exists():
-                try:
+            try:
+                path = module_path()
+                if path.exists():
                     _STATE["module"] = _load(path)
-                except ImportError:
-                    _STATE["module"] = None
+            except (ImportError, OSError):
+                _STATE["module"] = None
         return _STATE["module"]
 
 
@@ -298,6 +298,17 @@ def prepare() -> bool:
     for a failed build: the kernels then run through numba's JIT, as before."""
     if mode() == "off":
         return False
+    try:
+        return _prepare()
+    except OSError as exc:  # no signatures file, no writable cache folder, ...
+        if not _STATE["warned"]:
+            _STATE["warned"] = True
+            print(f"virtual_lab: no ahead-of-time kernels ({exc}); the kernels run through numba's JIT",
+                  file=sys.stderr, flush=True)
+        return False
+
+
+def _prepare() -> bool:
     if loaded() is not None:
         return True
     import fcntl

@@ -183,3 +183,20 @@ def test_a_stale_or_missing_module_is_not_loaded(tmp_path):
     (tmp_path / "virtual_lab_aot" / "0123456789abcdef0123").mkdir(parents=True)
     out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "None"
+
+
+def test_without_the_signatures_file_a_run_uses_the_jit(tmp_path):
+    # a broken install (no _aot_kernels.json): prepare() says so once and returns False; no call fails
+    script = textwrap.dedent(f"""
+        from pathlib import Path
+        from virtual_lab import _aot, _numba
+        _aot.SIGNATURES_FILE = Path({str(tmp_path / 'missing.json')!r})
+        print(_numba.use_ahead_of_time(), _aot.loaded())
+        import numpy as np
+        from virtual_lab.hardware import recurrence
+        print(recurrence.abs_max(np.array([-2.0, 1.0])))
+    """)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path), PYTHONPATH=str(ROOT), VIRTUAL_LAB_AOT="auto")
+    done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True)
+    assert done.stdout.split() == ["False", "None", "2.0"]
+    assert done.stderr.count("no ahead-of-time kernels") == 1
