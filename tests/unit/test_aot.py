@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -116,6 +117,8 @@ def test_key_follows_the_kernels_sources(tmp_path, monkeypatch):
 # ------------------------------------------------------------------ a built module
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
+    if not (shutil.which("cc") or shutil.which("gcc")):
+        pytest.skip("no C compiler: the module cannot be built here (runs use the JIT then)")
     """A module of :data:`SUBSET`, built where a process with ``NUMBA_CACHE_DIR`` = the folder
     looks for it (about 5 s: the C helpers and three small kernels)."""
     cache = tmp_path_factory.mktemp("numba-cache")
