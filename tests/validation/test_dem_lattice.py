@@ -124,7 +124,9 @@ def hydrostatic_strain(p):
 def dem_curve():
     model = make_specimen("dem", packing=lattice_packing("loose-3d", R, cells=2), modulus=E, poisson=NU,
                           friction=F, servo=TIGHT)
-    # 16 psi lies past the sliding limit: the driver locates the collapse by halving
+    # 16 psi lies past the sliding limit: the driver locates the collapse by halving (a lattice's
+    # 14 halvings, as the array model's)
+    assert model.collapse_halvings == 14
     curve = drivers.run_test(model, "triaxial", SIGMA3, np.append(DSIGMA, 16 * PSI))
     return model, curve
 

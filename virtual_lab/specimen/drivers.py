@@ -25,6 +25,16 @@ from .names import TESTS  # (also drivers.TESTS)
 _BISECT = 14  # halvings used to locate a collapse between two requested points
 
 
+def _halvings(model) -> int:
+    """Halvings locating a sliding onset or a collapse: the model's ``collapse_halvings`` if it
+    has one (the DEM specimen's random packings: each halving is a servo solve, a failing one its
+    whole budget), else :data:`_BISECT`."""
+    n = getattr(model, "collapse_halvings", _BISECT)
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 0 <= n <= 60:
+        raise InputError("collapse_halvings", n, "an integer in [0, 60]")
+    return int(n)
+
+
 @dataclass
 class Curve:
     """Result of a driver: requested points × parameter sets.
@@ -108,6 +118,8 @@ def _path_driver_reference(model, sigma30, targets, test, oned=False):
     prev_open = model.open_contacts()
     was_sliding = np.zeros(P, bool)
     last = np.stack([s30, s30], axis=1)
+    halvings = _halvings(model)
+
     def solve(t, active):
         if oned:
             return model.solve_oned(t[:, 0], eps_ref[:, 1], active=active)
@@ -125,7 +137,7 @@ def _path_driver_reference(model, sigma30, targets, test, oned=False):
             model.restore(snap, onset)
             lo = last.copy()
             hi = np.array(tgt, dtype=float).copy()
-            for _ in range(_BISECT):
+            for _ in range(halvings):
                 mid = 0.5 * (lo + hi)
                 snap_m = model.snapshot()
                 okm = solve(mid, onset)
@@ -147,7 +159,7 @@ def _path_driver_reference(model, sigma30, targets, test, oned=False):
             # locate the collapse between the last carried point and this one by halving
             lo = last.copy()
             hi = np.array(tgt, dtype=float).copy()
-            for _ in range(_BISECT):
+            for _ in range(halvings):
                 mid = 0.5 * (lo + hi)
                 if oned:
                     okm = model.solve_oned(mid[:, 0], eps_ref[:, 1], active=newly)

@@ -317,6 +317,12 @@ class DemWithSurrogate(SequentialPath):
     def active(self):
         return self.dem if self.mode == "dem" else self.surrogate
 
+    @property
+    def collapse_halvings(self) -> int:
+        """The drivers' halvings locating a collapse: the DEM's while it carries the loads, the
+        drivers' default (14: cheap solves) on the surrogate."""
+        return getattr(self.dem, "collapse_halvings", 14) if self.mode == "dem" else 14
+
     def _commit(self) -> None:
         self.eps[0] = self.active.eps[0] + self._offset[self.mode]
         self._stress[0] = self.active.stress()[0]

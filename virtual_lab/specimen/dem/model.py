@@ -40,6 +40,10 @@ from .servo import Servo, ServoSettings, contact_strain
 SMALL = 2000
 
 
+#: the drivers' halvings locating a random packing's collapse (:class:`DemSpecimen`)
+RANDOM_COLLAPSE_HALVINGS = 4
+
+
 def default_settings(kind) -> ServoSettings:
     """The servo's default criterion by packing kind: 1e-4 (stress error and unbalanced-force
     ratio) for the regular lattices, which come to rest exactly; 1e-3 for random packings, whose
@@ -102,6 +106,11 @@ class DemSpecimen(SequentialPath):
         self.packing = packing
         self.modulus, self.poisson, self.friction = values["modulus"], values["poisson"], values["friction"]
         self.settings = settings or default_settings(packing.metadata.get("kind"))
+        # halvings of the drivers locating a collapse (drivers._halvings): a lattice's 14 (its
+        # sliding limit to 2^-14 of the step, cheap at 48 spheres); a random packing's 4 (to 1/16 of
+        # the step, within the seeds' scatter of the strength): past the strength every failing
+        # halving costs the servo's whole budget, so 14 cost minutes
+        self.collapse_halvings = 14 if packing.metadata.get("kind") == "lattice" else RANDOM_COLLAPSE_HALVINGS
         self._engine_options = dict(engine_options or {})
         if packing.metadata.get("kind") == "lattice":
             # the regular arrays do not rotate by symmetry (see LammpsEngine)

@@ -64,6 +64,7 @@ def test_dem_specimen_on_a_random_packing(packing):
     from virtual_lab.specimen.factory import make_specimen
 
     model = make_specimen("dem", packing=packing)
+    assert model.collapse_halvings == 4  # a random packing's collapse to 1/16 of the step (drivers._halvings)
     curve = drivers.run_test(model, "triaxial", 30 * PSI, np.array([1.0]) * PSI)
     assert curve.state_names()[0] in ("elastic", "slipping")
     assert 0 < curve.eps1[0, 0] < 1e-3  # stiffer than 1000 psi, softer than the spheres
