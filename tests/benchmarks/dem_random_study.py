@@ -12,6 +12,7 @@ commands can be rerun and resumed::
     python tests/benchmarks/dem_random_study.py moduli 500 1      # E, K at 3 ... 300 psi
     python tests/benchmarks/dem_random_study.py surrogate 500 1   # the Eq 1.1 surrogate, held out
     python tests/benchmarks/dem_random_study.py report            # tables for docs/dem.md
+    python tests/benchmarks/dem_random_study.py packings          # how each packing was made (packings.json)
 
 **Curve**: the triaxial driver at σ3 = 30 psi, Δσ1 = :data:`DSIGMA1` psi, with the default servo
 of random packings (1e-3 stress error, 1e-3 unbalanced force).
@@ -53,10 +54,11 @@ def _dir(args) -> str:
 
 #: the preparation friction of the packings of this run (``--prep-friction``): 0.5 (= f, loose:
 #: Z_mech ≈ 4.4, files ``uniform-…``) or 0 (dense: Z ≈ 6, files ``dense-…``; the dem-vs-arrays
-#: study's recipe; ``--method overcompress`` makes them by generate's faster, experimental method
-#: (the default is ``servo``, the older one): the two are different preparations,
-#: docs/dem.md "Dense packings made faster"; the file's metadata says which)
-PREP = {"friction": 0.5, "method": "auto"}
+#: study's recipe; ``--method overcompress`` makes them by generate's faster method (the default
+#: is ``servo``, the older one): the two are different preparations, docs/dem.md "Dense packings
+#: made faster"; the file's metadata says which; ``--servo-gain`` the preparation servo's gain,
+#: default generate.SERVO_GAIN of the method: 0.25 for overcompress since "a stable servo")
+PREP = {"friction": 0.5, "method": "auto", "servo_gain": None}
 #: the servo criterion of the curves (``--servo-tol``): None = the random packings' default
 #: (1e-3 stress error and unbalanced force); a tighter one is written as ``curve-tol<T>-…``
 SERVO = {"tol": None}
@@ -92,7 +94,7 @@ def make(root: str, n: int, seed: int) -> str:
         return path
     t0, c0 = time.perf_counter(), time.process_time()
     pk = random_packing("uniform", n, seed, sigma3=SIGMA3, **MATERIAL, prep_friction=PREP["friction"],
-                        method=PREP["method"],
+                        method=PREP["method"], servo_gain=PREP["servo_gain"],
                         progress=lambda text: print(f"{time.perf_counter() - t0:8.1f} s  {text}", flush=True))
     pk.metadata["generation_seconds"] = time.perf_counter() - t0
     pk.metadata["generation_cpu_seconds"] = time.process_time() - c0
@@ -309,9 +311,37 @@ def report(root: str) -> None:
             print("## surrogate", json.dumps(json.load(fh)))
 
 
+def packings(root: str) -> list:
+    """How each packing of ``root`` (this run's prefix) was made and what it is: written to
+    ``root``/packings.json (the summary kept in docs/data/dem_random) and printed."""
+    from virtual_lab.specimen.dem.packing import load_packing
+
+    rows = []
+    for f in sorted(glob.glob(os.path.join(root, f"{_prefix()}-[0-9]*-seed*.npz")),
+                    key=lambda f: (int(os.path.basename(f).split("-")[-2]), f)):
+        m = load_packing(f).metadata
+        d = m["description"]
+        servo = m.get("servo", [])
+        row = {"file": os.path.basename(f), "particles": m["particles"], "seed": m["seed"],
+               "method": m.get("method", "servo"), "servo_gain": m.get("servo_gain", 1.0), "steps": m["steps"],
+               "compression": m.get("compression"), "servo_steps": [r["steps"] for r in servo],
+               "unloading": m.get("unloading"),
+               "final_servo": {k: servo[-1][k] for k in ("steps", "converged", "stress_error", "unbalanced")} if servo else None,
+               "generation_cpu_seconds": m.get("generation_cpu_seconds"), "generation_seconds": m.get("generation_seconds"),
+               **{k: d[k] for k in ("void_ratio", "solid_fraction", "coordination", "mechanical_coordination", "rattlers",
+                                    "fabric_anisotropy")}}
+        rows.append(row)
+        print(f"{row['file']}: {row['method']} gain {row['servo_gain']:g}, {row['steps']} steps (servo {row['servo_steps']}, "
+              f"unloading {(row['unloading'] or {}).get('steps')}), CPU {row['generation_cpu_seconds'] or float('nan'):.1f} s, "
+              f"e {row['void_ratio']:.4f}, phi {row['solid_fraction']:.4f}, Z {row['coordination']:.3f}, "
+              f"Zm {row['mechanical_coordination']:.3f}, rattlers {row['rattlers']}")
+    _write(os.path.join(root, "packings.json"), rows)
+    return rows
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("what", choices=("make", "curve", "moduli", "surrogate", "report"))
+    ap.add_argument("what", choices=("make", "curve", "moduli", "surrogate", "report", "packings"))
     ap.add_argument("particles", nargs="?", type=int)
     ap.add_argument("seed", nargs="?", type=int)
     ap.add_argument("--dir", default="/work/dem_packings")
@@ -320,6 +350,8 @@ def main(argv=None) -> int:
                     help="friction while compressing (default: the material's 0.5, loose; 0: dense)")
     ap.add_argument("--method", choices=("auto", "servo", "overcompress"), default="auto",
                     help="dense preparation method of generate.random_packing (default auto: servo)")
+    ap.add_argument("--servo-gain", type=float, default=None,
+                    help="gain of the preparation's servo (default: generate.SERVO_GAIN of the method)")
     ap.add_argument("--servo-tol", type=float, default=None,
                     help="servo stress and unbalanced-force tolerance of the curves (default: the random packings' 1e-3)")
     ap.add_argument("--dsigma1", default=None, help="deviator stresses [psi] of the curve (default: DSIGMA1)")
@@ -327,9 +359,13 @@ def main(argv=None) -> int:
     root = _dir(args)
     PREP["friction"] = args.prep_friction
     PREP["method"] = args.method
+    PREP["servo_gain"] = args.servo_gain
     SERVO["tol"] = args.servo_tol
     if args.what == "report":
         report(root)
+        return 0
+    if args.what == "packings":
+        packings(root)
         return 0
     if args.what != "make":
         make(root, args.particles, args.seed)

@@ -71,6 +71,16 @@ PREP_DT_FRACTION = 0.25
 JAM_FACTOR = 16.0
 METHODS = ("auto", "servo", "overcompress")
 
+#: the gain of the preparation's continuous servo per method.  The servo's Jacobian is the
+#: Hertzian estimate at the start pressure and is not updated on the continuous path, so a chunk
+#: (100 steps) of gain · J⁻¹ (σ_target − σ) is stable only while gain · k_true / k_est < 2; at
+#: 16 sigma3 the frictionless packings measured k_true / k_est ≈ 2 (a chunk from 12.0 sigma3
+#: reached 20.3 sigma3 aiming at 16): with gain 1 the moves alternated in sign, the stress
+#: swinging between 9.5 and 22.5 sigma3 for 350,000 steps (60 spheres, seed 1) — the stall of
+#: the overcompression's unsettled seeds.  0.25 leaves a factor 8 (docs/dem.md, "Dense packings:
+#: a stable servo").  ``servo`` keeps 1.0, the gain of every packing made before.
+SERVO_GAIN = {"servo": 1.0, "overcompress": 0.25}
+
 
 class PackingFailed(VirtualLabError):
     """The compressed gas did not settle at sigma3 within the servo's budget."""
@@ -118,14 +128,16 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
                    max_steps: int = 5_000_000, settings: ServoSettings | None = None,
                    engine_options: dict | None = None, progress=None, method: str = "auto",
                    jam_factor: float = JAM_FACTOR, jam_stress_tol: float = 0.01, unload_tol: float = 0.02, unload_moves: int = 10,
-                   unload_relax_steps: int = 200_000) -> Packing:
+                   unload_relax_steps: int = 200_000, servo_gain: float | None = None) -> Packing:
     """A random packing of ``particles`` spheres of the PSD ``psd`` (a :class:`~.packing.PSD` or
     its text, :func:`~.packing.parse_psd`) compressed to the confining pressure ``sigma3`` [Pa]
     with the contact friction ``prep_friction`` (default: ``friction``), then given the material
     (``modulus`` E [Pa], ``poisson`` ν, ``friction`` f); see the module docstring.  ``progress``:
     optional callable(text) told of each stage.  ``method``: ``servo`` (steps 2–3 of the module
     docstring), ``overcompress`` (the dense preparation 2'–4', frictionless ``prep_friction`` and a
-    material ``friction`` > 0 only; experimental, opt-in) or ``auto`` (``servo``, the dependable one)."""
+    material ``friction`` > 0 only; opt-in) or ``auto`` (``servo``, the packings made before).
+    ``servo_gain``: the gain of the preparation's continuous servo (:class:`~.servo.ServoSettings`
+    ``gain``; default :data:`SERVO_GAIN` of the method; only without ``settings``)."""
     from .engine import LammpsEngine
 
     psd = parse_psd(psd) if not isinstance(psd, PSD) else psd
@@ -143,7 +155,8 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
             ("handover", handover, lambda v: 0 < v < 1, "0 < fraction < 1"),
             ("jam_factor", jam_factor, lambda v: 2 <= v <= 1000, "2 <= factor <= 1000"),
             ("unload_tol", unload_tol, lambda v: 0 < v < 0.5, "0 < tolerance < 0.5"),
-            ("jam_stress_tol", jam_stress_tol, lambda v: 0 < v < 0.5, "0 < tolerance < 0.5")):
+            ("jam_stress_tol", jam_stress_tol, lambda v: 0 < v < 0.5, "0 < tolerance < 0.5"),
+            ("servo_gain", 1.0 if servo_gain is None else servo_gain, lambda v: 0 < v <= 1, "0 < gain <= 1")):
         if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and ok(value)):
             raise InputError(name, value, allowed)
     prep = float(friction if prep_friction is None else prep_friction)
@@ -153,7 +166,10 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
     if method == "overcompress" and not dense:
         raise InputError("method", method, "overcompress only with prep_friction 0 and a friction > 0 "
                          f"(here prep_friction {prep!r}, friction {float(friction)!r})")
-    overcompress = method == "overcompress"  # opt-in: it does not yet settle every seed (module docstring)
+    overcompress = method == "overcompress"  # opt-in: auto stays servo, the packings made before
+    if servo_gain is not None and settings is not None:
+        raise InputError("servo_gain", servo_gain, "not with settings (give the gain in settings)")
+    gain = float(SERVO_GAIN["overcompress" if overcompress else "servo"] if servo_gain is None else servo_gain)
     tell = progress or (lambda text: None)
     rng = np.random.default_rng(int(seed))
     radii = sample_radii(psd, int(particles), rng)
@@ -163,7 +179,7 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
     # nor need its servo creep towards sigma3 at the inertial number of a test (1e-3): at 1e-2,
     # the compression's own rate, the servo of the 500-sphere packing took 31,900 steps instead
     # of 159,200 and gave the same density and coordination (docs/dem.md, "Packings")
-    servo_settings = settings or ServoSettings(path="continuous", stress_tol=1e-3, path_accuracy=1e-3, gain=1.0,
+    servo_settings = settings or ServoSettings(path="continuous", stress_tol=1e-3, path_accuracy=1e-3, gain=gain,
                                                    max_steps=2_000_000, flow_strain=0.2, inertial_number=1e-2)
     # the engine's time step is sized for overlaps of 1 % of a radius (LammpsEngine._time_step);
     # the preparation stays below 2 sigma3, where the mean overlap is 0.16 % of a radius at 30 psi
@@ -235,6 +251,9 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
         if overcompress:
             meta.update({"jam_factor": float(jam_factor), "jam_stress_tol": float(jam_stress_tol),
                          "unload_tol": float(unload_tol)})
+        if settings is None and (overcompress or gain != SERVO_GAIN["servo"]):
+            # packings made before 2026-12-25 13:00 have no "servo_gain": theirs was 1.0
+            meta["servo_gain"] = gain
         packing = _packing_of(engine, meta, restart)
         packing.metadata["description"] = describe(packing)
         return packing

@@ -57,6 +57,7 @@ def test_random_packing_is_settled_at_sigma3(packing):
     assert 4.0 <= d["mechanical_coordination"] <= 6.0
     assert abs(d["fabric_anisotropy"]) < 0.1  # isotropic compression
     assert packing.restart is not None and meta["seed"] == 3
+    assert "servo_gain" not in meta  # auto is servo at gain 1.0, as every packing made before
 
 
 def test_dem_specimen_on_a_random_packing(packing):
@@ -72,7 +73,10 @@ def test_dem_specimen_on_a_random_packing(packing):
 
 
 # --------------------------------------------------------------------------- dense preparation
-def _dense(seed=3):
+def _dense(seed=1):
+    # seed 1: with the servo gain 1.0 of the first overcompression its servo at 16 sigma3 went
+    # into a limit cycle (moves alternating in sign, 9.5-22.5 sigma3) and never settled in
+    # 2,000,000 steps; at generate.SERVO_GAIN["overcompress"] = 0.25 it settles in 43,138 steps
     return random_packing("uniform", 60, seed, modulus=10e6 * PSI, poisson=0.2, friction=0.5, sigma3=30 * PSI,
                           prep_friction=0.0, method="overcompress")
 
@@ -92,6 +96,7 @@ def test_dense_packing_reaches_sigma3_to_the_servo_criterion(dense):
 
     meta = dense.metadata
     assert meta["method"] == "overcompress" and meta["jam_factor"] == 16.0 and meta["prep_friction"] == 0.0
+    assert meta["servo_gain"] == 0.25
     jam, final = meta["servo"]
     np.testing.assert_allclose(jam["stress"], 16 * 30 * PSI, rtol=1e-2)
     assert final["converged"] and abs(meta["unloading"]["pressure"] - 1.0) <= 0.02
@@ -125,3 +130,20 @@ def test_dense_packing_is_deterministic(dense):
 def test_bad_dense_input(kwargs):
     with pytest.raises(InputError):
         random_packing("uniform", 60, 1, modulus=10e6 * PSI, poisson=0.2, friction=0.5, sigma3=30 * PSI, **kwargs)
+
+
+@pytest.mark.parametrize("gain", [0.0, -0.25, 1.5, float("nan"), float("inf"), "0.25"])
+def test_bad_servo_gain_is_refused_naming_it(gain):
+    with pytest.raises(InputError) as err:
+        random_packing("uniform", 60, 1, modulus=10e6 * PSI, poisson=0.2, friction=0.5, sigma3=30 * PSI,
+                       prep_friction=0.0, method="overcompress", servo_gain=gain)
+    assert "servo_gain" in str(err.value) and "0 < gain <= 1" in str(err.value)
+
+
+def test_servo_gain_and_settings_together_are_refused():
+    from virtual_lab.specimen.dem.servo import ServoSettings
+
+    with pytest.raises(InputError) as err:
+        random_packing("uniform", 60, 1, modulus=10e6 * PSI, poisson=0.2, friction=0.5, sigma3=30 * PSI,
+                       servo_gain=0.5, settings=ServoSettings(path="continuous"))
+    assert "servo_gain" in str(err.value)
