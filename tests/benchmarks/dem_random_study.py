@@ -259,8 +259,10 @@ def report(root: str) -> None:
     res = os.path.join(root, "results")
     curves = {}
     tag = "" if _prefix() == "uniform" else _prefix() + "-"
-    print(f"# packings {_prefix()}-N-seedK (preparation friction {PREP['friction']:g})")
-    for f in sorted(glob.glob(os.path.join(res, f"curve-{tag}[0-9]*.json"))):
+    # the curves of this run's servo criterion (``--servo-tol``: files ``curve-tol<T>-…``)
+    kind = "curve" if SERVO["tol"] is None else f"curve-tol{SERVO['tol']:g}"
+    print(f"# packings {_prefix()}-N-seedK (preparation friction {PREP['friction']:g}), {kind}")
+    for f in sorted(glob.glob(os.path.join(res, f"{kind}-{tag}[0-9]*.json"))):
         with open(f) as fh:
             c = json.load(fh)
         curves.setdefault(c["particles"], []).append(c)

@@ -19,8 +19,10 @@ The recipe of the DEM literature (Thornton 2000; Agnolin & Roux 2007, Phys. Rev.
    (a contact beyond the new Coulomb limit slides).
 
 **Dense packings** (``prep_friction`` = 0 below a material friction > 0; ``method="overcompress"``,
-opt-in and experimental: at 16 σ3 its frictionless servo did not settle 60-sphere seeds 1 and 2, a
-100-sphere seed 3 and two of three 2,000-sphere seeds within the session, so ``auto`` stays ``servo``): steps 2–3 above (``method="servo"``, the dense
+opt-in: ``auto`` stays ``servo``, which reproduces the packings made before; the overcompression's
+servo runs at the gain ``SERVO_GAIN["overcompress"]`` = 0.25: at the gain 1 of its first version
+the continuous servo at 16 σ3 went into a limit cycle on some seeds and never settled, see
+:data:`SERVO_GAIN`): steps 2–3 above (``method="servo"``, the dense
 packings made before) spend nearly all their steps in the frictionless servo at σ3: a frictionless
 packing compressed at I = 1e-2 carries a dynamic pressure and, held, relaxes towards zero pressure
 (0.95 σ3 to 0.30 σ3 in 120,000 steps, 500 spheres), so the servo creeps towards jamming, and near
