@@ -254,7 +254,7 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
             meta.update({"jam_factor": float(jam_factor), "jam_stress_tol": float(jam_stress_tol),
                          "unload_tol": float(unload_tol)})
         if settings is None and (overcompress or gain != SERVO_GAIN["servo"]):
-            # packings made before 2026-12-25 13:00 have no "servo_gain": theirs was 1.0
+            # packings made before this option (2026-12-25) have no "servo_gain": theirs was 1.0
             meta["servo_gain"] = gain
         packing = _packing_of(engine, meta, restart)
         packing.metadata["description"] = describe(packing)
