@@ -7,7 +7,6 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from ._report_worker import ReportWorker
 from .common import load_rig_file, option_names
 
 DEFAULT_RIG = Path(__file__).resolve().parents[2] / "rigs" / "tti-1966.toml"
@@ -102,6 +101,8 @@ def run_cmd(args) -> int:
         raise InputError("--seed", args.seed, "an integer >= 0")
     out, report = run_outputs(args)
     # the report's modules imported by a child on the other core while the run goes on
+    from ._report_worker import ReportWorker
+
     worker = ReportWorker.start()
     try:
         return _run_and_report(args, units, out, report, worker)
