@@ -13,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from virtual_lab.constants import INCH
+from virtual_lab.errors import InputError
 from virtual_lab.specimen.contact import (
     Material,
     MindlinDeresiewicz,
@@ -160,10 +161,25 @@ def test_lattice_stress_cycle_shakes_down():
 
 # ----------------------------------------------------------------------- property tests
 forces = st.floats(min_value=-1.0, max_value=1.0, allow_nan=False)
+#: below about 1e-230 N0 (1e-229 N) the tangential force of a contact is lost to underflow (the
+#: products of its approach, contact radius and tangential displacement leave the doubles) and
+#: contact_path refuses the path with an InputError naming N (test_forces_below_the_doubles_refused);
+#: the property tests draw normal forces that are 0 or at least TINY x N0 (hypothesis found
+#: N = 8.4e-278 N0, T = 0.5 f N, returned T = 0, refused: 2026-12-25, a fresh clone's CI)
+TINY = 1e-200
+normal_forces = st.floats(0.0, 3.0).map(lambda x: 0.0 if x < TINY else x)
+
+
+def test_forces_below_the_doubles_refused():
+    with pytest.raises(InputError, match="N = 7.48"):
+        contact_path(MAT, np.array([8.411146415632624e-278 * N0]), np.array([0.5 * MAT.f * 8.411146415632624e-278 * N0]))
+    # and at the lower end of the property tests' domain the mechanics are still carried
+    res = contact_path(MAT, np.array([TINY * N0, 2 * TINY * N0]), np.array([0.5, -0.4]) * MAT.f * TINY * N0)
+    assert np.all(np.isfinite(res["T"])) and res["T"][0] == pytest.approx(0.5 * MAT.f * TINY * N0, rel=1e-6)
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.lists(st.tuples(st.floats(0.0, 3.0), forces), min_size=1, max_size=40))
+@given(st.lists(st.tuples(normal_forces, forces), min_size=1, max_size=40))
 def test_dissipation_never_negative_and_outputs_finite(path):
     N = np.array([p[0] for p in path]) * N0
     T = np.array([p[1] for p in path]) * MAT.f * N
