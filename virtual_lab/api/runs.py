@@ -27,7 +27,8 @@ REDUCTION_KINDS = {
 
 
 def run_protocol(protocol, rig=DEFAULT_RIG, out=None, *, seed: int = 0, fidelity: str = "auto", report=None,
-                 resume: bool = False, overwrite: bool = False, quiet: bool = True, progress=None):
+                 resume: bool = False, overwrite: bool = False, quiet: bool = True, progress=None,
+                 on_publish=None):
     """Replay a protocol on a rig and write the run file; returns the engine's ``RunSummary``
     (``path``, ``exit_status``, ``repetitions``, ``simulated_time`` [s], ``recorded``,
     ``readings``, ``rows`` of the recorded cycles with stresses in psi and strains in %,
@@ -45,6 +46,8 @@ def run_protocol(protocol, rig=DEFAULT_RIG, out=None, *, seed: int = 0, fidelity
                 new run has finished; until then the old file stays and the new one is written to
                 ``<stem>.partial.h5``)
     quiet     : no progress bar;  progress : None or ``callable(repetitions, simulated_time [s])``
+    on_publish: None or ``callable(path, n_cycles)`` after every snapshot of the run file (to watch
+                a run: the file at ``path`` then reads back with ``n_cycles`` recorded cycles)
 
     Relative rig and protocol paths are looked for in the working directory, then in the
     source checkout (the shipped ``rigs/`` and ``protocols/``).
@@ -60,7 +63,7 @@ def run_protocol(protocol, rig=DEFAULT_RIG, out=None, *, seed: int = 0, fidelity
         if overwrite and resume:
             raise InputError("overwrite", True, "not together with resume=True")
         summary = engine_run(proto, spec, out, seed=seed, fidelity=fidelity, resume=resume, overwrite=overwrite,
-                             quiet=quiet, progress=progress)
+                             quiet=quiet, progress=progress, on_publish=on_publish)
     if report is not None:
         from ..report import write_report
 

@@ -6,7 +6,12 @@ reduction's and the report's — are not needed before that moment, so a child f
 command starts imports them on the machine's other core while the run goes on, then waits; when
 the run has finished, it is handed the run file and writes the report exactly as
 :func:`virtual_lab.report.write_report` does in process (the same function, the same bytes), and
-sends back what the command prints.  The work is the same; the user waits less for it on a
+sends back what the command prints.  While it waits it reads each snapshot of the growing run
+file that the run tells it of (:meth:`ReportWorker.published`, the writer's ``on_publish``): only
+the cycles new in it, into a :class:`~virtual_lab.records.hdf5.RecordCache`, so that at the end
+only the last cycles, the tables and the stop block are read (a writer only appends, so the
+record is the one ``read_record`` reads from the closed file; the AASHTO T 307 run's 75 cycles
+were 0.2 s of reading after the run).  The work is the same; the user waits less for it on a
 machine with more than one core (the main job: about 0.3 s of 1.0).
 
 The child is only a helper: if it cannot be started (not Linux — macOS's system frameworks are not
@@ -53,6 +58,22 @@ class WrittenReport:
         return self.summary
 
 
+def _lines(fd: int):
+    """The newline-terminated messages arriving on ``fd``, one batch per read (a list of
+    bytes), until the pipe closes (a last, unterminated piece is kept in the final batch)."""
+    pending = b""
+    while True:
+        chunk = os.read(fd, 1 << 16)
+        if not chunk:
+            if pending:
+                yield [pending]
+            return
+        pending += chunk
+        *done, pending = pending.split(b"\n")
+        if done:
+            yield done
+
+
 def _read_all(fd: int) -> bytes:
     chunks = []
     while True:
@@ -97,16 +118,29 @@ class ReportWorker:
             _child(job_r, res_w)
         os.close(job_r)
         os.close(res_w)
+        os.set_blocking(job_w, False)  # snapshot hints never block the run (see published)
         return cls(pid, job_w, res_r)
+
+    def published(self, path, n_cycles: int) -> None:
+        """Tell the worker that a snapshot of the run file is at ``path`` (the writer's
+        ``on_publish``): it reads its new cycles while the run goes on.  A hint only: never
+        blocks the run (a full pipe drops it; the next one, or the job, carries on) and never raises."""
+        if self._done or n_cycles == 0:
+            return
+        try:
+            os.write(self._to_child, json.dumps({"snapshot": os.fspath(path)}).encode() + b"\n")
+        except (OSError, ValueError):  # full (non-blocking pipe), or the worker gone
+            pass
 
     def write(self, source, out_dir, units: str) -> WrittenReport | None:
         """The report of ``source`` written into ``out_dir`` by the worker; None if it failed
         (the caller then writes it in process)."""
         if self._done:
             return None
-        job = json.dumps({"source": os.fspath(source), "out_dir": None if out_dir is None else os.fspath(out_dir),
-                          "units": units}).encode()
+        job = json.dumps({"job": {"source": os.fspath(source), "out_dir": None if out_dir is None else os.fspath(out_dir),
+                                  "units": units}}).encode() + b"\n"
         try:
+            os.set_blocking(self._to_child, True)
             _write_all(self._to_child, job)
             os.close(self._to_child)
             answer = _read_all(self._from_child)
@@ -152,10 +186,23 @@ def _child(job_fd: int, result_fd: int) -> None:
         from ..protocols import parser  # noqa: F401 - what write_report imports when it runs
         from ..reduction import compare_with_truth, output, reduce_record  # noqa: F401
 
-        job = _read_all(job_fd)
-        if job:  # empty: the run did not finish, no report
-            request = json.loads(job.decode())
-            written = write_report(request["source"], request["out_dir"], units=request["units"])
+        from ..records.hdf5 import RecordCache, read_record
+
+        cache, request = RecordCache(), None
+        for batch in _lines(job_fd):
+            messages = [json.loads(line.decode()) for line in batch if line.strip()]
+            request = next((m["job"] for m in messages if "job" in m), None)
+            if request is not None:
+                break
+            snapshots = [m["snapshot"] for m in messages if "snapshot" in m]
+            if snapshots:  # only the latest of a batch: the ones before it are in it
+                try:
+                    read_record(snapshots[-1], cache=cache)
+                except Exception:  # noqa: BLE001 - a hint: the job reads the file itself
+                    cache = RecordCache()
+        if request is not None:  # none: the run did not finish, no report
+            record = read_record(request["source"], cache=cache)
+            written = write_report(request["source"], request["out_dir"], units=request["units"], record=record)
             answer = {"index": os.fspath(written.index), "files": [os.fspath(f) for f in written.files],
                       "summary": written.summary_text()}
             _write_all(result_fd, json.dumps(answer).encode())

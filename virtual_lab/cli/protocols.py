@@ -119,7 +119,8 @@ def _run_and_report(args, units, out, report, worker) -> int:
     try:
         with option_names(RUN_OPTIONS):
             summary = run_protocol(args.protocol, rig=args.rig, out=out, seed=args.seed, fidelity=args.fidelity,
-                                   resume=args.resume, overwrite=args.overwrite, quiet=args.quiet)
+                                   resume=args.resume, overwrite=args.overwrite, quiet=args.quiet,
+                                   on_publish=None if worker is None else worker.published)
     except KeyboardInterrupt:
         partial = partial_path(out)
         if partial.exists():

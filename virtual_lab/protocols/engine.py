@@ -94,7 +94,8 @@ class _Sink:
 
 
 def run_protocol(protocol: Protocol, rig: RigSpec, out: str | os.PathLike, *, seed: int = 0, fidelity: str = "auto",
-                 resume: bool = False, overwrite: bool = False, quiet: bool = True, progress=None) -> RunSummary:
+                 resume: bool = False, overwrite: bool = False, quiet: bool = True, progress=None,
+                 on_publish=None) -> RunSummary:
     """Replay ``protocol`` on the rig described by ``rig``; write the run file ``out``.
 
     Parameters
@@ -114,6 +115,10 @@ def run_protocol(protocol: Protocol, rig: RigSpec, out: str | os.PathLike, *, se
                over ``out`` only when it has finished (an interrupted one leaves ``out`` as it was)
     quiet    : no progress bar
     progress : optional callable ``progress(repetitions, simulated_time [s])`` after every cycle
+    on_publish: optional callable ``on_publish(path, n_cycles)`` after every snapshot of the run
+               file is on disk (:class:`~virtual_lab.records.hdf5.RecordWriter`): ``path`` is the
+               file being written (the partial file while replacing ``out``), ``n_cycles`` the
+               recorded cycles in it; it must not raise
 
     Returns a :class:`RunSummary` (exit status and reason, repetitions, simulated time [s],
     records and readings written, recorded-cycle rows, factorial curves, events, scene).
@@ -133,10 +138,11 @@ def run_protocol(protocol: Protocol, rig: RigSpec, out: str | os.PathLike, *, se
     out = Path(out)
     _numba.use_ahead_of_time()  # the rig's kernels compiled ahead of time: no numba in the run (issue 11)
     with write_lock(out):  # one writer per run file (and its partial file)
-        return _run_locked(protocol, spec, out, int(seed), scene, resume, overwrite, quiet, progress)
+        return _run_locked(protocol, spec, out, int(seed), scene, resume, overwrite, quiet, progress, on_publish)
 
 
-def _run_locked(protocol, spec, out: Path, seed: int, scene, resume, overwrite, quiet, progress) -> RunSummary:
+def _run_locked(protocol, spec, out: Path, seed: int, scene, resume, overwrite, quiet, progress,
+                on_publish=None) -> RunSummary:
     partial = partial_path(out)
     work, old = out, None  # work: the file written (the partial file while replacing ``out``)
     if resume:
@@ -162,9 +168,10 @@ def _run_locked(protocol, spec, out: Path, seed: int, scene, resume, overwrite, 
         start = start_block(program, spec, the_rig, int(seed), scene)
         if old is not None:
             writer, sink = _reopen(work, old)
+            writer.on_publish = on_publish
         else:
             channels = the_rig.channels if the_rig else {"load": Channel("load", "force", Calibration(1.0))}
-            writer = RecordWriter(work, start, channels)
+            writer = RecordWriter(work, start, channels, on_publish=on_publish)
             sink = _Sink(writer)
         dispatcher = Dispatcher(program, the_rig, sink, scene, quiet, progress)
         try:

@@ -48,7 +48,7 @@ import shutil
 import time
 from contextlib import contextmanager, suppress
 from pathlib import Path
-from typing import Any, Iterable, Iterator, Mapping
+from typing import Any, Callable, Iterable, Iterator, Mapping
 
 import h5py
 import numpy as np
@@ -427,6 +427,11 @@ class RecordWriter:
                      are always flushed; 0 flushes every snapshot.  Default
                      :data:`FSYNC_INTERVAL`.
     overwrite      : replace an existing file at ``path``
+    on_publish     : None or ``callable(path, n_published)``, called after each snapshot is on
+                     disk (the record created, every publish, the close) with the file and the
+                     cycles in it: for a watcher of a growing file (the run command's report
+                     worker reads each snapshot's new cycles, :class:`RecordCache`).  It must not
+                     raise: an exception propagates from the call that published
 
     Durability: the rename makes every snapshot whole and visible to other processes at once, so a
     *process* killed at any moment (Ctrl-C, SIGKILL, a crash) leaves the last published snapshot
@@ -442,8 +447,11 @@ class RecordWriter:
     def __init__(self, path: str | os.PathLike, start: Start, channels: Mapping[str, Channel] | Iterable[Channel],
                  *, truth_metadata: Mapping[str, Any] | None = None, publish_every: int = 1,
                  compression: str | None = None, fsync: bool = True, fsync_interval: float | None = None,
-                 overwrite: bool = False):
+                 overwrite: bool = False, on_publish: Callable[[Path, int], Any] | None = None):
         self.path = Path(path)
+        if on_publish is not None and not callable(on_publish):
+            raise InputError("on_publish", on_publish, "None or a callable(path, n_published)")
+        self.on_publish = on_publish
         if isinstance(publish_every, bool) or not isinstance(publish_every, int) or publish_every < 1:
             raise InputError("publish_every", publish_every, "an integer >= 1")
         if fsync_interval is None:
@@ -478,6 +486,8 @@ class RecordWriter:
         except BaseException:
             self._drop_memory()
             raise
+        if self.on_publish is not None:
+            self.on_publish(self.path, 0)
 
     @property
     def n_cycles(self) -> int:
@@ -560,6 +570,8 @@ class RecordWriter:
             raise
         self._n_published += len(self._cycles)
         self._cycles, self._truth, self._readings, self._events = [], {}, [], []
+        if self.on_publish is not None:
+            self.on_publish(self.path, self._n_published)
 
     def _publish_image(self, final: bool = False) -> None:
         """Write the copy in memory, whole, as the published file (temporary file, fsync when due,
@@ -873,7 +885,8 @@ class _Reader:
             self.fail("expected a list of valid UTF-8 text", f"{obj.name} attribute {name!r}")
         return out
 
-    def truth(self, raws: list[dict[str, Any]]) -> Truth | None:
+    def truth(self, raws: list[dict[str, Any] | None], known: int = 0, cache: "RecordCache | None" = None) -> Truth | None:
+        """The truth group; the cycles below ``known`` come from ``cache`` (their ``raws`` are None)."""
         t = self.group("truth", optional=True)
         if t is None:
             return None
@@ -885,6 +898,10 @@ class _Reader:
             self.where = where = f"/truth/cycles/{name}"
             if not name.isdigit() or int(name) >= len(raws):
                 self.fail(f"no cycle {name} in /cycles (n_cycles = {len(raws)})")
+            if int(name) < known:  # read from an earlier snapshot (its flags are in the cached cycle)
+                if int(name) in cache.truth:
+                    cycles[int(name)] = cache.truth[int(name)]
+                continue
             index, raw = int(name), raws[int(name)]
             prefix = f"cycle {index} (repetition {raw['repetition']})"
             values, ok = {}, True
@@ -952,28 +969,77 @@ class _Reader:
         self.where = "/stop"
         return Stop(self.attr(g, "exit_status", str), self.attr(g, "reason", str))
 
-    def record(self) -> Record:
+    def record(self, cache: "RecordCache | None" = None) -> Record:
         n = self.header()
         start = self.start()
         channels = self.channels()
         self.group("cycles")
-        raws = [self.cycle(i, channels) for i in range(n)]
+        known = cache._usable(self, start, channels, n) if cache is not None else 0
+        raws = [None] * known + [self.cycle(i, channels) for i in range(known, n)]
         extra = sorted(set(self.f["cycles"]) - {cycle_name(i) for i in range(n)})
         if extra:
             self.fail(f"groups {extra} beyond n_cycles = {n}", "/cycles")
-        truth = self.truth(raws)
-        cycles = []
-        for i, raw in enumerate(raws):
+        truth = self.truth(raws, known, cache)
+        cycles = list(cache.cycles[:known]) if known else []
+        for i in range(known, n):
             self.where = f"/cycles/{cycle_name(i)}"
-            cycles.append(CycleRecord(**raw))
+            cycles.append(CycleRecord(**raws[i]))
         readings, events, stop = self.readings(), self.events(), self.stop()
         self.where = "/"
+        if cache is not None:
+            cache._keep(start, channels, cycles, {} if truth is None else truth.cycles)
         return Record(start=start, channels=channels, cycles=cycles, readings=readings, events=events,
                       stop=stop, truth=truth)
 
 
-def read_record(path: str | os.PathLike) -> Record:
+class RecordCache:
+    """The cycles (and their truth) read so far from the snapshots of one growing record file,
+    so that :func:`read_record` of the next snapshot reads only the cycles new in it.
+
+    A :class:`RecordWriter` only appends: a published cycle, its truth and everything the reader
+    derives from them (values, flags) never change in later snapshots, and the record's start
+    block and channels are written when it is created.  So a cycle read from one snapshot is the
+    cycle every later snapshot holds, and ``read_record(path, cache=c)`` returns the record that
+    ``read_record(path)`` returns (``tests/unit/test_records_cache.py``).  The cache is used only
+    while the file's start block and channels equal those it was filled from, it holds no more
+    cycles than the file, and the file's last cached cycle has the repetition the cache holds for
+    it; otherwise it is emptied and the file read whole.  Only for the snapshots of one writer: a
+    file rewritten in place under the same start block (not something virtual_lab does) would
+    defeat the checks.
+    """
+
+    def __init__(self) -> None:
+        self.cycles: list[CycleRecord] = []
+        self.truth: dict[int, TruthCycle] = {}
+        self._key: tuple[Start, dict] | None = None
+
+    def _usable(self, reader: "_Reader", start: Start, channels: Mapping[str, Channel], n: int) -> int:
+        """How many leading cycles of the open file can be taken from the cache (0: read it whole)."""
+        known = min(len(self.cycles), n)
+        try:
+            same = self._key is not None and self._key[0] == start and self._key[1] == dict(channels)
+            if same and known:
+                g = reader.f["cycles"][cycle_name(known - 1)]
+                same = int(g.attrs["repetition"]) == self.cycles[known - 1].repetition
+        except Exception:  # noqa: BLE001 -- anything unexpected: read the file whole
+            same = False
+        if not same:
+            self.cycles, self.truth, self._key = [], {}, None
+            return 0
+        return known
+
+    def _keep(self, start: Start, channels: Mapping[str, Channel], cycles: list[CycleRecord],
+              truth: Mapping[int, TruthCycle]) -> None:
+        self._key = (start, dict(channels))
+        self.cycles = list(cycles)
+        self.truth = dict(truth)
+
+
+def read_record(path: str | os.PathLike, *, cache: RecordCache | None = None) -> Record:
     """Read a record file written by :func:`write_record` or :class:`RecordWriter`.
+
+    ``cache``: a :class:`RecordCache` kept across the snapshots of one :class:`RecordWriter`'s
+    file: only the cycles new since the last read are read (the same record).
 
     Raises :class:`RecordError` naming the file, the place in it and the problem when the file is
     missing, truncated, corrupted in its structure or not a virtual_lab record. A cycle with a
@@ -993,7 +1059,7 @@ def read_record(path: str | os.PathLike) -> Record:
     reader = _Reader(f, path)
     try:
         with f:
-            return reader.record()
+            return reader.record(cache)
     except RecordError:
         raise
     except InputError as exc:
