@@ -25,9 +25,13 @@ such file therefore builds a new module instead of running stale code.
 When
 ----
 ``VIRTUAL_LAB_AOT`` (environment): ``auto`` (default) — a protocol run (:func:`prepare`, through
-``virtual_lab._numba.use_ahead_of_time`` in the protocol engine) builds the module if it is missing, in a child process (once per install and
-source version: about as long as numba's first compile of the same kernels, which it replaces),
-then uses it; ``off`` — never (the JIT, as before); any other value is an InputError.  A build
+``virtual_lab._numba.use_ahead_of_time`` in the protocol engine) uses the module; one that finds
+it missing (once per install and source version) runs through numba's JIT and, when it exits,
+starts the module's build in a detached child (the JIT's compile has filled numba's cache by then,
+so the build is the module alone, about 15 s of CPU on the other core after the run; the next run
+uses it); ``wait`` — a run that finds it missing builds it first, in a child process, and waits
+(about a minute: numba's compile of the kernels and the module); ``off`` — never (the JIT, as
+before); any other value is an InputError.  A build
 that fails (no C compiler, say) is reported once on stderr and the run goes on with the JIT.
 
 How a call is dispatched
@@ -63,7 +67,10 @@ from .errors import InputError
 
 MODULE_NAME = "_virtual_lab_aot"
 AOT_VARIABLE = "VIRTUAL_LAB_AOT"
-AOT_MODES = ("auto", "off")
+#: ``auto``: use the module; a process that finds it missing runs through numba's JIT and builds it
+#: in the background when it exits (the JIT's compile then fills numba's cache, so the build is the
+#: module alone, about 15 s); ``wait``: build it first and wait (benchmarks, a warm-up); ``off``: JIT
+AOT_MODES = ("auto", "wait", "off")
 SIGNATURES_FILE = Path(__file__).with_name("_aot_kernels.json")
 _PACKAGE = Path(__file__).resolve().parent
 
@@ -292,13 +299,21 @@ def _ensure(folder: Path) -> Path:
 
 
 def prepare() -> bool:
-    """Make sure the ahead-of-time module exists, building it in a child process when it is
-    missing (``auto`` mode; one process builds while the others wait for it, under a lock file
-    beside the modules); True if this process's compiled kernel calls will use it.  Never raises
+    """True if this process's compiled kernel calls will use the ahead-of-time module.  When it
+    is missing: in ``wait`` mode it is built first, in a child process (one process builds while
+    the others wait for it, under a lock file beside the modules); in ``auto`` mode this process
+    runs through numba's JIT and a detached child builds the module when this process exits
+    (:func:`_build_at_exit`: the first run costs the JIT's compile only, about 45 s of CPU,
+    instead of that and the module's 15 s on top; the next run finds the module).  Never raises
     for a failed build: the kernels then run through numba's JIT, as before."""
-    if mode() == "off":
+    chosen = mode()
+    if chosen == "off":
         return False
     try:
+        if chosen == "auto" and loaded() is None:
+            signatures()  # a broken install (no signatures file) is said now, not by the child
+            _build_at_exit()
+            return False
         return _prepare()
     except OSError as exc:  # no signatures file, no writable cache folder, ...
         if not _STATE["warned"]:
@@ -325,6 +340,40 @@ def _prepare() -> bool:
     with _LOCK:
         _STATE["tried"] = False
     return loaded() is not None
+
+
+def _build_at_exit() -> None:
+    """Start the module's build in a detached child when this process exits (once per process):
+    after the run, so that the child's JIT compile of the kernels finds them in numba's cache and
+    the two do not compete for the machine's cores.  The child takes the build lock itself and
+    does nothing if another process has built the module meanwhile; its output goes to
+    ``build.log`` beside the modules."""
+    if _STATE.get("at_exit"):
+        return
+    _STATE["at_exit"] = True
+    import atexit
+
+    root = _ensure(cache_root())
+    path = module_path()
+    print("virtual_lab: this run uses numba's JIT; the rig's kernels will be compiled ahead of time in the "
+          f"background when it ends (once per install and source version; log {root / 'build.log'})",
+          file=sys.stderr, flush=True)
+    atexit.register(_spawn_build, path, root)
+
+
+def _spawn_build(path: Path, root: Path) -> None:
+    if path.exists():
+        return
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(_PACKAGE.parent)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    env[AOT_VARIABLE] = "wait"
+    code = "from virtual_lab import _aot; _aot.prepare()"
+    try:
+        with open(root / "build.log", "ab") as log:
+            subprocess.Popen([sys.executable, "-c", code], env=env, stdin=subprocess.DEVNULL, stdout=log,
+                             stderr=log, start_new_session=True, close_fds=True)
+    except OSError:  # no build this time; the next run tries again
+        pass
 
 
 def _build_in_child(path: Path) -> None:

@@ -168,6 +168,11 @@ def main(argv=None) -> int:
     envs = {}
     for tree in trees:
         envs[tree] = env = dict(os.environ, PYTHONPATH=str(tree))
+        # a missing ahead-of-time module is built by the warm-up run, not in the background
+        # during the timed runs (VIRTUAL_LAB_AOT=auto would), in a tree that has the mode
+        aot = tree / "virtual_lab" / "_aot.py"
+        if aot.exists() and '"wait"' in aot.read_text():
+            env.setdefault("VIRTUAL_LAB_AOT", "wait")
         if not args.no_bytecode_cache:
             env.pop("PYTHONDONTWRITEBYTECODE", None)
             env["PYTHONPYCACHEPREFIX"] = pyc.name  # one tree of .pyc files per source path

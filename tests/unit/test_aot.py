@@ -102,6 +102,45 @@ def test_mode_variable_is_checked(monkeypatch):
     assert _aot.mode() == "off" and _aot.prepare() is False
 
 
+def _no_module(monkeypatch, tmp_path):
+    """A process state without the module: an empty cache, nothing loaded, no build tried."""
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(_aot, "_STATE", {"module": None, "tried": False, "signatures": None, "warned": False})
+    built, registered, spawned = [], [], []
+    monkeypatch.setattr(_aot, "_build_in_child", lambda path: built.append(path))
+    monkeypatch.setattr("atexit.register", lambda fn, *args: registered.append((fn, args)))
+    monkeypatch.setattr(_aot.subprocess, "Popen", lambda argv, **kw: spawned.append((argv, kw)))
+    return built, registered, spawned
+
+
+def test_auto_mode_without_the_module_runs_the_jit_and_builds_at_exit(monkeypatch, tmp_path, capsys):
+    """``auto``: the first run does not wait for the build (the JIT runs it); the build is a
+    detached child started when the process exits, in ``wait`` mode, with its log in the cache."""
+    built, registered, spawned = _no_module(monkeypatch, tmp_path)
+    monkeypatch.setenv(_aot.AOT_VARIABLE, "auto")
+    assert _aot.prepare() is False and _aot.prepare() is False
+    assert built == [] and len(registered) == 1  # registered once per process, nothing built now
+    assert "background" in capsys.readouterr().err
+    fn, args = registered[0]
+    fn(*args)  # what atexit does
+    (argv, kw), = spawned
+    assert argv[0] == sys.executable and "_aot.prepare()" in argv[-1]
+    assert kw["env"][_aot.AOT_VARIABLE] == "wait" and kw["start_new_session"] is True
+    assert kw["stdin"] is subprocess.DEVNULL and Path(kw["stdout"].name) == _aot.cache_root() / "build.log"
+    # a module built meanwhile (another run): nothing is started
+    args[0].parent.mkdir(parents=True)
+    args[0].write_bytes(b"")
+    fn(*args)
+    assert len(spawned) == 1
+
+
+def test_wait_mode_builds_first(monkeypatch, tmp_path):
+    built, registered, spawned = _no_module(monkeypatch, tmp_path)
+    monkeypatch.setenv(_aot.AOT_VARIABLE, "wait")
+    assert _aot.prepare() is False  # the stand-in build made no module
+    assert built == [_aot.module_path()] and registered == [] and spawned == []
+
+
 def test_key_follows_the_kernels_sources(tmp_path, monkeypatch):
     k = _aot.key()
     assert k == _aot.key() and len(k) == 20
