@@ -215,8 +215,9 @@ def key() -> str:
     files = set()
     for module in _module_files():
         path = _PACKAGE.joinpath(*module.split(".")[1:]).with_suffix(".py")
-        for name, digest in _kernel_cache.dependency_stamp(path):
-            files.add((os.path.relpath(name, _PACKAGE), digest))
+        # the names are relative to their root already (a relpath of them would be resolved
+        # against the working directory: before 2026-12-25 each working directory had its key)
+        files.update(_kernel_cache.dependency_stamp(path))
     for name, digest in sorted(files):
         h.update(f"{name}={digest};".encode())
     try:

@@ -144,6 +144,9 @@ def test_wait_mode_builds_first(monkeypatch, tmp_path):
 def test_key_follows_the_kernels_sources(tmp_path, monkeypatch):
     k = _aot.key()
     assert k == _aot.key() and len(k) == 20
+    monkeypatch.chdir(tmp_path)  # the same sources from another working directory: the same module
+    assert _aot.key() == k
+    monkeypatch.chdir(ROOT)
     sig = tmp_path / "sigs.json"
     data = json.loads(_aot.SIGNATURES_FILE.read_text())
     data["kernels"] = dict(list(data["kernels"].items())[:1])
