@@ -107,3 +107,41 @@ def test_with_the_worker_the_command_itself_never_imports_pandas(tmp_path):
         print(code, "pandas" in sys.modules, os.path.exists("short-report/index.html"), "report:" in text.getvalue())
     """)
     assert out.split() == ["0", "False", "True", "True"]
+
+
+def test_the_worker_reads_the_snapshots_it_is_told_of(tmp_path):
+    """The run tells the worker of each snapshot (the writer's on_publish): at the end it reads
+    only what is new, and the report is the one written from the closed file in process."""
+    out = _in_child(f"""
+        import os, re, sys
+        sys.path.insert(0, {str(ROOT / 'tests' / 'unit' / 'records')!r})
+        from records_builders import make_record
+        from virtual_lab.cli._report_worker import ReportWorker
+        from virtual_lab.records import RecordWriter
+        from virtual_lab.report import write_report
+        rec = make_record(6, seed=4)
+        w = ReportWorker.start()
+        path = {str(tmp_path / 'grow.h5')!r}
+        writer = RecordWriter(path, rec.start, rec.channels, truth_metadata=rec.truth.metadata, fsync=False,
+                              on_publish=w.published)
+        for i, c in enumerate(rec.cycles):
+            writer.append(c, rec.truth.cycles.get(i))
+        for r in rec.readings:
+            writer.add_reading(r)
+        writer.add_events(rec.events)
+        import time; time.sleep(1.0)   # the worker reads the snapshots meanwhile
+        writer.close("success")
+        got = w.write(path, {str(tmp_path / 'by-worker')!r}, "us")
+        print(got.cycles_from_snapshots)
+        ref = write_report(path, {str(tmp_path / 'in-process')!r}, units="us")
+        print(sorted(p.name for p in got.files) == sorted(p.name for p in ref.files))
+        print(got.summary == ref.summary_text())
+    """)
+    lines = out.split()
+    assert int(lines[0]) >= 1 and lines[1:] == ["True", "True"]
+    a, b = tmp_path / "by-worker", tmp_path / "in-process"
+    for f in sorted(b.rglob("*")):
+        if f.is_file():
+            rel = f.relative_to(b)
+            assert _normalised((a / rel).read_bytes()).replace(b"by-worker", b"X") == \
+                _normalised(f.read_bytes()).replace(b"in-process", b"X"), rel

@@ -53,6 +53,8 @@ class WrittenReport:
     index: Path
     files: list[Path] = field(default_factory=list)
     summary: str = ""
+    #: cycles the worker had read from the run's snapshots before the job (not read again)
+    cycles_from_snapshots: int = 0
 
     def summary_text(self) -> str:
         return self.summary
@@ -154,7 +156,8 @@ class ReportWorker:
             return None
         if not isinstance(result, dict) or "index" not in result:
             return None
-        return WrittenReport(Path(result["index"]), [Path(f) for f in result["files"]], result["summary"])
+        return WrittenReport(Path(result["index"]), [Path(f) for f in result["files"]], result["summary"],
+                             int(result.get("cycles_from_snapshots", 0)))
 
     def cancel(self) -> None:
         """Stop the worker without a report (the run failed or was interrupted)."""
@@ -201,10 +204,11 @@ def _child(job_fd: int, result_fd: int) -> None:
                 except Exception:  # noqa: BLE001 - a hint: the job reads the file itself
                     cache = RecordCache()
         if request is not None:  # none: the run did not finish, no report
+            known = len(cache.cycles)
             record = read_record(request["source"], cache=cache)
             written = write_report(request["source"], request["out_dir"], units=request["units"], record=record)
             answer = {"index": os.fspath(written.index), "files": [os.fspath(f) for f in written.files],
-                      "summary": written.summary_text()}
+                      "summary": written.summary_text(), "cycles_from_snapshots": min(known, len(record.cycles))}
             _write_all(result_fd, json.dumps(answer).encode())
     except BaseException:  # noqa: BLE001 - any failure: the command writes the report itself
         status = 1
