@@ -95,6 +95,9 @@ def make(root: str, n: int, seed: int) -> str:
     t0, c0 = time.perf_counter(), time.process_time()
     pk = random_packing("uniform", n, seed, sigma3=SIGMA3, **MATERIAL, prep_friction=PREP["friction"],
                         method=PREP["method"], servo_gain=PREP["servo_gain"],
+                        **({"jam_force_tol": PREP["jam_force_tol"]} if PREP.get("jam_force_tol") else {}),
+                        **({"jam_stress_tol": PREP["jam_stress_tol"]} if PREP.get("jam_stress_tol") else {}),
+                        **({"unload_friction": True} if PREP.get("unload_friction") else {}),
                         progress=lambda text: print(f"{time.perf_counter() - t0:8.1f} s  {text}", flush=True))
     pk.metadata["generation_seconds"] = time.perf_counter() - t0
     pk.metadata["generation_cpu_seconds"] = time.process_time() - c0
@@ -360,6 +363,12 @@ def main(argv=None) -> int:
                     help="dense preparation method of generate.random_packing (default auto: servo)")
     ap.add_argument("--servo-gain", type=float, default=None,
                     help="gain of the preparation's servo (default: generate.SERVO_GAIN of the method)")
+    ap.add_argument("--jam-force-tol", type=float, default=None,
+                    help="unbalanced-force criterion of the overcompression at 16 sigma3 (default: the servo's 1e-4)")
+    ap.add_argument("--jam-stress-tol", type=float, default=None,
+                    help="stress criterion of the overcompression at 16 sigma3 (default: generate's 0.01)")
+    ap.add_argument("--unload-friction", action="store_true",
+                    help="the overcompressed packing unloaded with the material's friction (generate.random_packing)")
     ap.add_argument("--servo-tol", type=float, default=None,
                     help="servo stress and unbalanced-force tolerance of the curves (default: the random packings' 1e-3)")
     ap.add_argument("--dsigma1", default=None, help="deviator stresses [psi] of the curve (default: DSIGMA1)")
@@ -368,6 +377,9 @@ def main(argv=None) -> int:
     PREP["friction"] = args.prep_friction
     PREP["method"] = args.method
     PREP["servo_gain"] = args.servo_gain
+    PREP["jam_force_tol"] = args.jam_force_tol
+    PREP["jam_stress_tol"] = args.jam_stress_tol
+    PREP["unload_friction"] = args.unload_friction
     SERVO["tol"] = args.servo_tol
     if args.what == "report":
         report(root)

@@ -130,7 +130,8 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
                    max_steps: int = 5_000_000, settings: ServoSettings | None = None,
                    engine_options: dict | None = None, progress=None, method: str = "auto",
                    jam_factor: float = JAM_FACTOR, jam_stress_tol: float = 0.01, unload_tol: float = 0.02, unload_moves: int = 10,
-                   unload_relax_steps: int = 200_000, servo_gain: float | None = None) -> Packing:
+                   unload_relax_steps: int = 200_000, servo_gain: float | None = None,
+                   jam_force_tol: float | None = None, unload_friction: bool = False) -> Packing:
     """A random packing of ``particles`` spheres of the PSD ``psd`` (a :class:`~.packing.PSD` or
     its text, :func:`~.packing.parse_psd`) compressed to the confining pressure ``sigma3`` [Pa]
     with the contact friction ``prep_friction`` (default: ``friction``), then given the material
@@ -139,7 +140,13 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
     docstring), ``overcompress`` (the dense preparation 2'–4', frictionless ``prep_friction`` and a
     material ``friction`` > 0 only; opt-in) or ``auto`` (``servo``, the packings made before).
     ``servo_gain``: the gain of the preparation's continuous servo (:class:`~.servo.ServoSettings`
-    ``gain``; default :data:`SERVO_GAIN` of the method; only without ``settings``)."""
+    ``gain``; default :data:`SERVO_GAIN` of the method; only without ``settings``).
+    ``jam_force_tol``: the unbalanced-force criterion of the overcompression's servo at
+    ``jam_factor`` · σ3 (default: the servo's ``force_tol``, that of the packings made before); the
+    unloading and the servo at σ3 keep the servo's own criterion.  ``unload_friction``: give the
+    packing the material's friction before the unloading 3' instead of after it (a frictionless
+    packing of 8,000 spheres held at σ3 did not settle to the criterion within 200,000 steps:
+    docs/dem.md, "Dense packings of 8,000 spheres")."""
     from .engine import LammpsEngine
 
     psd = parse_psd(psd) if not isinstance(psd, PSD) else psd
@@ -158,13 +165,19 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
             ("jam_factor", jam_factor, lambda v: 2 <= v <= 1000, "2 <= factor <= 1000"),
             ("unload_tol", unload_tol, lambda v: 0 < v < 0.5, "0 < tolerance < 0.5"),
             ("jam_stress_tol", jam_stress_tol, lambda v: 0 < v < 0.5, "0 < tolerance < 0.5"),
-            ("servo_gain", 1.0 if servo_gain is None else servo_gain, lambda v: 0 < v <= 1, "0 < gain <= 1")):
+            ("servo_gain", 1.0 if servo_gain is None else servo_gain, lambda v: 0 < v <= 1, "0 < gain <= 1"),
+            ("jam_force_tol", 1e-4 if jam_force_tol is None else jam_force_tol, lambda v: 0 < v < 0.5,
+             "0 < unbalanced-force ratio < 0.5")):
         if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and ok(value)):
             raise InputError(name, value, allowed)
     prep = float(friction if prep_friction is None else prep_friction)
     if method not in METHODS:
         raise InputError("method", method, "one of " + ", ".join(METHODS))
     dense = prep == 0.0 and float(friction) > 0.0
+    if unload_friction not in (True, False):
+        raise InputError("unload_friction", unload_friction, "True or False")
+    if unload_friction and method != "overcompress":
+        raise InputError("unload_friction", unload_friction, "only with method='overcompress' (it unloads)")
     if method == "overcompress" and not dense:
         raise InputError("method", method, "overcompress only with prep_friction 0 and a friction > 0 "
                          f"(here prep_friction {prep!r}, friction {float(friction)!r})")
@@ -207,12 +220,18 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
             # the jammed state is an intermediate one: its stresses need not be within 1e-3 of
             # each other (the friction servo at sigma3 takes the deviatoric error), only settled;
             # to 1e-3 the 60-sphere seed 1 did not settle there within 2e6 steps
-            jam_servo = Servo(engine, dataclasses.replace(servo_settings, stress_tol=max(servo_settings.stress_tol, jam_stress_tol)))
+            jam_settings = dataclasses.replace(servo_settings, stress_tol=max(servo_settings.stress_tol, jam_stress_tol))
+            if jam_force_tol is not None:
+                jam_settings = dataclasses.replace(jam_settings, force_tol=float(jam_force_tol))
+            jam_servo = Servo(engine, jam_settings)
             reports.append(jam_servo.solve(np.full(3, target_p), eps_c).to_dict())
             if not reports[-1]["converged"]:
                 raise PackingFailed(f"the frictionless packing did not settle at {float(jam_factor):g} sigma3 "
                                     f"({reports[-1]['reason']}); try another seed or more particles")
-            tell(f"unloading to sigma3 (after {engine.steps} steps)")
+            if unload_friction:
+                engine.set_friction(float(friction))
+            tell(f"unloading to sigma3 (after {engine.steps} steps"
+                 + (f", with the material friction {friction})" if unload_friction else ")"))
             extra["unloading"] = _unload(engine, radii, float(sigma3), modulus, poisson, servo_settings.force_tol,
                                          float(unload_tol), int(unload_moves), int(unload_relax_steps))
             engine.set_friction(float(friction))
@@ -253,6 +272,10 @@ def random_packing(psd, particles: int, seed: int, *, modulus: float, poisson: f
         if overcompress:
             meta.update({"jam_factor": float(jam_factor), "jam_stress_tol": float(jam_stress_tol),
                          "unload_tol": float(unload_tol)})
+            if jam_force_tol is not None:  # packings made before 2026-12-25 13:00 have the servo's
+                meta["jam_force_tol"] = float(jam_force_tol)
+            if unload_friction:  # packings made before 2026-12-25 13:30 were unloaded frictionless
+                meta["unload_friction"] = True
         if settings is None and (overcompress or gain != SERVO_GAIN["servo"]):
             # packings made before this option (2026-12-25) have no "servo_gain": theirs was 1.0
             meta["servo_gain"] = gain

@@ -148,3 +148,37 @@ def test_servo_gain_and_settings_together_are_refused():
         random_packing("uniform", 60, 1, modulus=10e6 * PSI, poisson=0.2, friction=0.5, sigma3=30 * PSI,
                        servo_gain=0.5, settings=ServoSettings(path="continuous"))
     assert "servo_gain" in str(err.value)
+
+
+def test_dense_packing_unloaded_with_friction(dense):
+    """The overcompressed packing given the material friction before its unloading (``unload_friction``,
+    with the jammed state settled to ``jam_force_tol`` 1e-2: the preparation that made 8,000 spheres,
+    docs/dem.md "Dense packings of 8,000 spheres"): at sigma3 to the servo's criterion, as dense,
+    but with fewer contacts than the packing unloaded frictionless — the friction holds the contacts'
+    tangential forces while the unloading opens contacts, where the frictionless packing rearranges to
+    stay isostatic (Z = 6).  Measured: here (60 spheres) phi 0.6363 and Z_m 4.66 against 0.6365 and
+    6.07; Z_m 4.56-4.58 against 6.17-6.22 at 500 spheres (the margin 0.5 is a third of the difference)."""
+    pk = random_packing("uniform", 60, 1, modulus=10e6 * PSI, poisson=0.2, friction=0.5, sigma3=30 * PSI,
+                        prep_friction=0.0, method="overcompress", jam_force_tol=1e-2, jam_stress_tol=0.03,
+                        unload_friction=True)
+    meta = pk.metadata
+    assert meta["unload_friction"] is True and meta["jam_force_tol"] == 1e-2
+    assert "unload_friction" not in dense.metadata and "jam_force_tol" not in dense.metadata
+    final = meta["servo"][-1]
+    assert final["converged"] and final["unbalanced"] <= 1e-4
+    np.testing.assert_allclose(final["stress"], 30 * PSI, rtol=1e-3)
+    d, d0 = meta["description"], dense.metadata["description"]
+    assert abs(d["solid_fraction"] - d0["solid_fraction"]) < 0.01
+    assert d["mechanical_coordination"] < d0["mechanical_coordination"] - 0.5, (d, d0)
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    ({"jam_force_tol": 0.0}, "jam_force_tol"), ({"jam_force_tol": 0.5}, "jam_force_tol"),
+    ({"jam_force_tol": float("nan")}, "jam_force_tol"), ({"unload_friction": "yes"}, "unload_friction"),
+    ({"unload_friction": True, "method": "servo"}, "unload_friction")])
+def test_bad_dense_preparation_options_are_refused_naming_them(kwargs, name):
+    kwargs = {"method": "overcompress", **kwargs}
+    with pytest.raises(InputError) as err:
+        random_packing("uniform", 60, 1, modulus=10e6 * PSI, poisson=0.2, friction=0.5, sigma3=30 * PSI,
+                       prep_friction=0.0, **kwargs)
+    assert name in str(err.value)
