@@ -73,3 +73,38 @@ def test_two_seeds_alike(seed2_moduli):
 #: relative sample standard deviation of K at 30 psi over the three 100-sphere seeds
 #: (1.345e8, 1.510e8, 1.079e8 Pa; docs/dem.md)
 SCATTER_K = 0.166
+
+
+def test_dense_packing_bulk_modulus_against_pressure():
+    """The isostatic dense preparation (overcompressed frictionless to 16 sigma3, unloaded frictionless,
+    friction given: Z = 6.1): K at 30 psi and its exponent between 30 and 100 psi, where Z stays
+    put, against the six 500- and 2,000-sphere packings of docs/dem.md ("Small-strain moduli of the
+    dense packings") and against effective-medium theory with the measured Z.
+
+    Measured there: K(30 psi) = 36,802 psi ± 0.42 % (500 spheres, three seeds) and 37,122 psi
+    ± 0.17 % (2,000); the exponent 0.368-0.369 on all six, EMT with their Z and φ 0.336-0.342.
+    This 60-sphere packing (fast enough for the suite; 60 and 100 spheres gave K 35,955-36,718 psi
+    and exponents 0.365-0.377 over three packings): K within 5 % of 37,000 psi (the small packings
+    were up to 2.9 % below), the exponent within 0.02 of 0.369 (2.5 times the small packings' 0.008)
+    and between EMT and EMT + 0.06 (the DEM's 0.03 above it, doubled).  A K off by the stiffness
+    of the low-Z packings (0.64 times: docs/dem.md) or an exponent of EMT's 1/3 fails."""
+    from virtual_lab.specimen.dem.generate import random_packing
+
+    packing = random_packing("uniform", 60, 1, modulus=10e6 * PSI, poisson=0.2, friction=0.5, sigma3=30 * PSI,
+                             prep_friction=0.0, method="overcompress")
+    model = make_specimen("dem", packing=packing)
+    try:
+        rows = [small_strain_moduli(model, p * PSI, probe_strain=0.05, force_tol=1e-5, max_relax_steps=50_000)
+                for p in (30.0, 100.0)]
+    finally:
+        model.close()
+    assert all(r is not None for r in rows)
+    low, high = rows
+    assert abs(low["K"] / PSI / 37_000.0 - 1.0) < 0.05
+    assert 0.08 < low["nu"] < 0.16 and 0.08 < high["nu"] < 0.16  # elastic states (0.09-0.13 measured)
+    assert abs(high["coordination"] - low["coordination"]) < 0.2  # Z stays put: the exponent is Hertz's
+    exponent = power_law([30.0, 100.0], [low["K"], high["K"]])["exponent"]
+    emt = emt_exponent(30.0, 100.0, low["coordination"], high["coordination"], low["solid_fraction"],
+                       high["solid_fraction"])
+    assert abs(exponent - 0.369) < 0.02
+    assert emt < exponent < emt + 0.06
