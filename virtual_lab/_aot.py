@@ -29,8 +29,10 @@ When
 it missing (once per install and source version) runs through numba's JIT and, when it exits,
 starts the module's build in a detached child (the JIT's compile has filled numba's cache by then,
 so the build is the module alone, about 15 s of CPU on the other core after the run; the next run
-uses it); ``wait`` — a run that finds it missing builds it first, in a child process, and waits
-(about a minute: numba's compile of the kernels and the module); ``off`` — never (the JIT, as
+uses it; a build that failed leaves ``build-failed.txt`` in the version's folder, and later runs keep
+to the JIT without trying again); ``wait`` — a run that finds it missing builds it first, in a child
+process, and waits (about a minute: numba's compile of the kernels and the module; after a failure
+too); ``off`` — never (the JIT, as
 before); any other value is an InputError.  A build
 that fails (no C compiler, say) is reported once on stderr and the run goes on with the JIT.
 
@@ -313,6 +315,14 @@ def prepare() -> bool:
     try:
         if chosen == "auto" and loaded() is None:
             signatures()  # a broken install (no signatures file) is said now, not by the child
+            failed = failure_path()
+            if failed.exists():  # tried for this source version and failed: not again at every exit
+                if not _STATE["warned"]:
+                    _STATE["warned"] = True
+                    print(f"virtual_lab: the ahead-of-time build failed before ({_first_line(failed)}; {failed}); "
+                          f"the kernels run through numba's JIT ({AOT_VARIABLE}=wait builds again)",
+                          file=sys.stderr, flush=True)
+                return False
             _build_at_exit()
             return False
         return _prepare()
@@ -362,8 +372,21 @@ def _build_at_exit() -> None:
     atexit.register(_spawn_build, path, root)
 
 
+def failure_path(k: str | None = None) -> Path:
+    """The marker of a failed build for this source version (beside where its module would be):
+    ``auto`` runs then keep to the JIT without starting the build again at each exit."""
+    return module_path(k).parent / "build-failed.txt"
+
+
+def _first_line(path: Path) -> str:
+    try:
+        return (path.read_text(encoding="utf-8", errors="replace").strip().splitlines() or ["no message"])[0]
+    except OSError:
+        return "no message"
+
+
 def _spawn_build(path: Path, root: Path) -> None:
-    if path.exists():
+    if path.exists() or path.parent.joinpath("build-failed.txt").exists():
         return
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(_PACKAGE.parent)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
@@ -384,9 +407,18 @@ def _build_in_child(path: Path) -> None:
     env["PYTHONPATH"] = os.pathsep.join([str(_PACKAGE.parent)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
     proc = subprocess.run([sys.executable, "-m", "virtual_lab._aot_build", str(path)], env=env,
                           capture_output=True, text=True)
-    if (proc.returncode != 0 or not path.exists()) and not _STATE["warned"]:
+    marker = path.parent / "build-failed.txt"
+    if proc.returncode == 0 and path.exists():
+        marker.unlink(missing_ok=True)
+        return
+    last = (proc.stderr.strip().splitlines() or ["no message"])[-1]
+    try:  # later auto runs keep to the JIT instead of failing again at every exit
+        path.parent.mkdir(parents=True, exist_ok=True)
+        marker.write_text(f"{last}\n\n{proc.stderr}", encoding="utf-8")
+    except OSError:
+        pass
+    if not _STATE["warned"]:
         _STATE["warned"] = True
-        last = (proc.stderr.strip().splitlines() or ["no message"])[-1]
         print(f"virtual_lab: the ahead-of-time build failed ({last}); the kernels run through numba's JIT",
               file=sys.stderr, flush=True)
 

@@ -134,6 +134,41 @@ def test_auto_mode_without_the_module_runs_the_jit_and_builds_at_exit(monkeypatc
     assert len(spawned) == 1
 
 
+def test_a_failed_build_is_not_started_again_at_every_exit(monkeypatch, tmp_path, capsys):
+    """No C compiler, say: the build fails once, leaves its marker with the compiler's message, and
+    the next ``auto`` runs keep to the JIT without starting it again; ``wait`` tries again, and a
+    build that succeeds removes the marker."""
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))  # the real _build_in_child, a failing build command
+    monkeypatch.setattr(_aot, "_STATE", {"module": None, "tried": False, "signatures": None, "warned": False})
+    registered = []
+    monkeypatch.setattr("atexit.register", lambda fn, *args: registered.append((fn, args)))
+
+    class Done:
+        returncode, stderr = 1, "error: command 'gcc' failed: No such file or directory\n"
+
+    monkeypatch.setattr(_aot.subprocess, "run", lambda *a, **k: Done())
+    path = _aot.module_path()
+    _aot._build_in_child(path)  # what the detached child's wait-mode prepare() runs
+    marker = _aot.failure_path()
+    assert marker.read_text().startswith("error: command 'gcc' failed")
+    capsys.readouterr()
+    monkeypatch.setenv(_aot.AOT_VARIABLE, "auto")
+    monkeypatch.setattr(_aot, "_STATE", {"module": None, "tried": False, "signatures": None, "warned": False})
+    assert _aot.prepare() is False and registered == []  # no build registered for the exit
+    err = capsys.readouterr().err
+    assert "failed before" in err and "gcc" in err and "VIRTUAL_LAB_AOT=wait" in err
+
+    def success(*a, **k):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(b"")
+        Done.returncode = 0
+        return Done()
+
+    monkeypatch.setattr(_aot.subprocess, "run", success)
+    _aot._build_in_child(path)
+    assert not marker.exists()
+
+
 def test_wait_mode_builds_first(monkeypatch, tmp_path):
     built, registered, spawned = _no_module(monkeypatch, tmp_path)
     monkeypatch.setenv(_aot.AOT_VARIABLE, "wait")
