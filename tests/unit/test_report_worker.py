@@ -145,3 +145,29 @@ def test_the_worker_reads_the_snapshots_it_is_told_of(tmp_path):
             rel = f.relative_to(b)
             assert _normalised((a / rel).read_bytes()).replace(b"by-worker", b"X") == \
                 _normalised(f.read_bytes()).replace(b"in-process", b"X"), rel
+
+
+@pytest.mark.parametrize("protocol", ["short", "aashto_t307_base"])
+def test_after_preload_a_report_imports_nothing(tmp_path, protocol):
+    """What the worker imports while the run goes on (report.writer.preload) is all a report of a
+    run imports: the report after the run pays no import (the main job's report in a fresh worker
+    was 0.29 s, 0.14 s once preloaded).  A module imported lazily by new report code and missing
+    from preload fails here."""
+    if protocol == "short":
+        (tmp_path / "short.protocol").write_text("".join(s + "\n" for s in STEPS))
+        source = tmp_path / "short.protocol"
+    else:
+        source = ROOT / "protocols" / f"{protocol}.protocol"
+    env = dict(os.environ, VIRTUAL_LAB_REPORT_WORKER="off", PYTHONPATH=str(ROOT))
+    subprocess.run([sys.executable, "-m", "virtual_lab", "run", str(source), "--out", str(tmp_path / "run.h5"),
+                    "--quiet"], env=env, capture_output=True, check=True)
+    out = _in_child(f"""
+        import sys
+        from virtual_lab.report import write_report
+        from virtual_lab.report.writer import preload
+        preload()
+        before = set(sys.modules)
+        write_report({str(tmp_path / 'run.h5')!r}, {str(tmp_path / 'report')!r}, units="us")
+        print(sorted(set(sys.modules) - before))
+    """)
+    assert out.strip() == "[]"

@@ -186,8 +186,9 @@ def _child(job_fd: int, result_fd: int) -> None:
     try:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         from ..report import write_report  # the report's modules: pandas, the reduction, the page (the point)
-        from ..protocols import parser  # noqa: F401 - what write_report imports when it runs
-        from ..reduction import compare_with_truth, output, reduce_record  # noqa: F401
+        from ..report.writer import preload
+
+        preload()  # and what write_report imports when it first runs
 
         from ..records.hdf5 import RecordCache, read_record
 

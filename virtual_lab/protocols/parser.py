@@ -240,8 +240,8 @@ def _specimen(ln):
     if model == "hypothesis":
         return [SpecimenStep(ln.lineno, model, K1=ln.number("K1", 0.0, 0.0, 0.5),
                              K2=ln.stress("K2", required=True, lo=1e-6, hi=1e15), K3=ln.number("K3", 0.0, 0.0, 1e9))]
-    from ..specimen.arrays import ARRAY_NAMES
-    from ..specimen.contact import TANGENTIAL_LAWS
+    from ..specimen.arrays import ARRAY_NAMES  # numpy only
+    from ..specimen.names import TANGENTIAL_LAWS  # not .contact: its kernels are not needed to parse
 
     return [SpecimenStep(
         ln.lineno, model,

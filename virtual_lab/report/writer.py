@@ -46,6 +46,31 @@ def default_folder(source: str | os.PathLike) -> Path:
     return p.with_name(p.stem + "-report")
 
 
+def preload() -> None:
+    """Import now what writing a report imports on first use (the reduction, its fits' scipy,
+    the protocol parser, pandas' CSV and dict writers, the page's helpers), for a process that
+    writes a report later and has a core to spare meanwhile: the run command's report worker
+    calls it while the run goes on, so that the report after the run pays none of it (the main
+    job's report: 0.29 s in a fresh worker, 0.14 s with this; docs/performance.md).  A report of
+    a run of the shipped protocols imports nothing more afterwards
+    (``tests/unit/test_report_worker.py``); a factorial's curves still import the specimen."""
+    import html  # noqa: F401 - tables
+    import platform  # noqa: F401 - content.report_versions
+    import tomllib  # noqa: F401 - the rig text of the start block
+
+    import scipy  # noqa: F401 - fits._least_squares_stops_at_start
+
+    from ..protocols import parser  # noqa: F401 - content.parse_protocol_text
+    from ..reduction import calibration, compare_with_truth, output, reduce_record  # noqa: F401
+    from ..specimen import arrays, names  # noqa: F401 - the parser's specimen step
+
+    import pandas as pd
+
+    frame = pd.DataFrame({"a": [1.0], "b": ["x"]})
+    frame.to_csv(io.StringIO(), index=False)  # pandas imports its CSV writer on first use
+    frame.to_dict("records")  # and its dict conversion
+
+
 def gather(source: str | os.PathLike, units="us", reduction=None, *, record=None, config=None) -> ReportData:
     """Everything the report needs, from a run file or a digitised record (or the objects)."""
     from ..reduction.output import load_record
