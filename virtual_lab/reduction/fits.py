@@ -189,6 +189,12 @@ def fit_hypothesis(levels: pd.DataFrame, modulus: str = "secant") -> HypothesisF
     return HypothesisFit(K1, float(K2), float(K3), int(s3.size), rms, modulus, tuple(notes))
 
 
+def preload() -> None:
+    """Import what the fits import on first use: scipy's package (the check of
+    :func:`_least_squares_stops_at_start`; scipy.optimize only when that check cannot decide)."""
+    import scipy  # noqa: F401
+
+
 def _least_squares_stops_at_start(X: np.ndarray, y: np.ndarray, p0: np.ndarray, lm: bool) -> bool:
     """True when ``least_squares(lambda p: X @ p - y, p0, method="lm" if lm else "trf")`` (default
     tolerances) returns ``p0`` itself, decided without importing scipy.optimize (0.1–0.2 s of CPU

@@ -58,10 +58,10 @@ def preload() -> None:
     import platform  # noqa: F401 - content.report_versions
     import tomllib  # noqa: F401 - the rig text of the start block
 
-    import scipy  # noqa: F401 - fits._least_squares_stops_at_start
-
     from ..protocols import parser  # noqa: F401 - content.parse_protocol_text
-    from ..reduction import calibration, compare_with_truth, output, reduce_record  # noqa: F401
+    from ..reduction import calibration, compare_with_truth, fits, output, reduce_record  # noqa: F401
+
+    fits.preload()
     from ..specimen import arrays, names  # noqa: F401 - the parser's specimen step
 
     import pandas as pd
