@@ -58,7 +58,7 @@ def preload() -> None:
     import platform  # noqa: F401 - content.report_versions
     import tomllib  # noqa: F401 - the rig text of the start block
 
-    from ..protocols import parser  # noqa: F401 - content.parse_protocol_text
+    from ..protocols.parser import parse_protocol  # noqa: F401 - content.parse_protocol_text
     from ..reduction import calibration, compare_with_truth, fits, output, reduce_record  # noqa: F401
 
     fits.preload()
