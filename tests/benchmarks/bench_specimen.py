@@ -116,7 +116,14 @@ def targets():
         ta, ca = best_of(lambda: one_dimensional(model(array, form, mat), s3, d), 5)
         same = bool(np.array_equal(ca.eps1.filled(0), cb.eps1.filled(0)) and np.array_equal(ca.sigma3, cb.sigma3))
         row(f"Figure 4.11 factorial, 480 x 50, {form}", tb, ta, 0.1, unit="s")
-        print(f"  {'':58s} same curves bit for bit: {same}; CPU time after: {cpu_of(lambda: one_dimensional(model(array, form, mat), s3, d)):.3f} s")
+        threads = ""
+        if form == "consistent":
+            from virtual_lab.specimen import drivers
+
+            n = drivers.threads_for(drivers.work(model(array, form, mat), d.size))
+            threads = f"; {n} thread{'s' if n > 1 else ''} ({drivers.THREADS_VARIABLE})"
+        print(f"  {'':58s} same curves bit for bit: {same}; CPU time after: "
+              f"{cpu_of(lambda: one_dimensional(model(array, form, mat), s3, d)):.3f} s{threads}")
     n = 1_000_000
     Nc, Nv, T = contact_paths(n)
     mat = Material(E=10e6 * PSI, nu=0.2, f=0.3, r=0.1 * IN)

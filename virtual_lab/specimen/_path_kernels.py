@@ -571,9 +571,9 @@ def _event(ev_i, ev_f, n_ev, p, kind, k, s1, s3, count):
     return n_ev + 1
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def drive(law, oned, closed, state, material, lattice, dim, C, targets, X, e3ref, alive, was_sliding, prev_open,
-          last, out_f, out_i, ev_i, ev_f, n_ev, start_p, start_k, tol, max_iter, nbisect):
+          last, out_f, out_i, ev_i, ev_f, n_ev, start_p, start_k, end_p, tol, max_iter, nbisect):
     """A whole driver curve for every set: ``drivers._path_driver_reference`` level by level,
     its sliding-onset and collapse bisections included.
 
@@ -582,8 +582,10 @@ def drive(law, oned, closed, state, material, lattice, dim, C, targets, X, e3ref
     contacts) and ``last`` (the last carried stresses), all updated.  out_f (4, P, K): σ1, σ3
     carried (requested where failed), ε1, ε3 (absolute); out_i (2, P, K): status, failed.
     Events: ev_i (E, 4) set, kind, level, contacts; ev_f (E, 2) σ1, σ3; ``n_ev`` used so far.
-    Returns (p, k, n_ev): p = −1 when done, else the breakpoint capacity ran out at level k of
-    set p (that level undone): grow the state and call again with start_p, start_k = p, k.
+    Sets ``start_p`` to ``end_p`` − 1 are run (each set touches only its own contacts, strains and
+    rows: disjoint ranges may run at once in threads, each with its own event arrays; the GIL is
+    released).  Returns (p, k, n_ev): p = −1 when done, else the breakpoint capacity ran out at
+    level k of set p (that level undone): grow the state and call again with start_p, start_k = p, k.
     """
     ys, ws, nbk, d, delta, slide, diss, T, N, cstate, stick_y = state
     estar, gp, rstar, fric, kf, lam, pref = material
@@ -595,7 +597,7 @@ def drive(law, oned, closed, state, material, lattice, dim, C, targets, X, e3ref
     bf_level, bi_level = _snapshot(C, cap)
     bf_mid, bi_mid = _snapshot(C, cap)
     bf_commit, bi_commit = _snapshot(C, cap)
-    for p in range(start_p, P):
+    for p in range(start_p, end_p):
         k_first = start_k if p == start_p else 0
         for k in range(k_first, K):
             t0 = targets[k, p, 0]

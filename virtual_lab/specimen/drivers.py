@@ -10,6 +10,8 @@ state ``failed`` and masked strains — never NaN.
 
 from __future__ import annotations
 
+import os
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -285,8 +287,9 @@ def _path_driver(model, sigma30, targets, test, oned=False):
     (:func:`_path_driver_reference`) for every other model, and for a model with
     ``reference = True``."""
     if isinstance(model, ConsistentModel) and not model.reference:
-        with job(work(model, targets.shape[0])):
-            return _compiled_path(model, sigma30, targets, test, oned)
+        units = work(model, targets.shape[0])
+        with job(units) as interpreted:
+            return _compiled_path(model, sigma30, targets, test, oned, threads=1 if interpreted else threads_for(units))
     if isinstance(model, PublishedModel) and not getattr(model, "reference", False):
         with job(work(model, targets.shape[0])):
             return _published_path(model, sigma30, targets, test, oned)
@@ -324,11 +327,50 @@ def _kernel_targets(targets, S, P):
     return np.array(np.broadcast_to(targets.reshape(S, -1, 2), (S, P, 2)), dtype=float, order="C")
 
 
-def _compiled_path(model, sigma30, targets, test, oned=False):
+#: the least work (:func:`work` units) of a compiled consistent path that is shared among threads:
+#: below it a thread's start (about 0.1 ms) costs more than it saves
+THREADED_WORK = 1_000
+#: blocks of sets per thread: the threads take them in turn, so that sets of unequal work (a
+#: collapse, an early onset) even out
+BLOCKS_PER_THREAD = 8
+#: environment variable: the most threads a compiled consistent path uses (default: the CPUs
+#: this process may run on)
+THREADS_VARIABLE = "VIRTUAL_LAB_THREADS"
+
+
+def available_threads() -> int:
+    """``VIRTUAL_LAB_THREADS`` if set (an integer >= 1), else the CPUs this process may run on."""
+    raw = os.environ.get(THREADS_VARIABLE, "").strip()
+    if raw:
+        try:
+            n = int(raw)
+        except ValueError:
+            n = 0
+        if n < 1:
+            raise InputError(THREADS_VARIABLE, os.environ.get(THREADS_VARIABLE), "an integer >= 1")
+        return n
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def threads_for(units: float) -> int:
+    """Threads for a compiled consistent path of ``units`` of work (1 below :data:`THREADED_WORK`)."""
+    return 1 if units < THREADED_WORK else available_threads()
+
+
+def _compiled_path(model, sigma30, targets, test, oned=False, threads=1):
     """:func:`_path_driver_reference` as one compiled call (``_path_kernels.drive``): the same
     levels, sliding-onset and collapse bisections and events, per parameter set; the no-slip
     law on a statically determinate lattice follows the stress path in closed form
-    (:func:`closed_form_noslip`)."""
+    (:func:`closed_form_noslip`).
+
+    With ``threads`` > 1 and several parameter sets, the sets are cut into contiguous blocks
+    that the threads take in turn (the kernel releases the GIL; each set only touches its own
+    contacts and rows), each block with its own event arrays, joined in block order: the same
+    doubles and the same events in the same order as one call (a set's work does not depend on
+    the others'; ``tests/unit/specimen/test_compiled_drivers.py``)."""
     P = model.P
     S = targets.shape[0]
     s30, alive, events, eps_ref = _start(model, sigma30)
@@ -338,20 +380,66 @@ def _compiled_path(model, sigma30, targets, test, oned=False):
     last = np.stack([s30, s30], axis=1)
     out_f = np.zeros((4, P, S))
     out_i = np.zeros((2, P, S), dtype=np.int64)
-    cap = P * (S + 2)  # at most one onset, one collapse and one opening per level and set
-    ev_i, ev_f = np.zeros((cap, 4), dtype=np.int64), np.zeros((cap, 2))
     closed = closed_form_noslip(model, oned)
     e3ref = np.ascontiguousarray(eps_ref[:, 1])
-    start_p, start_k, n_ev = 0, 0, 0
+    threads = max(1, min(int(threads), P))
+    edges = np.linspace(0, P, (BLOCKS_PER_THREAD * threads if threads > 1 else 1) + 1).round().astype(int)
+    blocks = []  # [start_p, start_k, end_p, ev_i, ev_f, n_ev] per block of sets
+    for lo, hi in zip(edges[:-1].tolist(), edges[1:].tolist()):
+        if hi > lo:
+            cap = (hi - lo) * (S + 2)  # at most one onset, one collapse and one opening per level and set
+            blocks.append([lo, 0, hi, np.zeros((cap, 4), dtype=np.int64), np.zeros((cap, 2)), 0])
+    pending = list(range(len(blocks)))
     while True:
         state, mat, lat = model._kernel_args()
-        start_p, start_k, n_ev = PK.drive(model._law_code, oned, closed, state, mat, lat, model.dim, model.C, tg,
-                                          model.eps, e3ref, alive, was_sliding, prev_open, last, out_f, out_i, ev_i,
-                                          ev_f, n_ev, start_p, start_k, 1e-12, 60, _BISECT)
-        if start_p < 0:
+
+        def run(b):
+            blk = blocks[b]
+            blk[0], blk[1], blk[5] = PK.drive(model._law_code, oned, closed, state, mat, lat, model.dim, model.C, tg,
+                                              model.eps, e3ref, alive, was_sliding, prev_open, last, out_f, out_i,
+                                              blk[3], blk[4], blk[5], blk[0], blk[1], blk[2], 1e-12, 60, _BISECT)
+
+        _in_threads(run, pending, threads)
+        pending = [b for b in pending if blocks[b][0] >= 0]
+        if not pending:
             break
-        model.state.grow()  # the breakpoint memory ran out: that level is run again with room
-    return _curve(test, s30, out_f, out_i, ev_i[:n_ev], ev_f[:n_ev], eps_ref, events)
+        model.state.grow()  # the breakpoint memory ran out: those levels are run again with room
+    ev_i = np.concatenate([blk[3][:blk[5]] for blk in blocks])
+    ev_f = np.concatenate([blk[4][:blk[5]] for blk in blocks])
+    return _curve(test, s30, out_f, out_i, ev_i, ev_f, eps_ref, events)
+
+
+def _in_threads(fn, items: list, threads: int) -> None:
+    """``fn(item)`` for every item, by ``threads`` threads taking the items in turn (this one
+    among them); the first exception is raised once all have stopped."""
+    if threads <= 1 or len(items) <= 1:
+        for item in items:
+            fn(item)
+        return
+    queue = iter(list(items))
+    lock = threading.Lock()
+    errors: list[BaseException] = []
+
+    def worker():
+        while True:
+            with lock:
+                item = next(queue, None)
+            if item is None or errors:
+                return
+            try:
+                fn(item)
+            except BaseException as exc:  # noqa: BLE001 - raised in the calling thread below
+                errors.append(exc)
+                return
+
+    others = [threading.Thread(target=worker, daemon=True) for _ in range(min(threads, len(items)) - 1)]
+    for t in others:
+        t.start()
+    worker()
+    for t in others:
+        t.join()
+    if errors:
+        raise errors[0]
 
 
 def _start(model, sigma30):

@@ -22,6 +22,7 @@ from virtual_lab.specimen import _path_kernels as PK
 from virtual_lab.specimen import _published_kernels as PUB
 from virtual_lab.specimen import drivers, models
 from virtual_lab.specimen.contact import Material
+from virtual_lab.errors import InputError
 from virtual_lab.specimen.models import make_model
 
 PSI = 6894.757293168
@@ -154,3 +155,76 @@ def test_kernels_speak_the_models_status_codes():
     assert codes == (PK.SET_ELASTIC, PK.SET_SLIPPING, PK.SET_SLIDING, PK.SET_FAILED)
     assert (PUB.SLIPPING, PUB.SLIDING, PUB.FAILED) == codes[1:]
     assert (PUB.EV_ONSET, PUB.EV_COLLAPSE) == (PK.EV_ONSET, PK.EV_COLLAPSE)
+
+
+def _grow_path():
+    amps = []
+    for k in range(12):
+        hi, lo = 10 - 0.4 * k, 0.4 * k
+        amps += list(np.linspace(lo, hi, 6)) + list(np.linspace(hi, lo + 0.4, 6))
+    return np.stack([20 * PSI + np.array(amps) * PSI, np.full(len(amps), 20 * PSI)], axis=1)
+
+
+THREAD_CASES = [(array, run) for array in ("loose-planar", "loose-3d", "fcc") for run in sorted(RUNS)] + [("fcc", "grow")]
+
+
+@pytest.mark.parametrize("array, run", THREAD_CASES, ids=[f"{a}-{r}" for a, r in THREAD_CASES])
+def test_sets_shared_among_threads_give_the_same_curves(array, run, monkeypatch):
+    """The compiled path cut into blocks of sets run by several threads (drivers._compiled_path,
+    ``threads``) gives every double, state and event of one thread, in the same order, and leaves
+    the same state behind: each set's work touches only its own contacts and rows.  Eleven sets
+    of different friction (some collapse, some slide early) in blocks of one set (3 threads x
+    drivers.BLOCKS_PER_THREAD blocks, the empty ones skipped) taken by 3 threads in turn; the "grow" case runs out of breakpoint memory in several blocks
+    in the same pass."""
+    friction = np.linspace(0.15, 0.9, 11)
+    if run == "grow":
+        path, s3 = _grow_path(), 20 * PSI
+        call = lambda m, threads: drivers._compiled_path(m, s3, path, "stress-path", threads=threads)  # noqa: E731
+    else:
+        driver, s3, d, _ = RUNS[run]
+        call = None
+    results, states = [], []
+    for threads in (1, 3):
+        mat = Material(10e6 * PSI, 0.2, friction, 0.1 * IN)
+        m = make_model(array, "consistent", mat, "mindlin-deresiewicz")
+        cap0 = m.state.ys.shape[1]
+        if call is None:
+            monkeypatch.setattr(drivers, "threads_for", lambda units, n=threads: n)
+            results.append(driver(m, s3, d))
+        else:
+            results.append(call(m, threads))
+            assert m.state.ys.shape[1] > cap0  # the memory grew
+        states.append((m.eps.copy(), m.state.ys.copy(), m.state.nbk.copy(), m.state.T.copy()))
+    a, b = results
+    _compare(a, b, rtol=0.0)
+    assert [[(e.kind, e.step, e.values) for e in ev] for ev in a.events] == \
+        [[(e.kind, e.step, e.values) for e in ev] for ev in b.events]
+    for x, y in zip(*states):
+        np.testing.assert_array_equal(x, y)
+    assert any(a.events)  # not vacuous: events are located in the blocks
+
+
+def test_thread_count_from_the_environment(monkeypatch):
+    monkeypatch.setenv(drivers.THREADS_VARIABLE, "3")
+    assert drivers.available_threads() == 3
+    assert drivers.threads_for(drivers.THREADED_WORK - 1) == 1
+    assert drivers.threads_for(drivers.THREADED_WORK) == 3
+    for bad in ("0", "-2", "two", "1.5"):
+        monkeypatch.setenv(drivers.THREADS_VARIABLE, bad)
+        with pytest.raises(InputError, match=drivers.THREADS_VARIABLE):
+            drivers.available_threads()
+    monkeypatch.delenv(drivers.THREADS_VARIABLE)
+    assert drivers.available_threads() >= 1
+
+
+def test_an_exception_in_a_thread_is_raised_in_the_caller():
+    seen = []
+
+    def fn(item):
+        seen.append(item)
+        if item == 2:
+            raise ValueError("block 2")
+
+    with pytest.raises(ValueError, match="block 2"):
+        drivers._in_threads(fn, list(range(6)), 3)
+    assert 2 in seen
