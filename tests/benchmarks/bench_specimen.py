@@ -2,6 +2,8 @@
 
 Run:  python tests/benchmarks/bench_specimen.py            (about 3 minutes on the 2-core machine)
       python tests/benchmarks/bench_specimen.py --quick    (the issue-11 targets only)
+      python tests/benchmarks/bench_specimen.py --threads  (the consistent compiled path on 1 and
+                                                            N threads against its work)
 
 "Before" is measured in the same run on the code paths the speed work replaced, kept reachable
 as references: ``model.reference = True`` (the per-point driver, one Python-level solve per
@@ -286,10 +288,44 @@ def speed_vs_error():
     print(f"(eps1 at dsigma1 = 6 psi: published {float(pub.eps1[0, 0]):.6e}, consistent {float(con.eps1[0, 0]):.6e})")
 
 
+def threads_table():
+    """The consistent compiled path with its parameter sets shared among threads against one
+    thread: first sets of the Figure 4.11 grid (loose planar array, one-dimensional compression to
+    50 psi) at 10 and 50 increments, best of 5; the work in ``drivers.work`` units, the threads'
+    threshold ``drivers.THREADED_WORK`` and what the machine offers."""
+    from virtual_lab.specimen import drivers
+
+    array, mat, s3, d = fig411()
+    n = drivers.available_threads()
+    print(f"\nconsistent compiled path, 1 thread against {n} (load average {os.getloadavg()[0]:.1f}; "
+          f"threads from {drivers.THREADED_WORK} work units)")
+    chosen = drivers.threads_for
+    try:
+        for P in (4, 16, 30, 120, 480):
+            sub = Material(E=mat.E[:P], nu=mat.nu[:P], f=mat.f[:P], r=mat.r)
+            for steps in (10, 50):
+                dd = np.linspace(d[-1] / steps, d[-1], steps)
+                best = {}
+                for k in (1, n):
+                    drivers.threads_for = lambda units, k=k: k
+                    best[k], _ = best_of(lambda: one_dimensional(model(array, "consistent", sub), s3[:P], dd), 5)
+                units = drivers.work(model(array, "consistent", sub), steps)
+                used = chosen(units)
+                print(f"  {P:4d} sets x {steps:2d} increments = {units:6d} units: 1 thread {fmt_ms(best[1])}, "
+                      f"{n} threads {fmt_ms(best[n])}, x{best[1] / best[n]:.2f}; the default uses {used}")
+    finally:
+        drivers.threads_for = chosen
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="the issue-11 targets and the first call only")
+    ap.add_argument("--threads", action="store_true", help="only the threads table of the consistent compiled path")
     args = ap.parse_args(argv)
+    if args.threads:
+        one_dimensional(model("loose-planar", "consistent", MAT_CURVE), 10 * PSI, D100[:3])
+        threads_table()
+        return
     # load the compiled kernels before timing anything
     triaxial(model("loose-3d", "consistent", MAT_CURVE), 10 * PSI, D100[:3])
     triaxial(model("loose-3d", "consistent", MAT_CURVE, "no-slip"), 10 * PSI, D100[:3])
