@@ -329,7 +329,7 @@ def _kernel_targets(targets, S, P):
 
 #: the least work (:func:`work` units) of a compiled consistent path that is shared among threads:
 #: below it a thread's start (about 0.1 ms) costs more than it saves
-THREADED_WORK = 1_000
+THREADED_WORK = 200
 #: blocks of sets per thread: the threads take them in turn, so that sets of unequal work (a
 #: collapse, an early onset) even out
 BLOCKS_PER_THREAD = 8
