@@ -11,6 +11,7 @@ state ``failed`` and masked strains — never NaN.
 from __future__ import annotations
 
 import os
+import sys
 import threading
 from dataclasses import dataclass, field
 
@@ -411,7 +412,9 @@ def _compiled_path(model, sigma30, targets, test, oned=False, threads=1):
 
 def _in_threads(fn, items: list, threads: int) -> None:
     """``fn(item)`` for every item, by ``threads`` threads taking the items in turn (this one
-    among them); the first exception is raised once all have stopped."""
+    among them).  The first exception (a Ctrl-C in this thread too) stops the taking of items and
+    is raised once every thread has stopped, so that no thread still writes into the caller's
+    arrays when the caller sees it."""
     if threads <= 1 or len(items) <= 1:
         for item in items:
             fn(item)
@@ -419,25 +422,31 @@ def _in_threads(fn, items: list, threads: int) -> None:
     queue = iter(list(items))
     lock = threading.Lock()
     errors: list[BaseException] = []
+    stop = threading.Event()
 
     def worker():
-        while True:
+        while not stop.is_set():
             with lock:
                 item = next(queue, None)
-            if item is None or errors:
+            if item is None:
                 return
             try:
                 fn(item)
             except BaseException as exc:  # noqa: BLE001 - raised in the calling thread below
                 errors.append(exc)
+                stop.set()
                 return
 
     others = [threading.Thread(target=worker, daemon=True) for _ in range(min(threads, len(items)) - 1)]
     for t in others:
         t.start()
-    worker()
-    for t in others:
-        t.join()
+    try:
+        worker()
+    finally:
+        if errors or sys.exc_info()[0] is not None:
+            stop.set()
+        for t in others:
+            t.join()
     if errors:
         raise errors[0]
 

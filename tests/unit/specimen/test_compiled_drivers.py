@@ -228,3 +228,27 @@ def test_an_exception_in_a_thread_is_raised_in_the_caller():
     with pytest.raises(ValueError, match="block 2"):
         drivers._in_threads(fn, list(range(6)), 3)
     assert 2 in seen
+
+
+def test_an_interrupt_returns_only_once_every_thread_has_stopped():
+    """A Ctrl-C (or any exception) in the calling thread's block: no further block is taken, and
+    the exception reaches the caller only after the other threads' blocks have finished (none
+    still writes into the model's arrays)."""
+    import threading
+    import time
+
+    done, taken = [], []
+    inside = threading.Event()
+
+    def fn(item):
+        taken.append(item)
+        if threading.current_thread() is threading.main_thread():
+            assert inside.wait(30)  # the other thread is inside its block now
+            raise KeyboardInterrupt
+        inside.set()
+        time.sleep(0.3)
+        done.append(item)
+
+    with pytest.raises(KeyboardInterrupt):
+        drivers._in_threads(fn, list(range(8)), 2)
+    assert len(done) == 1 and len(taken) == 2  # the other block finished; no block after it
