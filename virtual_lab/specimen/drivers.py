@@ -289,8 +289,9 @@ def _path_driver(model, sigma30, targets, test, oned=False):
     ``reference = True``."""
     if isinstance(model, ConsistentModel) and not model.reference:
         units = work(model, targets.shape[0])
+        threads = threads_for(units)  # (reads VIRTUAL_LAB_THREADS, so a bad value is refused at any size)
         with job(units) as interpreted:
-            return _compiled_path(model, sigma30, targets, test, oned, threads=1 if interpreted else threads_for(units))
+            return _compiled_path(model, sigma30, targets, test, oned, threads=1 if interpreted else threads)
     if isinstance(model, PublishedModel) and not getattr(model, "reference", False):
         with job(work(model, targets.shape[0])):
             return _published_path(model, sigma30, targets, test, oned)
@@ -358,7 +359,8 @@ def available_threads() -> int:
 
 def threads_for(units: float) -> int:
     """Threads for a compiled consistent path of ``units`` of work (1 below :data:`THREADED_WORK`)."""
-    return 1 if units < THREADED_WORK else available_threads()
+    n = available_threads()
+    return 1 if units < THREADED_WORK else n
 
 
 def _compiled_path(model, sigma30, targets, test, oned=False, threads=1):

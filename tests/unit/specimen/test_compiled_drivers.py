@@ -209,10 +209,13 @@ def test_thread_count_from_the_environment(monkeypatch):
     assert drivers.available_threads() == 3
     assert drivers.threads_for(drivers.THREADED_WORK - 1) == 1
     assert drivers.threads_for(drivers.THREADED_WORK) == 3
+    small = make_model("loose-planar", "consistent", Material(10e6 * PSI, 0.2, 0.3, 0.1 * IN), "mindlin-deresiewicz")
     for bad in ("0", "-2", "two", "1.5"):
         monkeypatch.setenv(drivers.THREADS_VARIABLE, bad)
         with pytest.raises(InputError, match=drivers.THREADS_VARIABLE):
             drivers.available_threads()
+        with pytest.raises(InputError, match=drivers.THREADS_VARIABLE):  # refused for a one-set curve too
+            drivers.triaxial(small, 10 * PSI, [1 * PSI])
     monkeypatch.delenv(drivers.THREADS_VARIABLE)
     assert drivers.available_threads() >= 1
 
