@@ -7,12 +7,13 @@ block — with the rig's operator data sheet (``Rig.operator_sheet``) and the sc
 the dispatcher (:mod:`.dispatcher`), which makes the scene decisions (specimen-only cycles,
 shakedown jumps, the whole chain for recorded cycles).
 
-The run file is written with :class:`~virtual_lab.records.RecordWriter`: after every
-recorded cycle and reading the file on disk is a valid record holding everything done so
-far (a recorded cycle and the reading taken right after it are published as one snapshot);
-a kill at any moment leaves the last published snapshot; ``resume=True`` replays the
-protocol silently (deterministically: the same seed gives the same specimen path) up to
-what the file holds, then continues writing it.
+The run file is written with :class:`~virtual_lab.records.RecordWriter` in journal mode:
+after every recorded cycle and reading, the file on disk and its journal beside it
+(``<file>.journal``, removed at the close) hold everything done so far (a recorded cycle and
+the reading taken right after it are published as one journal entry), and ``read_record``
+reads the two as one record; a kill at any moment leaves the last published entry;
+``resume=True`` replays the protocol silently (deterministically: the same seed gives the
+same specimen path) up to what the file and its journal hold, then continues writing it.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from ..errors import InputError
 from ..events import Event
 from ..fileio import partial_path, write_lock
 from ..records import Calibration, Channel, RecordWriter, Start, read_record
+from ..records.hdf5 import journal_generation
 from ..rig.rig import Rig
 from ..rig.rigfile import RigSpec
 from ..specimen.factory import make_specimen
@@ -171,7 +173,7 @@ def _run_locked(protocol, spec, out: Path, seed: int, scene, resume, overwrite, 
             writer.on_publish = on_publish
         else:
             channels = the_rig.channels if the_rig else {"load": Channel("load", "force", Calibration(1.0))}
-            writer = RecordWriter(work, start, channels, on_publish=on_publish)
+            writer = RecordWriter(work, start, channels, on_publish=on_publish, journal=True)
             sink = _Sink(writer)
         dispatcher = Dispatcher(program, the_rig, sink, scene, quiet, progress)
         try:
@@ -260,19 +262,10 @@ def _resumable(out: Path, protocol: Protocol, spec: RigSpec, seed: int, scene: S
 
 
 def _reopen(out: Path, old):
-    """A writer continuing ``old`` (the run file ``out``): its cycles and readings copied to a
-    fresh file that replaces it; the sink skips what the silent replay makes again."""
-    tmp = out.with_name(out.name + ".resume")
-    if tmp.exists():
-        tmp.unlink()
-    writer = RecordWriter(tmp, old.start, old.channels, publish_every=10**9, overwrite=True)
-    for i, c in enumerate(old.cycles):
-        writer.append(c, old.truth.cycles.get(i) if old.truth else None)
-    for r in old.readings:
-        writer.add_reading(r, publish=False)
+    """A writer continuing ``old`` (the run file ``out`` and its journal, as read): a file of the
+    next generation holding its cycles and readings replaces it in one rename, then the old
+    journal is removed (RecordWriter ``initial``); the sink skips what the silent replay makes again."""
     # events are not copied: the silent replay regenerates every one of them, in order
-    writer.publish()
-    os.replace(tmp, out)
-    writer.path = out
-    writer.publish_every = 1
+    writer = RecordWriter(out, old.start, old.channels, overwrite=True, journal=True,
+                          generation=journal_generation(out) + 1, initial=old)
     return writer, _Sink(writer, len(old.cycles), len(old.readings))

@@ -47,6 +47,7 @@ import secrets
 import shutil
 import time
 from contextlib import contextmanager, suppress
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, Mapping
 
@@ -58,6 +59,9 @@ from virtual_lab.errors import InputError
 from virtual_lab.events import Event
 
 from .errors import RecordError
+from .journal import (
+    JournalContentError, JournalCycle, JournalWriter, batch_entry, journal_id, journal_path, merge, read_journal,
+)
 from .model import (
     FLAG_BAD_DATA, FLAG_MISSING_CHANNEL, QUANTITIES, Calibration, Channel, CycleRecord, Galvanometer,
     Reading, Record, Specimen, Start, Stop, Truth, TruthCycle, check_cycle, check_truth_cycle,
@@ -91,6 +95,11 @@ EVENT_COLUMNS: dict[str, tuple[Any, str]] = {
 #: default :class:`RecordWriter` ``fsync_interval`` [s]: a snapshot is flushed to disk at most
 #: this long after the last flushed one (see :class:`RecordWriter`, "Durability")
 FSYNC_INTERVAL = 2.0
+#: default :class:`RecordWriter` ``snapshot_interval`` [s] in journal mode: the HDF5 file is
+#: replaced whole at most this often (and at the close); the journal holds every publish between
+SNAPSHOT_INTERVAL = 1.0
+#: the root attribute naming the journal of a file written in journal mode
+JOURNAL_ATTR = "journal"
 
 
 def cycle_name(index: int) -> str:
@@ -410,7 +419,15 @@ class RecordWriter:
 
     Each publish writes the whole file, so a run of N published cycles writes O(N^2) bytes in all
     (and the writer holds one copy of the file in memory); raise ``publish_every`` for runs with very
-    many recorded cycles.
+    many recorded cycles, or use the journal.
+
+    Journal mode (``journal=True``, what ``virtual-lab run`` uses): each publish is appended, as one
+    checksummed entry, to the journal ``<file>.journal`` beside the file (:mod:`.journal`), and the
+    file itself is replaced whole only every ``snapshot_interval`` seconds and at the close, which
+    removes the journal.  A process killed at any moment leaves the last snapshot and the journal,
+    which :func:`read_record` reads as one record: every published cycle, as without the journal,
+    for the cost of one ``write`` per publish instead of the whole file.  Readers other than
+    virtual_lab's see the snapshot, at most ``snapshot_interval`` old.
 
     Parameters
     ----------
@@ -432,6 +449,15 @@ class RecordWriter:
                      cycles in it: for a watcher of a growing file (the run command's report
                      worker reads each snapshot's new cycles, :class:`RecordCache`).  It must not
                      raise: an exception propagates from the call that published
+    journal        : journal mode (above)
+    snapshot_interval : in journal mode, replace the file whole at most this often [s] (>= 0;
+                     0: at every publish, the journal then only ever holds the last one).
+                     Default :data:`SNAPSHOT_INTERVAL`
+    generation     : in journal mode, the file's generation (0 for a new run; a resumed run's
+                     file is the next generation of the file it continues): part of the journal's
+                     id, so that the journal of the file it replaced is never read as its own
+    initial        : a :class:`Record` whose cycles, truth and readings the file starts with (in
+                     its first snapshot: a resumed run's file replaces the old one in one rename)
 
     Durability: the rename makes every snapshot whole and visible to other processes at once, so a
     *process* killed at any moment (Ctrl-C, SIGKILL, a crash) leaves the last published snapshot
@@ -447,7 +473,9 @@ class RecordWriter:
     def __init__(self, path: str | os.PathLike, start: Start, channels: Mapping[str, Channel] | Iterable[Channel],
                  *, truth_metadata: Mapping[str, Any] | None = None, publish_every: int = 1,
                  compression: str | None = None, fsync: bool = True, fsync_interval: float | None = None,
-                 overwrite: bool = False, on_publish: Callable[[Path, int], Any] | None = None):
+                 overwrite: bool = False, on_publish: Callable[[Path, int], Any] | None = None,
+                 journal: bool = False, snapshot_interval: float | None = None, generation: int = 0,
+                 initial: Record | None = None):
         self.path = Path(path)
         if on_publish is not None and not callable(on_publish):
             raise InputError("on_publish", on_publish, "None or a callable(path, n_published)")
@@ -461,6 +489,21 @@ class RecordWriter:
             raise InputError("fsync_interval", fsync_interval, "[0, inf) s")
         self.fsync_interval = float(fsync_interval)
         self._last_sync = None  # time.monotonic() of the last flushed snapshot
+        if snapshot_interval is None:
+            snapshot_interval = SNAPSHOT_INTERVAL
+        if (isinstance(snapshot_interval, bool) or not isinstance(snapshot_interval, (int, float))
+                or not math.isfinite(snapshot_interval) or snapshot_interval < 0):
+            raise InputError("snapshot_interval", snapshot_interval, "[0, inf) s")
+        if isinstance(generation, bool) or not isinstance(generation, int) or generation < 0:
+            raise InputError("generation", generation, "an integer >= 0")
+        if initial is not None and not isinstance(initial, Record):
+            raise InputError("initial", type(initial).__name__, "None or a Record")
+        self.snapshot_interval = float(snapshot_interval)
+        self._journal: JournalWriter | None = None
+        self._last_snapshot = None  # time.monotonic() of the last snapshot (journal mode)
+        # journal mode: published (in the journal) but not yet in the snapshot on disk
+        self._held: tuple[list, dict, list, list] = ([], {}, [], [])
+        self._n_readings = self._n_events = 0  # published so far
         _check_compression(compression)
         if self.path.exists() and not overwrite:
             raise InputError("path", os.fspath(self.path), "a file that does not exist yet (or overwrite=True)")
@@ -473,21 +516,45 @@ class RecordWriter:
         self.publish_every, self.compression, self.fsync = publish_every, compression, fsync
         self._n_cycles = 0
         self._n_published = 0
+        self._n_snapshot = 0  # cycles in the snapshot on disk
         self._cycles: list[CycleRecord] = []
         self._truth: dict[int, TruthCycle] = {}
         self._readings: list[Reading] = []
         self._events: list[Event] = []
         self._closed = False
         self._open_tables: dict[str, dict[str, Any]] = {}  # the tables' columns, kept open in the copy
+        jid = journal_id(self.start, generation) if journal else None
+        if initial is not None and (initial.start != self.start or initial.channels != self.channels):
+            raise InputError("initial", "another record", "a record with this start block and these channels")
         self._mem: h5py.File | None = _memory_file(self.path)
         try:
             _create_layout(self._mem, self.start, self.channels, truth_metadata)
+            if initial is not None and (initial.cycles or initial.readings):
+                truth = dict(initial.truth.cycles) if initial.truth is not None else {}
+                if initial.truth is not None and "truth" not in self._mem:
+                    _create_truth(self._mem, initial.truth.metadata)
+                _append(self._mem, 0, list(initial.cycles), truth, list(initial.readings), [], self.compression,
+                        self._open_tables)
+                self._n_cycles = self._n_published = self._n_snapshot = len(initial.cycles)
+                self._n_readings = len(initial.readings)
+            # the journal of the file this one replaces: removed before the first snapshot if it
+            # could pass for this file's own (a new run of generation 0 where a killed one with the
+            # same start block was), after it otherwise (a resumed run's first snapshot holds that
+            # journal's cycles: removed first, a kill in between would lose them)
+            stale_first = initial is None
+            if jid is not None:
+                self._mem.attrs[JOURNAL_ATTR] = jid
+                if stale_first:
+                    journal_path(self.path).unlink(missing_ok=True)
             self._publish_image()
+            if jid is not None:
+                self._journal = JournalWriter(journal_path(self.path), jid)  # (replaces a stale one)
+                self._last_snapshot = time.monotonic()
         except BaseException:
             self._drop_memory()
             raise
         if self.on_publish is not None:
-            self.on_publish(self.path, 0)
+            self.on_publish(self.path, self._n_published)
 
     @property
     def n_cycles(self) -> int:
@@ -547,6 +614,11 @@ class RecordWriter:
         for event in events:
             self.add_event(event)
 
+    @property
+    def journal(self) -> Path | None:
+        """The journal file (journal mode, until the close), else None."""
+        return self._journal.path if self._journal is not None else None
+
     def publish(self, stop: Stop | None = None) -> None:
         """Publish everything added since the last publish (and ``stop``, if given) atomically."""
         self._check_open()
@@ -554,6 +626,9 @@ class RecordWriter:
             return
         if not self.path.is_file():
             raise RecordError(self.path, "the published record disappeared while it was being written")
+        if self._journal is not None:
+            self._publish_journal(stop)
+            return
         if self._mem is None:  # a failed publish could not reload the published snapshot
             self._mem = _memory_file(self.path, self.path)
         try:
@@ -572,6 +647,56 @@ class RecordWriter:
         self._cycles, self._truth, self._readings, self._events = [], {}, [], []
         if self.on_publish is not None:
             self.on_publish(self.path, self._n_published)
+
+    def _publish_journal(self, stop: Stop | None) -> None:
+        """Journal mode: the new items as one journal entry; the snapshot when due (or ``stop``)."""
+        cycles, truth, readings, events = self._cycles, self._truth, self._readings, self._events
+        if cycles or readings or events:
+            self._journal.append(batch_entry(self._n_published, cycles, truth, self._n_readings, readings,
+                                             self._n_events, events))
+            now = time.monotonic()
+            if self.fsync and stop is None and (self._last_sync is None or now - self._last_sync >= self.fsync_interval):
+                self._journal.fsync()
+                self._last_sync = now
+            held = self._held
+            held[0].extend(cycles)
+            held[1].update(truth)
+            held[2].extend(readings)
+            held[3].extend(events)
+            self._n_published += len(cycles)
+            self._n_readings += len(readings)
+            self._n_events += len(events)
+            self._cycles, self._truth, self._readings, self._events = [], {}, [], []
+        if stop is not None or time.monotonic() - self._last_snapshot >= self.snapshot_interval:
+            self._snapshot(stop)
+        if self.on_publish is not None:
+            self.on_publish(self.path, self._n_published)
+
+    def _snapshot(self, stop: Stop | None = None) -> None:
+        """Journal mode: what the journal holds beyond the snapshot on disk, appended to the copy in
+        memory and published whole (with ``stop``: the last snapshot; the journal is removed)."""
+        if self._mem is None:  # a failed snapshot could not reload the published one
+            self._mem = _memory_file(self.path, self.path)
+        cycles, truth, readings, events = self._held
+        try:
+            _append(self._mem, self._n_snapshot, cycles, truth, readings, events, self.compression, self._open_tables)
+            if stop is not None:
+                _write_stop(self._mem, stop)
+            self._publish_image(final=stop is not None)
+        except BaseException:
+            # the journal still holds all of it; the copy in memory starts again from the snapshot
+            self._drop_memory()
+            with suppress(Exception):
+                self._mem = _memory_file(self.path, self.path)
+            raise
+        self._n_snapshot += len(cycles)
+        self._held = ([], {}, [], [])
+        self._last_snapshot = time.monotonic()
+        if stop is not None:
+            self._journal.remove()  # the file holds everything: the journal is no longer needed
+            self._journal = None
+            if self.fsync:
+                _fsync_path(self.path.parent, directory=True)
 
     def _publish_image(self, final: bool = False) -> None:
         """Write the copy in memory, whole, as the published file (temporary file, fsync when due,
@@ -608,6 +733,8 @@ class RecordWriter:
         self.publish(stop)
         self._closed = True
         self._drop_memory()
+        if self._journal is not None:  # (publish removed it; a writer without a journal has none)
+            self._journal.close()
 
     def __enter__(self) -> "RecordWriter":
         return self
@@ -625,6 +752,21 @@ class RecordWriter:
             except Exception:  # keep the original exception; the last snapshot stays readable
                 self._closed = True
                 self._drop_memory()
+                if self._journal is not None:  # kept: with the snapshot it is the record
+                    self._journal.close()
+
+
+def journal_generation(path: str | os.PathLike) -> int:
+    """The generation of a run file written in journal mode (its ``journal`` attribute, see
+    :func:`.journal.journal_id`); -1 for a file written without a journal, or unreadable."""
+    try:
+        with h5py.File(path, "r") as f:
+            jid = f.attrs.get(JOURNAL_ATTR)
+        if isinstance(jid, bytes):
+            jid = jid.decode("utf-8")
+        return int(str(jid).split(":", 1)[0]) if jid is not None else -1
+    except (OSError, ValueError, TypeError):
+        return -1
 
 
 # =========================================================================== reading
@@ -986,10 +1128,82 @@ class _Reader:
             cycles.append(CycleRecord(**raws[i]))
         readings, events, stop = self.readings(), self.events(), self.stop()
         self.where = "/"
+        jid = self.attr(self.f, JOURNAL_ATTR, str, optional=True) if stop is None else None
+        if jid is not None:  # a run in journal mode that has not closed the file: its journal too
+            truth = self.journal(jid, channels, cycles, truth, readings, events, cache)
         if cache is not None:
             cache._keep(start, channels, cycles, {} if truth is None else truth.cycles)
         return Record(start=start, channels=channels, cycles=cycles, readings=readings, events=events,
                       stop=stop, truth=truth)
+
+    def journal(self, jid: str, channels: Mapping[str, Channel], cycles: list, truth: Truth | None,
+                readings: list, events: list, cache: "RecordCache | None") -> Truth | None:
+        """Extend the snapshot's cycles, readings and events with those of its journal (if it is
+        there and its id is ``jid``); returns the truth with the journal's cycles added."""
+        path = journal_path(self.path)
+        self.where = f"journal {path.name}"
+        known = cache._journal_state(path, jid) if cache is not None else None
+        offset, batches = (known.offset, known.batches) if known is not None else (0, [])
+        try:
+            found = read_journal(path, jid, offset)
+        except JournalContentError as exc:
+            self.fail(f"the journal beside the file is not a virtual_lab journal: {exc}", str(path))
+        except OSError as exc:
+            self.fail(f"the journal beside the file cannot be read ({type(exc).__name__}: {exc})", str(path))
+        if found is None and offset == 0:
+            return truth  # none, or another file's
+        if found is not None:
+            batches = batches + found.batches
+            offset = found.offset
+        if cache is not None:
+            cache._journal = _JournalState(path, jid, offset, batches)
+        truth_cycles = dict(truth.cycles) if truth is not None else {}
+        reused = cache.cycles if cache is not None else []
+
+        def make(jc: JournalCycle):
+            if jc.index < len(reused):  # decoded from this journal on an earlier read
+                return reused[jc.index], (cache.truth.get(jc.index) if cache is not None else None)
+            return _journal_cycle(jc, channels)
+
+        try:
+            taken = merge(cycles, truth_cycles, readings, events, batches, make)
+        except InputError as exc:
+            self.fail(f"the journal beside the file holds an invalid cycle: {exc}", str(path))
+        if taken and truth_cycles:
+            truth = Truth(cycles=truth_cycles, metadata=truth.metadata if truth is not None else {})
+        return truth
+
+
+def _journal_cycle(jc: JournalCycle, channels: Mapping[str, Channel]) -> tuple[CycleRecord, TruthCycle | None]:
+    """A journal's cycle as :meth:`_Reader.cycle` reads the same cycle from the file: the traces
+    in the channels' order, and the flag it adds for a channel without a trace (a journal only
+    holds cycles the writer accepted, so no other flag of the reader's can apply)."""
+    name = cycle_name(jc.index)
+    flags = list(jc.flags)
+    prefix = f"cycle {jc.index} (repetition {jc.repetition})"
+    extra = [ch for ch in jc.traces if ch not in channels]
+    if extra:
+        raise InputError(f"journal cycle {jc.index} traces", extra, f"traces of the declared channels {list(channels)}")
+    traces = {}
+    for ch in channels:
+        if ch not in jc.traces:
+            if not any(p is not None and p[0] == FLAG_MISSING_CHANNEL and p[1] == ch for p in map(parse_flag, flags)):
+                flags.append(make_flag(FLAG_MISSING_CHANNEL, ch, f"{prefix}: no trace /cycles/{name}/traces/{ch} in the file"))
+            continue
+        traces[ch] = jc.traces[ch]
+    cycle = CycleRecord(repetition=jc.repetition, label=jc.label, flags=flags, time=jc.time,
+                        timing_lines=jc.timing_lines, traces=traces)
+    return cycle, (TruthCycle(**jc.truth) if jc.truth is not None else None)
+
+
+@dataclass
+class _JournalState:
+    """What a :class:`RecordCache` keeps of a journal: decoded up to ``offset``."""
+
+    path: Path
+    jid: str
+    offset: int
+    batches: list
 
 
 class RecordCache:
@@ -1012,6 +1226,18 @@ class RecordCache:
         self.cycles: list[CycleRecord] = []
         self.truth: dict[int, TruthCycle] = {}
         self._key: tuple[Start, dict] | None = None
+        self._journal: _JournalState | None = None
+
+    def _journal_state(self, path: Path, jid: str) -> "_JournalState | None":
+        """The journal decoded so far, if it is this one (same file, same id, not shorter)."""
+        j = self._journal
+        try:
+            if j is not None and j.path == path and j.jid == jid and path.stat().st_size >= j.offset:
+                return j
+        except OSError:
+            pass
+        self._journal = None
+        return None
 
     def _usable(self, reader: "_Reader", start: Start, channels: Mapping[str, Channel], n: int) -> int:
         """How many leading cycles of the open file can be taken from the cache (0: read it whole)."""
@@ -1024,7 +1250,7 @@ class RecordCache:
         except Exception:  # noqa: BLE001 -- anything unexpected: read the file whole
             same = False
         if not same:
-            self.cycles, self.truth, self._key = [], {}, None
+            self.cycles, self.truth, self._key, self._journal = [], {}, None, None
             return 0
         return known
 

@@ -69,6 +69,25 @@ class TruthComparison:
         return out
 
 
+#: the columns of ``TruthComparison.curves``
+TRUTH_CURVE_COLUMNS = ["cycle", "point", "time [s]", "deviator [Pa]", "axial strain [-]", "truth deviator [Pa]",
+                       "truth axial strain [-]", "truth axial strain at deviator [-]"]
+
+
+def _curves_by_cycle(curves: pd.DataFrame) -> dict[int, tuple[np.ndarray, ...]]:
+    """Cycle -> its loading branch's (time, point, deviator, axial strain) columns as arrays, in
+    the table's order within the cycle (what ``curves.groupby("cycle")`` gives, without a frame
+    per cycle)."""
+    if curves.empty:
+        return {}
+    cycle = curves["cycle"].to_numpy()
+    order = np.argsort(cycle, kind="stable")
+    keys, starts = np.unique(cycle[order], return_index=True)
+    bounds = list(starts[1:]) + [cycle.size]
+    cols = [curves[k].to_numpy()[order] for k in ("time [s]", "point", "deviator [Pa]", "axial strain [-]")]
+    return {int(k): tuple(col[a:b] for col in cols) for k, a, b in zip(keys, starts, bounds)}
+
+
 def true_quantities(time, truth, settle: float) -> tuple[BranchQuantities | None, Windows | None]:
     """True per-cycle quantities of one cycle, ``values`` with the true ``"permanent strain [-]"``
     added, and the pulse's windows (None, None if its true force shows no pulse)."""
@@ -99,9 +118,8 @@ def compare_with_truth(record: Record, reduction: Reduction) -> TruthComparison:
         raise InputError("reduction", len(reduction.cycles),
                          f"a reduction of this record ({len(record.cycles)} cycles)")
     settle = reduction.config.settle
-    rows, curve_rows = [], []
-    curves = reduction.curves
-    by_cycle = {int(k): g for k, g in curves.groupby("cycle")} if not curves.empty else {}
+    rows, curve_parts = [], []
+    by_cycle = _curves_by_cycle(reduction.curves)
     reduced_rows = reduction.cycles.to_dict("records")  # plain values: the row lookups below cost less
     for i, c in enumerate(record.cycles):
         red = reduced_rows[i]
@@ -123,31 +141,29 @@ def compare_with_truth(record: Record, reduction: Reduction) -> TruthComparison:
         row["curve max abs strain error [-]"] = math.nan
         g = by_cycle.get(i)
         if tv is not None and g is not None:
-            idx = np.searchsorted(c.time, g["time [s]"].to_numpy())
+            t_red, point, q_red, e_red = g
+            idx = np.searchsorted(c.time, t_red)
             e_t = branch.strain
             q_t = tc.sigma1 - tc.sigma3
             i_pk = branch.peak
             qb = np.maximum.accumulate(q_t[w.foot:i_pk + 1])
             eb = e_t[w.foot:i_pk + 1]
             qb_u, first = np.unique(qb, return_index=True)
-            q_red = g["deviator [Pa]"].to_numpy()
             e_same_q = np.interp(q_red, qb_u, eb[first]) if qb_u.size > 1 else np.full(q_red.size, np.nan)
-            df = pd.DataFrame({
-                "cycle": i, "point": g["point"].to_numpy(), "time [s]": g["time [s]"].to_numpy(),
-                "deviator [Pa]": q_red, "axial strain [-]": g["axial strain [-]"].to_numpy(),
-                "truth deviator [Pa]": q_t[idx], "truth axial strain [-]": e_t[idx],
-                "truth axial strain at deviator [-]": e_same_q,
-            })
-            curve_rows.append(df)
+            e_t_idx = e_t[idx]
+            curve_parts.append((np.full(point.size, i, dtype=np.int64), point, t_red, q_red, e_red, q_t[idx],
+                                e_t_idx, e_same_q))
             # the largest |difference| over the points, NaN points skipped (as pandas' max does)
-            diff = np.abs(df["axial strain [-]"].to_numpy(float) - df["truth axial strain [-]"].to_numpy(float))
+            diff = np.abs(np.asarray(e_red, float) - np.asarray(e_t_idx, float))
             diff = diff[~np.isnan(diff)]
             row["curve max abs strain error [-]"] = float(diff.max()) if diff.size else math.nan
         rows.append(row)
-    cyc = pd.DataFrame(rows)
-    cur = pd.concat(curve_rows, ignore_index=True) if curve_rows else pd.DataFrame(
-        columns=["cycle", "point", "time [s]", "deviator [Pa]", "axial strain [-]", "truth deviator [Pa]",
-                 "truth axial strain [-]", "truth axial strain at deviator [-]"])
+    cyc = pd.DataFrame({k: [r[k] for r in rows] for k in rows[0]}) if rows else pd.DataFrame()
+    if curve_parts:
+        cur = pd.DataFrame({name: np.concatenate([part[k] for part in curve_parts])
+                            for k, name in enumerate(TRUTH_CURVE_COLUMNS)})
+    else:
+        cur = pd.DataFrame(columns=TRUTH_CURVE_COLUMNS)
     summary = {}
     good = cyc[cyc["reduced"]] if not cyc.empty else cyc
     for q in COMPARED:
