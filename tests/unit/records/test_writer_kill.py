@@ -3,7 +3,8 @@
 The child process appends cycles as fast as it can and prints each index once ``append`` has
 returned; the parent kills it (no cleanup, no atexit, no flush) while it is writing the next cycle.
 The file must read back with every cycle whose append returned, each bit-identical to what was
-appended, and no stop block (the run did not finish).
+appended, and no stop block (the run did not finish); in journal mode (what runs use) the file
+and its journal beside it, with a snapshot of the file every few publishes.
 """
 
 from __future__ import annotations
@@ -35,7 +36,9 @@ from virtual_lab.records import RecordWriter
 
 record = make_record(n_cycles=0)
 rng = np.random.default_rng(11)
-with RecordWriter(sys.argv[1], record.start, record.channels, truth_metadata={{}}) as writer:
+journal = sys.argv[2] == "journal"
+with RecordWriter(sys.argv[1], record.start, record.channels, truth_metadata={{}}, journal=journal,
+                  snapshot_interval=0.02) as writer:
     print("open", flush=True)
     for i in range(100000):
         cycle, truth = make_cycle(i, rng, n={N_SAMPLES})
@@ -44,12 +47,13 @@ with RecordWriter(sys.argv[1], record.start, record.channels, truth_metadata={{}
 """
 
 
+@pytest.mark.parametrize("mode", ["whole", "journal"])
 @pytest.mark.parametrize("kill_after, delay", [(4, 0.0), (12, 0.003)])
-def test_sigkill_mid_write_leaves_every_completed_cycle(tmp_path, kill_after, delay):
+def test_sigkill_mid_write_leaves_every_completed_cycle(tmp_path, kill_after, delay, mode):
     path = tmp_path / "long.h5"
     pythonpath = [str(HERE.parents[2])] + ([os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH") else [])
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(pythonpath))
-    child = subprocess.Popen([sys.executable, "-c", CHILD, str(path)], stdout=subprocess.PIPE,
+    child = subprocess.Popen([sys.executable, "-c", CHILD, str(path), mode], stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True, env=env)
     seen = None
     try:
@@ -78,5 +82,6 @@ def test_sigkill_mid_write_leaves_every_completed_cycle(tmp_path, kill_after, de
         assert got == cycle, f"cycle {i} differs"
         assert back.truth.cycles[i] == truth
     assert back.start == make_record(n_cycles=0).start
-    leftovers = [p.name for p in tmp_path.iterdir() if p.name != "long.h5"]
+    leftovers = [p.name for p in tmp_path.iterdir() if p.name not in ("long.h5", "long.h5.journal")]
+    assert (tmp_path / "long.h5.journal").exists() == (mode == "journal")
     assert all(name.startswith("long.h5.tmp-") for name in leftovers) and len(leftovers) <= 1
