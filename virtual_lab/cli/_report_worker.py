@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import json
 import os
+import select
 import signal
 import sys
 import threading
@@ -74,6 +75,14 @@ def _lines(fd: int):
         *done, pending = pending.split(b"\n")
         if done:
             yield done
+
+
+def _waiting(fd: int) -> bool:
+    """Whether more messages wait on ``fd`` (then the worker reads them before anything else)."""
+    try:
+        return bool(select.select([fd], [], [], 0)[0])
+    except (OSError, ValueError):
+        return False
 
 
 def _read_all(fd: int) -> bytes:
@@ -191,8 +200,9 @@ def _child(job_fd: int, result_fd: int) -> None:
         preload()  # and what write_report imports when it first runs
 
         from ..records.hdf5 import RecordCache, read_record
+        from ..reduction.pipeline import ReductionMemo, prime
 
-        cache, request = RecordCache(), None
+        cache, memo, request = RecordCache(), ReductionMemo(), None
         for batch in _lines(job_fd):
             messages = [json.loads(line.decode()) for line in batch if line.strip()]
             request = next((m["job"] for m in messages if "job" in m), None)
@@ -201,13 +211,19 @@ def _child(job_fd: int, result_fd: int) -> None:
             snapshots = [m["snapshot"] for m in messages if "snapshot" in m]
             if snapshots:  # only the latest of a batch: the ones before it are in it
                 try:
-                    read_record(snapshots[-1], cache=cache)
+                    growing = read_record(snapshots[-1], cache=cache)
                 except Exception:  # noqa: BLE001 - a hint: the job reads the file itself
-                    cache = RecordCache()
+                    cache, growing = RecordCache(), None
+                if growing is not None and not _waiting(job_fd):  # idle: reduce the new cycles now
+                    try:
+                        prime(growing, memo, interrupt=lambda: _waiting(job_fd))  # stops when told more
+                    except Exception:  # noqa: BLE001 - an aid: the report reduces what is missing
+                        memo = ReductionMemo()
         if request is not None:  # none: the run did not finish, no report
             known = len(cache.cycles)
             record = read_record(request["source"], cache=cache)
-            written = write_report(request["source"], request["out_dir"], units=request["units"], record=record)
+            written = write_report(request["source"], request["out_dir"], units=request["units"], record=record,
+                                   memo=memo)
             answer = {"index": os.fspath(written.index), "files": [os.fspath(f) for f in written.files],
                       "summary": written.summary_text(), "cycles_from_snapshots": min(known, len(record.cycles))}
             _write_all(result_fd, json.dumps(answer).encode())

@@ -1112,6 +1112,10 @@ class _Reader:
         return Stop(self.attr(g, "exit_status", str), self.attr(g, "reason", str))
 
     def record(self, cache: "RecordCache | None" = None) -> Record:
+        return self.with_journal(self.snapshot(cache), cache)
+
+    def snapshot(self, cache: "RecordCache | None" = None) -> "_Snapshot":
+        """What the file itself holds (without its journal)."""
         n = self.header()
         start = self.start()
         channels = self.channels()
@@ -1129,12 +1133,19 @@ class _Reader:
         readings, events, stop = self.readings(), self.events(), self.stop()
         self.where = "/"
         jid = self.attr(self.f, JOURNAL_ATTR, str, optional=True) if stop is None else None
-        if jid is not None:  # a run in journal mode that has not closed the file: its journal too
-            truth = self.journal(jid, channels, cycles, truth, readings, events, cache)
+        return _Snapshot(start, channels, tuple(cycles), tuple(readings), tuple(events), stop, truth, jid)
+
+    def with_journal(self, snap: "_Snapshot", cache: "RecordCache | None") -> Record:
+        """The record of a snapshot and, for a run in journal mode that has not closed the file,
+        its journal."""
+        cycles, readings, events, truth = list(snap.cycles), list(snap.readings), list(snap.events), snap.truth
+        if snap.jid is not None:
+            truth = self.journal(snap.jid, snap.channels, cycles, truth, readings, events, cache)
+        self.where = "/"
         if cache is not None:
-            cache._keep(start, channels, cycles, {} if truth is None else truth.cycles)
-        return Record(start=start, channels=channels, cycles=cycles, readings=readings, events=events,
-                      stop=stop, truth=truth)
+            cache._keep(snap.start, snap.channels, cycles, {} if truth is None else truth.cycles)
+        return Record(start=snap.start, channels=snap.channels, cycles=cycles, readings=readings, events=events,
+                      stop=snap.stop, truth=truth)
 
     def journal(self, jid: str, channels: Mapping[str, Channel], cycles: list, truth: Truth | None,
                 readings: list, events: list, cache: "RecordCache | None") -> Truth | None:
@@ -1196,6 +1207,30 @@ def _journal_cycle(jc: JournalCycle, channels: Mapping[str, Channel]) -> tuple[C
     return cycle, (TruthCycle(**jc.truth) if jc.truth is not None else None)
 
 
+@dataclass(frozen=True)
+class _Snapshot:
+    """What one HDF5 file holds, read (:meth:`_Reader.snapshot`)."""
+
+    start: Start
+    channels: dict
+    cycles: tuple
+    readings: tuple
+    events: tuple
+    stop: Stop | None
+    truth: Truth | None
+    jid: str | None
+
+
+def _signature(path: Path) -> tuple | None:
+    """What tells one published file from another: a snapshot is a new file renamed into place
+    (a new inode, its own size and times), never one changed in place."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+
+
 @dataclass
 class _JournalState:
     """What a :class:`RecordCache` keeps of a journal: decoded up to ``offset``."""
@@ -1227,6 +1262,7 @@ class RecordCache:
         self.truth: dict[int, TruthCycle] = {}
         self._key: tuple[Start, dict] | None = None
         self._journal: _JournalState | None = None
+        self._snapshot: tuple[tuple, _Snapshot] | None = None  # the last file read whole, by signature
 
     def _journal_state(self, path: Path, jid: str) -> "_JournalState | None":
         """The journal decoded so far, if it is this one (same file, same id, not shorter)."""
@@ -1250,7 +1286,7 @@ class RecordCache:
         except Exception:  # noqa: BLE001 -- anything unexpected: read the file whole
             same = False
         if not same:
-            self.cycles, self.truth, self._key, self._journal = [], {}, None, None
+            self.cycles, self.truth, self._key, self._journal, self._snapshot = [], {}, None, None, None
             return 0
         return known
 
@@ -1277,6 +1313,16 @@ def read_record(path: str | os.PathLike, *, cache: RecordCache | None = None) ->
         raise RecordError(path, "no such file")
     if path.is_dir():
         raise RecordError(path, "a directory, not a record file")
+    sig = _signature(path) if cache is not None else None
+    if sig is not None and cache._snapshot is not None and cache._snapshot[0] == sig:
+        # the same file as the last read (a growing run between two snapshots): its journal only
+        reader = _Reader(None, path)
+        try:
+            return reader.with_journal(cache._snapshot[1], cache)
+        except RecordError:
+            raise
+        except InputError as exc:
+            raise RecordError(path, f"invalid content: {exc}", reader.where) from None
     try:
         f = h5py.File(path, "r")
     except OSError as exc:
@@ -1285,7 +1331,10 @@ def read_record(path: str | os.PathLike, *, cache: RecordCache | None = None) ->
     reader = _Reader(f, path)
     try:
         with f:
-            return reader.record(cache)
+            snap = reader.snapshot(cache)
+        if cache is not None:
+            cache._snapshot = (sig, snap) if sig is not None and sig == _signature(path) else None
+        return reader.with_journal(snap, cache)
     except RecordError:
         raise
     except InputError as exc:

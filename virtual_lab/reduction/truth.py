@@ -109,8 +109,11 @@ def true_quantities(time, truth, settle: float) -> tuple[BranchQuantities | None
     return branch, w
 
 
-def compare_with_truth(record: Record, reduction: Reduction) -> TruthComparison:
-    """Compare a reduction of a synthetic record with the record's truth (module docstring)."""
+def compare_with_truth(record: Record, reduction: Reduction, *, memo=None) -> TruthComparison:
+    """Compare a reduction of a synthetic record with the record's truth (module docstring).
+
+    ``memo``: a :class:`~.pipeline.ReductionMemo` of the same growing record: each cycle's true
+    quantities are computed again only if its time base, its truth or the settle time changed."""
     if record.truth is None or not record.is_synthetic:
         raise InputError("--against-truth", record.start.source,
                          "a synthetic record with a truth block (digitised records have no truth)")
@@ -125,7 +128,17 @@ def compare_with_truth(record: Record, reduction: Reduction) -> TruthComparison:
         red = reduced_rows[i]
         tc = record.truth.cycles.get(i)
         row = {"cycle": i, "repetition": int(c.repetition), "reduced": bool(red["reduced"])}
-        branch, w = (true_quantities(c.time, tc, settle) if tc is not None else (None, None))
+        if tc is None:
+            branch, w = None, None
+        elif memo is not None:
+            kept = memo.truth.get(i)
+            if kept is not None and kept[0] is c and kept[1] is tc and kept[2] == settle:
+                branch, w = kept[3]
+            else:
+                branch, w = true_quantities(c.time, tc, settle)
+                memo.truth[i] = (c, tc, settle, (branch, w))
+        else:
+            branch, w = true_quantities(c.time, tc, settle)
         tv = branch.values if branch is not None else None
         for q in COMPARED:
             r = float(red[q]) if red[q] is not None else math.nan

@@ -17,6 +17,7 @@ report's unit system.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 import pandas as pd
@@ -162,7 +163,7 @@ def bulk_stress(data: ReportData) -> Figure | None:
 
 
 # --------------------------------------------------------------------------- loops
-def resolution_band(row: pd.Series, curve: pd.DataFrame, reduction, load_sensitivity: float,
+def resolution_band(row: Mapping, curve: pd.DataFrame, reduction, load_sensitivity: float,
                     deflection_sensitivity: float, strain_height: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Half-widths (δq [Pa], δε [-]) of the band the reading resolution allows at each point of a
     reduced loading branch: the reduction's worst-case bound (docs/reduction.md step 11,
@@ -243,6 +244,7 @@ def loops(data: ReportData) -> tuple[Figure | None, list[str]]:
         return None, []
     cyc, cur = red.cycles, red.curves
     by_cycle = {int(k): g for k, g in cur.groupby("cycle")} if not cur.empty else {}
+    cycle_rows = cyc.to_dict("records")  # plain values, one dict per cycle (not a Series each)
     sens = {ch.quantity: ch.calibration.sensitivity for ch in rec.channels.values()}
     H0 = rec.start.specimen.height if rec.start.specimen is not None else math.nan
     n = len(rec.cycles)
@@ -263,7 +265,7 @@ def loops(data: ReportData) -> tuple[Figure | None, list[str]]:
         why = ""
         for j, i in enumerate(idx):
             c = by_cycle.get(i)
-            row = cyc.iloc[i]
+            row = cycle_rows[i]
             col = colour(0) if len(idx) == 1 else colour(j)
             truth = _true_loop(data, i, c if c is not None else pd.DataFrame(), first)
             if truth is not None:

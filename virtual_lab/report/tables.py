@@ -87,7 +87,18 @@ def cycle_columns(data: ReportData) -> list[Column]:
 
 
 def cycle_rows(data: ReportData) -> list[dict]:
-    """One dict per recorded cycle: the reduction's cycle columns (+ truth), SI."""
+    """One dict per recorded cycle: the reduction's cycle columns (+ truth), SI.  Made once per
+    reduction and comparison of ``data`` (the page, the CSV and the summary read the same rows;
+    nothing changes them)."""
+    kept = data.__dict__.get("_cycle_rows")
+    if kept is not None and kept[0] is data.reduction and kept[1] is data.comparison:
+        return kept[2]
+    rows = _cycle_rows(data)
+    data.__dict__["_cycle_rows"] = (data.reduction, data.comparison, rows)
+    return rows
+
+
+def _cycle_rows(data: ReportData) -> list[dict]:
     red = data.reduction
     if red is None or red.cycles.empty:
         return []

@@ -71,8 +71,11 @@ def preload() -> None:
     frame.to_dict("records")  # and its dict conversion
 
 
-def gather(source: str | os.PathLike, units="us", reduction=None, *, record=None, config=None) -> ReportData:
-    """Everything the report needs, from a run file or a digitised record (or the objects)."""
+def gather(source: str | os.PathLike, units="us", reduction=None, *, record=None, config=None,
+           memo=None) -> ReportData:
+    """Everything the report needs, from a run file or a digitised record (or the objects);
+    ``memo``: a :class:`~virtual_lab.reduction.pipeline.ReductionMemo` of the growing record
+    (the same report, fewer cycles reduced again)."""
     from ..reduction.output import load_record
 
     u = display_units(units)
@@ -85,7 +88,7 @@ def gather(source: str | os.PathLike, units="us", reduction=None, *, record=None
             from ..reduction import reduce_record
 
             try:
-                reduction = reduce_record(record, config, source=source)
+                reduction = reduce_record(record, config, source=source, memo=memo)
             except VirtualLabError as exc:
                 data.reduction_error = f"the record was not reduced: {exc}"
     elif len(reduction.cycles) != len(record.cycles):
@@ -94,7 +97,7 @@ def gather(source: str | os.PathLike, units="us", reduction=None, *, record=None
     if reduction is not None and record.truth is not None and record.is_synthetic:
         from ..reduction import compare_with_truth
 
-        data.comparison = compare_with_truth(record, reduction)
+        data.comparison = compare_with_truth(record, reduction, memo=memo)
     name = str((record.start.metadata or {}).get("protocol", ""))
     data.protocol, data.protocol_error = parse_protocol_text(record.start.protocol_text, name)
     data.kinds = run_kinds(data.protocol, reduction, record)
@@ -198,7 +201,7 @@ def write_files(folder: Path, files: dict[str, bytes]) -> list[Path]:
 
 
 def write_report(source: str | os.PathLike, out_dir: str | os.PathLike | None = None, units="us", reduction=None,
-                 *, record=None, config=None) -> Report:
+                 *, record=None, config=None, memo=None) -> Report:
     """Write the report of a run file or record into ``out_dir`` (default: ``<stem>-report`` next
     to it); returns the :class:`Report` (``.index`` is the page).
 
@@ -207,11 +210,13 @@ def write_report(source: str | os.PathLike, out_dir: str | os.PathLike | None = 
     reduction : a :class:`~virtual_lab.reduction.Reduction` of the record, made with the caller's
                 config (``reduce --out``); None reduces it with ``config`` (default options)
     record    : the record already read (saves reading ``source`` again)
+    memo      : a :class:`~virtual_lab.reduction.pipeline.ReductionMemo` filled while the record
+                grew (the run command's report worker): the same report, fewer cycles reduced
     """
     folder = Path(out_dir) if out_dir is not None else default_folder(source)
     if folder.exists() and not folder.is_dir():
         raise InputError("--out", str(folder), "a directory (this is a file)")
-    data = gather(source, units, reduction, record=record, config=config)
+    data = gather(source, units, reduction, record=record, config=config, memo=memo)
     files, about = report_files(data)
     html = page(data, str(source), about)
     files[INDEX] = html.encode()
