@@ -222,14 +222,24 @@ def key() -> str:
         files.update(_kernel_cache.dependency_stamp(path))
     for name, digest in sorted(files):
         h.update(f"{name}={digest};".encode())
-    try:
-        from importlib.metadata import version
-        numba_version = version("numba")
-    except Exception:  # noqa: BLE001 - no numba: no build either
-        numba_version = "none"
+    numba_version = _numba_version()
     h.update(f"numba {numba_version}; numpy {numpy.__version__}; python {sys.version}; "
              f"{platform.machine()} {sys.platform}".encode())
     return h.hexdigest()[:20]
+
+
+def _numba_version() -> str:
+    """numba's version, from its ``_version.py`` (versioneer's record of it) without importing
+    numba or ``importlib.metadata`` (20 ms of every run's start, issue 11): the file's hash,
+    which changes with every release; "none" without numba (no build either)."""
+    try:
+        spec = importlib.util.find_spec("numba")
+        origin = spec.origin if spec is not None else None
+        if not origin:
+            return "none"
+        return hashlib.sha256((Path(origin).parent / "_version.py").read_bytes()).hexdigest()[:16]
+    except (OSError, ImportError, ValueError):
+        return "none"
 
 
 def cache_root() -> Path:

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import fcntl
 import os
-import socket
 import tempfile
 import time
 from contextlib import contextmanager
@@ -189,7 +188,7 @@ def write_lock(path, option: str = "--out"):
         os.close(fd)
     try:
         os.ftruncate(fd, 0)
-        os.write(fd, f"PID {os.getpid()} on host {socket.gethostname()} since "
+        os.write(fd, f"PID {os.getpid()} on host {os.uname().nodename} since "
                      f"{time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}\n".encode())
         yield lock
     finally:

@@ -46,8 +46,9 @@ def run_protocol(protocol, rig=DEFAULT_RIG, out=None, *, seed: int = 0, fidelity
                 new run has finished; until then the old file stays and the new one is written to
                 ``<stem>.partial.h5``)
     quiet     : no progress bar;  progress : None or ``callable(repetitions, simulated_time [s])``
-    on_publish: None or ``callable(path, n_cycles)`` after every snapshot of the run file (to watch
-                a run: the file at ``path`` then reads back with ``n_cycles`` recorded cycles)
+    on_publish: None or ``callable(path, n_cycles)`` after every publish of the run file (to watch
+                a run: ``read_record(path)`` then reads back ``n_cycles`` recorded cycles, from the
+                file and its journal ``<path>.journal`` while the run goes on)
 
     Relative rig and protocol paths are looked for in the working directory, then in the
     source checkout (the shipped ``rigs/`` and ``protocols/``).

@@ -12,7 +12,13 @@ the cycles new in it, into a :class:`~virtual_lab.records.hdf5.RecordCache`, so 
 only the last cycles, the tables and the stop block are read (a writer only appends, so the
 record is the one ``read_record`` reads from the closed file; the AASHTO T 307 run's 75 cycles
 were 0.2 s of reading after the run).  The work is the same; the user waits less for it on a
-machine with more than one core (the main job: about 0.3 s of 1.0).
+machine with more than one core (the main job: about 0.3 s of 1.0).  The run writes its file in
+journal mode, so a hint costs the worker the journal's new entries only (the file is opened
+again only when a snapshot replaced it); and when no hint waits, the worker reduces the cycles
+it has (:func:`virtual_lab.reduction.pipeline.prime` into a
+:class:`~virtual_lab.reduction.pipeline.ReductionMemo`, stopped as soon as a message arrives),
+so that the report after the run reduces again only the cycles whose inputs changed: the same
+report, bit for bit (a memo keeps a cycle's result only with every input it was made from).
 
 The child is only a helper: if it cannot be started (not Linux — macOS's system frameworks are not
 safe to fork — other threads running in this process, ``VIRTUAL_LAB_REPORT_WORKER=off``) or fails in any way, :meth:`ReportWorker.write`

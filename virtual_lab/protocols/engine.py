@@ -117,10 +117,11 @@ def run_protocol(protocol: Protocol, rig: RigSpec, out: str | os.PathLike, *, se
                over ``out`` only when it has finished (an interrupted one leaves ``out`` as it was)
     quiet    : no progress bar
     progress : optional callable ``progress(repetitions, simulated_time [s])`` after every cycle
-    on_publish: optional callable ``on_publish(path, n_cycles)`` after every snapshot of the run
-               file is on disk (:class:`~virtual_lab.records.hdf5.RecordWriter`): ``path`` is the
+    on_publish: optional callable ``on_publish(path, n_cycles)`` after every publish of the run
+               file (:class:`~virtual_lab.records.hdf5.RecordWriter`, journal mode): ``path`` is the
                file being written (the partial file while replacing ``out``), ``n_cycles`` the
-               recorded cycles in it; it must not raise
+               recorded cycles ``read_record(path)`` reads back (the file and its journal); it
+               must not raise
 
     Returns a :class:`RunSummary` (exit status and reason, repetitions, simulated time [s],
     records and readings written, recorded-cycle rows, factorial curves, events, scene).

@@ -2,7 +2,7 @@
 
 Layout (format ``virtual_lab.record`` version 1.0; docs/records.md is the reference)::
 
-    /                      attrs format, format_version, n_cycles, writer
+    /                      attrs format, format_version, n_cycles, writer, journal (journal mode)
     /start                 attrs source, rig_text, protocol_text, seed, metadata_json
     /start/software_versions, /start/fidelity   attrs name -> str
     /start/specimen        attrs height, diameter, dry_mass, description
@@ -447,8 +447,10 @@ class RecordWriter:
     on_publish     : None or ``callable(path, n_published)``, called after each snapshot is on
                      disk (the record created, every publish, the close) with the file and the
                      cycles in it: for a watcher of a growing file (the run command's report
-                     worker reads each snapshot's new cycles, :class:`RecordCache`).  It must not
-                     raise: an exception propagates from the call that published
+                     worker reads each snapshot's new cycles, :class:`RecordCache`); in journal
+                     mode after every publish, ``n_published`` the cycles of the file and its
+                     journal.  It must not raise: an exception propagates from the call that
+                     published
     journal        : journal mode (above)
     snapshot_interval : in journal mode, replace the file whole at most this often [s] (>= 0;
                      0: at every publish, the journal then only ever holds the last one).
