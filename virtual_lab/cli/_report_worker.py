@@ -149,6 +149,19 @@ class ReportWorker:
         except (OSError, ValueError):  # full (non-blocking pipe), or the worker gone
             pass
 
+    def plan(self, source, out_dir, units: str) -> None:
+        """Tell the worker, before the run, which report the job will ask for: it makes it as
+        soon as the run's close is published (the stop block in the journal), while the run
+        writes its last snapshot, and writes it only when the job confirms (:meth:`write`)."""
+        if self._done:
+            return
+        message = {"plan": {"source": os.fspath(source), "out_dir": None if out_dir is None else os.fspath(out_dir),
+                            "units": units}}
+        try:
+            os.write(self._to_child, json.dumps(message).encode() + b"\n")
+        except (OSError, ValueError):  # a hint: the job carries everything again
+            pass
+
     def write(self, source, out_dir, units: str) -> WrittenReport | None:
         """The report of ``source`` written into ``out_dir`` by the worker; None if it failed
         (the caller then writes it in process)."""
@@ -201,7 +214,8 @@ def _child(job_fd: int, result_fd: int) -> None:
     try:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         from ..report import write_report  # the report's modules: pandas, the reduction, the page (the point)
-        from ..report.writer import preload
+        from ..report.content import run_date
+        from ..report.writer import build_report, preload
 
         preload()  # and what write_report imports when it first runs
 
@@ -209,18 +223,28 @@ def _child(job_fd: int, result_fd: int) -> None:
         from ..reduction.pipeline import ReductionMemo, prime
 
         cache, memo, request = RecordCache(), ReductionMemo(), None
+        plan, early = None, None  # the report asked for; the one made when the close was published
         for batch in _lines(job_fd):
             messages = [json.loads(line.decode()) for line in batch if line.strip()]
             request = next((m["job"] for m in messages if "job" in m), None)
             if request is not None:
                 break
+            plan = next((m["plan"] for m in messages if "plan" in m), plan)
             snapshots = [m["snapshot"] for m in messages if "snapshot" in m]
             if snapshots:  # only the latest of a batch: the ones before it are in it
                 try:
                     growing = read_record(snapshots[-1], cache=cache)
-                except Exception:  # noqa: BLE001 - a hint: the job reads the file itself
-                    cache, growing = RecordCache(), None
-                if growing is not None and not _waiting(job_fd):  # idle: reduce the new cycles now
+                except Exception:  # noqa: BLE001 - a hint (the file may have been renamed since): the
+                    growing = None  # job reads the file itself; the cache checks what it holds at each use
+                if growing is not None and growing.stop is not None and plan is not None and early is None:
+                    # the close is published: the report, made now, while the run writes the last snapshot
+                    try:
+                        early = (growing, run_date(plan["source"]), plan,
+                                 build_report(plan["source"], plan["out_dir"], units=plan["units"], record=growing,
+                                              memo=memo))
+                    except Exception:  # noqa: BLE001 - an aid: the job makes the report again
+                        early = None
+                elif growing is not None and not _waiting(job_fd):  # idle: reduce the new cycles now
                     try:
                         prime(growing, memo, interrupt=lambda: _waiting(job_fd))  # stops when told more
                     except Exception:  # noqa: BLE001 - an aid: the report reduces what is missing
@@ -228,8 +252,13 @@ def _child(job_fd: int, result_fd: int) -> None:
         if request is not None:  # none: the run did not finish, no report
             known = len(cache.cycles)
             record = read_record(request["source"], cache=cache)
-            written = write_report(request["source"], request["out_dir"], units=request["units"], record=record,
-                                   memo=memo)
+            if (early is not None and early[2] == request and early[0] == record
+                    and early[1] == run_date(request["source"])):
+                # the closed file holds the record the report was made from: written as made
+                written = early[3].write()
+            else:
+                written = write_report(request["source"], request["out_dir"], units=request["units"], record=record,
+                                       memo=memo)
             answer = {"index": os.fspath(written.index), "files": [os.fspath(f) for f in written.files],
                       "summary": written.summary_text(), "cycles_from_snapshots": min(known, len(record.cycles))}
             _write_all(result_fd, json.dumps(answer).encode())

@@ -116,6 +116,8 @@ def _run_and_report(args, units, out, report, worker) -> int:
     from ..fileio import partial_path
 
     load_rig_file(args.rig)  # checked first, so that its errors name --rig and the file
+    if worker is not None:
+        worker.plan(out, report, units.system)
     try:
         with option_names(RUN_OPTIONS):
             summary = run_protocol(args.protocol, rig=args.rig, out=out, seed=args.seed, fidelity=args.fidelity,

@@ -653,9 +653,9 @@ class RecordWriter:
     def _publish_journal(self, stop: Stop | None) -> None:
         """Journal mode: the new items as one journal entry; the snapshot when due (or ``stop``)."""
         cycles, truth, readings, events = self._cycles, self._truth, self._readings, self._events
-        if cycles or readings or events:
+        if cycles or readings or events or stop is not None:
             self._journal.append(batch_entry(self._n_published, cycles, truth, self._n_readings, readings,
-                                             self._n_events, events))
+                                             self._n_events, events, stop))
             now = time.monotonic()
             if self.fsync and stop is None and (self._last_sync is None or now - self._last_sync >= self.fsync_interval):
                 self._journal.fsync()
@@ -669,8 +669,14 @@ class RecordWriter:
             self._n_readings += len(readings)
             self._n_events += len(events)
             self._cycles, self._truth, self._readings, self._events = [], {}, [], []
-        if stop is not None or time.monotonic() - self._last_snapshot >= self.snapshot_interval:
+        if stop is not None:
+            # the close is published (in the journal, stop block included): a watcher may read
+            # the whole record now, while its last snapshot is written
+            if self.on_publish is not None:
+                self.on_publish(self.path, self._n_published)
             self._snapshot(stop)
+        elif time.monotonic() - self._last_snapshot >= self.snapshot_interval:
+            self._snapshot()
         if self.on_publish is not None:
             self.on_publish(self.path, self._n_published)
 
@@ -1141,18 +1147,20 @@ class _Reader:
         """The record of a snapshot and, for a run in journal mode that has not closed the file,
         its journal."""
         cycles, readings, events, truth = list(snap.cycles), list(snap.readings), list(snap.events), snap.truth
+        stop = snap.stop
         if snap.jid is not None:
-            truth = self.journal(snap.jid, snap.channels, cycles, truth, readings, events, cache)
+            truth, stop = self.journal(snap.jid, snap.channels, cycles, truth, readings, events, cache)
         self.where = "/"
         if cache is not None:
             cache._keep(snap.start, snap.channels, cycles, {} if truth is None else truth.cycles)
         return Record(start=snap.start, channels=snap.channels, cycles=cycles, readings=readings, events=events,
-                      stop=snap.stop, truth=truth)
+                      stop=stop, truth=truth)
 
     def journal(self, jid: str, channels: Mapping[str, Channel], cycles: list, truth: Truth | None,
-                readings: list, events: list, cache: "RecordCache | None") -> Truth | None:
+                readings: list, events: list, cache: "RecordCache | None") -> tuple[Truth | None, Stop | None]:
         """Extend the snapshot's cycles, readings and events with those of its journal (if it is
-        there and its id is ``jid``); returns the truth with the journal's cycles added."""
+        there and its id is ``jid``); returns the truth with the journal's cycles added and the
+        stop block of the journal's close (None if the run has not closed)."""
         path = journal_path(self.path)
         self.where = f"journal {path.name}"
         known = cache._journal_state(path, jid) if cache is not None else None
@@ -1164,7 +1172,7 @@ class _Reader:
         except OSError as exc:
             self.fail(f"the journal beside the file cannot be read ({type(exc).__name__}: {exc})", str(path))
         if found is None and offset == 0:
-            return truth  # none, or another file's
+            return truth, None  # none, or another file's
         if found is not None:
             batches = batches + found.batches
             offset = found.offset
@@ -1179,12 +1187,12 @@ class _Reader:
             return _journal_cycle(jc, channels)
 
         try:
-            taken = merge(cycles, truth_cycles, readings, events, batches, make)
+            taken, stop = merge(cycles, truth_cycles, readings, events, batches, make)
         except InputError as exc:
             self.fail(f"the journal beside the file holds an invalid cycle: {exc}", str(path))
         if taken and truth_cycles:
             truth = Truth(cycles=truth_cycles, metadata=truth.metadata if truth is not None else {})
-        return truth
+        return truth, stop
 
 
 def _journal_cycle(jc: JournalCycle, channels: Mapping[str, Channel]) -> tuple[CycleRecord, TruthCycle | None]:

@@ -19,7 +19,7 @@ Format (``virtual_lab.journal`` 1.0; docs/records.md): a sequence of entries, ea
 The first entry is the head, ``{"format", "version", "id"}``: ``id`` is the ``journal`` attribute
 of the HDF5 file it belongs to (a journal beside a file with another id, or none, is ignored).
 Each later entry is one publish: ``{"cycles": [...], "first_reading", "readings": [...],
-"first_event", "events": [...]}``, each cycle ``{"index", "repetition", "label", "flags",
+"first_event", "events": [...]}`` (the close's with ``"stop": [exit_status, reason]``), each cycle ``{"index", "repetition", "label", "flags",
 "samples", "lines", "traces": [names], "truth": bool}`` with its arrays in the blob (time, timing
 lines, the traces in that order, then the truth's fields in ``TruthCycle.UNITS`` order).  An
 entry is appended with one ``write``; a kill inside it leaves a short or unchecked last entry,
@@ -43,7 +43,7 @@ import numpy as np
 
 from virtual_lab.events import Event
 
-from .model import Reading, TruthCycle, to_json
+from .model import Reading, Stop, TruthCycle, to_json
 
 JOURNAL_FORMAT = "virtual_lab.journal"
 JOURNAL_VERSION = "1.0"
@@ -85,8 +85,8 @@ def _entry(doc: dict, arrays: list[np.ndarray]) -> bytes:
 
 
 def batch_entry(first_cycle: int, cycles: list, truth: Mapping[int, TruthCycle], first_reading: int,
-                readings: list[Reading], first_event: int, events: list[Event]) -> bytes:
-    """One publish as a journal entry (see the module docstring)."""
+                readings: list[Reading], first_event: int, events: list[Event], stop: Stop | None = None) -> bytes:
+    """One publish as a journal entry (see the module docstring); ``stop``: the close's."""
     arrays: list[np.ndarray] = []
     docs = []
     for k, c in enumerate(cycles):
@@ -104,6 +104,8 @@ def batch_entry(first_cycle: int, cycles: list, truth: Mapping[int, TruthCycle],
            "first_event": int(first_event),
            "events": [[e.kind, _float(e.time), None if e.step is None else int(e.step), e.detail, to_json(e.values)]
                       for e in events]}
+    if stop is not None:
+        doc["stop"] = [stop.exit_status, stop.reason]
     return _entry(doc, arrays)
 
 
@@ -177,6 +179,7 @@ class JournalBatch:
     readings: list[Reading] = field(default_factory=list)
     first_event: int = 0
     events: list[Event] = field(default_factory=list)
+    stop: Stop | None = None
 
 
 class JournalContentError(ValueError):
@@ -211,6 +214,9 @@ def _batch(doc: Any, blob: memoryview) -> JournalBatch:
                     for rep, label, w, a, h in doc["readings"]]
     out.events = [Event(kind=kind, time=time, step=step, values=json.loads(values), detail=detail)
                   for kind, time, step, detail, values in doc["events"]]
+    if doc.get("stop") is not None:
+        exit_status, reason = doc["stop"]
+        out.stop = Stop(exit_status, reason)
     return out
 
 
@@ -265,19 +271,21 @@ def read_journal(path: str | os.PathLike, jid: str, offset: int = 0) -> JournalR
     return JournalRead(batches, offset + pos, pos < len(data))
 
 
-def merge(cycles: list, truth: dict, readings: list, events: list, batches: Iterable[JournalBatch], make_cycle) -> int:
+def merge(cycles: list, truth: dict, readings: list, events: list, batches: Iterable[JournalBatch],
+          make_cycle) -> tuple[int, Stop | None]:
     """Extend the lists of a record read from the HDF5 snapshot with the journal's batches, in
     order: a batch's cycles (readings, events) that continue them exactly are appended, the ones
     the snapshot already holds are skipped, and a gap stops the merge (nothing after it is
     trusted).  ``make_cycle(JournalCycle) -> (CycleRecord, TruthCycle | None)`` applies the
-    reader's rules.  Returns the number of cycles taken from the journal."""
-    taken = 0
+    reader's rules.  Returns the number of cycles taken from the journal and the stop block of
+    the close's entry, if it was merged (the run closed; its last snapshot not yet written)."""
+    taken, stop = 0, None
     for b in batches:
         for jc in b.cycles:
             if jc.index < len(cycles):
                 continue
             if jc.index > len(cycles):
-                return taken
+                return taken, None
             cycle, tc = make_cycle(jc)
             cycles.append(cycle)
             if tc is not None:
@@ -285,6 +293,8 @@ def merge(cycles: list, truth: dict, readings: list, events: list, batches: Iter
             taken += 1
         for first, items, have in ((b.first_reading, b.readings, readings), (b.first_event, b.events, events)):
             if first > len(have):
-                return taken
+                return taken, None
             have.extend(items[len(have) - first:])
-    return taken
+        if b.stop is not None:
+            return taken, b.stop
+    return taken, stop

@@ -213,6 +213,29 @@ def write_report(source: str | os.PathLike, out_dir: str | os.PathLike | None = 
     memo      : a :class:`~virtual_lab.reduction.pipeline.ReductionMemo` filled while the record
                 grew (the run command's report worker): the same report, fewer cycles reduced
     """
+    built = build_report(source, out_dir, units, reduction, record=record, config=config, memo=memo)
+    return built.write()
+
+
+@dataclass
+class BuiltReport:
+    """A report made but not yet written (:func:`build_report`): its folder, every file's bytes
+    (the page included) and what they were made from."""
+
+    folder: Path
+    files: dict[str, bytes]
+    data: ReportData
+
+    def write(self) -> Report:
+        written = write_files(self.folder, self.files)
+        return Report(self.folder / INDEX, written, self.data)
+
+
+def build_report(source: str | os.PathLike, out_dir: str | os.PathLike | None = None, units="us", reduction=None,
+                 *, record=None, config=None, memo=None) -> BuiltReport:
+    """What :func:`write_report` writes, made in memory (the same arguments); ``.write()``
+    writes it.  The run command's report worker makes it as soon as the run's close is
+    published, and writes it once the run file is closed and holds the record it was made from."""
     folder = Path(out_dir) if out_dir is not None else default_folder(source)
     if folder.exists() and not folder.is_dir():
         raise InputError("--out", str(folder), "a directory (this is a file)")
@@ -220,5 +243,4 @@ def write_report(source: str | os.PathLike, out_dir: str | os.PathLike | None = 
     files, about = report_files(data)
     html = page(data, str(source), about)
     files[INDEX] = html.encode()
-    written = write_files(folder, files)
-    return Report(folder / INDEX, written, data)
+    return BuiltReport(folder, files, data)

@@ -233,3 +233,27 @@ def test_initial_must_be_a_record_of_this_start(tmp_path):
     rec, other = make_record(n_cycles=1), make_record(n_cycles=1, seed=9)
     with pytest.raises(InputError, match="initial"):
         RecordWriter(tmp_path / "x.h5", rec.start, rec.channels, initial=other)
+
+
+def test_a_close_whose_last_snapshot_failed_reads_as_closed(pair, monkeypatch):
+    """The close is published in the journal, stop block included, before the last snapshot is
+    written: a kill (here, a failed write) in between leaves the closed record."""
+    journal, plain, tmp = pair
+    for step in _steps(3):
+        _write(journal, step)
+        _write(plain, step)
+    seen = []
+    journal.on_publish = lambda path, n: seen.append(read_record(path))
+    journal.add_event(Event("max_time", time=9.0))
+    plain.add_event(Event("max_time", time=9.0))
+
+    def fail(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(journal, "_publish_image", fail)
+    with pytest.raises(OSError):
+        journal.close("success", "all done")
+    plain.close("success", "all done")
+    assert seen and seen[0] == read_record(tmp / "p.h5")  # what a watcher saw before the snapshot
+    assert read_record(tmp / "j.h5") == read_record(tmp / "p.h5")
+    assert journal_path(tmp / "j.h5").exists()
