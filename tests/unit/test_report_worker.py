@@ -147,6 +147,51 @@ def test_the_worker_reads_the_snapshots_it_is_told_of(tmp_path):
                 _normalised(f.read_bytes()).replace(b"in-process", b"X"), rel
 
 
+@pytest.mark.parametrize("changed", [False, True])
+def test_the_report_made_at_the_close_is_the_closed_files(tmp_path, changed):
+    """In journal mode the close is published (stop block in the journal) before the last
+    snapshot: the worker makes the report then, and writes it only if the closed file holds the
+    same record; a file that changed meanwhile (here: rewritten with another stop reason) gets
+    the report of what it holds."""
+    out = _in_child(f"""
+        import os, re, sys, time
+        sys.path.insert(0, {str(ROOT / 'tests' / 'unit' / 'records')!r})
+        from records_builders import make_record
+        from virtual_lab.cli._report_worker import ReportWorker
+        from virtual_lab.records import Record, RecordWriter, Stop, read_record, write_record
+        from virtual_lab.report import write_report
+        rec = make_record(6, seed=4)
+        w = ReportWorker.start()
+        path = {str(tmp_path / 'grow.h5')!r}
+        w.plan(path, {str(tmp_path / 'by-worker')!r}, "us")
+        writer = RecordWriter(path, rec.start, rec.channels, truth_metadata=rec.truth.metadata, fsync=False,
+                              on_publish=w.published, journal=True)
+        for i, c in enumerate(rec.cycles):
+            writer.append(c, rec.truth.cycles.get(i))
+        for r in rec.readings:
+            writer.add_reading(r)
+        writer.add_events(rec.events)
+        writer.close("success", "as planned")
+        time.sleep(1.5)   # the worker makes the report meanwhile
+        if {changed!r}:
+            back = read_record(path)
+            write_record(Record(back.start, back.channels, back.cycles, back.readings, back.events,
+                                Stop("failed", "changed after the close"), back.truth), path)
+        got = w.write(path, {str(tmp_path / 'by-worker')!r}, "us")
+        print(got.made_at_close)
+        ref = write_report(path, {str(tmp_path / 'in-process')!r}, units="us")
+        print(sorted(p.name for p in got.files) == sorted(p.name for p in ref.files))
+    """)
+    assert out.split() == [str(not changed), "True"]
+    a, b = tmp_path / "by-worker", tmp_path / "in-process"
+    for f in sorted(b.rglob("*")):
+        if f.is_file():
+            rel = f.relative_to(b)
+            assert _normalised((a / rel).read_bytes()).replace(b"by-worker", b"X") == \
+                _normalised(f.read_bytes()).replace(b"in-process", b"X"), rel
+    assert (b"changed after the close" in (a / "index.html").read_bytes()) == changed
+
+
 @pytest.mark.parametrize("protocol", ["short", "aashto_t307_base"])
 def test_after_preload_a_report_imports_nothing(tmp_path, protocol):
     """What the worker imports while the run goes on (report.writer.preload) is all a report of a

@@ -62,6 +62,8 @@ class WrittenReport:
     summary: str = ""
     #: cycles the worker had read from the run's snapshots before the job (not read again)
     cycles_from_snapshots: int = 0
+    #: the report was made when the run's close was published (the closed file held its record)
+    made_at_close: bool = False
 
     def summary_text(self) -> str:
         return self.summary
@@ -185,7 +187,7 @@ class ReportWorker:
         if not isinstance(result, dict) or "index" not in result:
             return None
         return WrittenReport(Path(result["index"]), [Path(f) for f in result["files"]], result["summary"],
-                             int(result.get("cycles_from_snapshots", 0)))
+                             int(result.get("cycles_from_snapshots", 0)), bool(result.get("made_at_close", False)))
 
     def cancel(self) -> None:
         """Stop the worker without a report (the run failed or was interrupted)."""
@@ -257,10 +259,12 @@ def _child(job_fd: int, result_fd: int) -> None:
                 # the closed file holds the record the report was made from: written as made
                 written = early[3].write()
             else:
+                early = None
                 written = write_report(request["source"], request["out_dir"], units=request["units"], record=record,
                                        memo=memo)
             answer = {"index": os.fspath(written.index), "files": [os.fspath(f) for f in written.files],
-                      "summary": written.summary_text(), "cycles_from_snapshots": min(known, len(record.cycles))}
+                      "summary": written.summary_text(), "cycles_from_snapshots": min(known, len(record.cycles)),
+                      "made_at_close": early is not None}
             _write_all(result_fd, json.dumps(answer).encode())
     except BaseException:  # noqa: BLE001 - any failure: the command writes the report itself
         status = 1
