@@ -65,7 +65,12 @@ def test_sigkill_mid_write_leaves_every_completed_cycle(tmp_path, kill_after, de
         child.send_signal(signal.SIGKILL)
     finally:
         child.kill()
-        rest, err = child.communicate(timeout=10)
+        child.wait(timeout=10)
+        # what the child printed before it died: through the same buffered reader (communicate()
+        # reads the pipe itself and would miss the lines this reader had already buffered)
+        rest, err = child.stdout.read(), child.stderr.read()
+        child.stdout.close()
+        child.stderr.close()
     assert seen == str(kill_after), f"child ended early: {err}"
     assert child.returncode == -signal.SIGKILL
     # the child may have run ahead of the parent: the last index it printed before dying
