@@ -41,6 +41,16 @@ def _normalised(data: bytes) -> bytes:
     return re.sub(rb"\d{4}-\d\d-\d\d \d\d:\d\d UTC", b"TIME", data.replace(b"/auto/", b"/X/").replace(b"/off/", b"/X/"))
 
 
+def _same_reports(a: Path, b: Path) -> None:
+    """Every file of report folder ``b`` is in ``a`` with the same bytes (folder names and file
+    dates aside)."""
+    for f in sorted(b.rglob("*")):
+        if f.is_file():
+            rel = f.relative_to(b)
+            assert _normalised((a / rel).read_bytes()).replace(a.name.encode(), b"X") == \
+                _normalised(f.read_bytes()).replace(b.name.encode(), b"X"), rel
+
+
 def test_worker_writes_the_report_the_command_writes(tmp_path):
     out_off, files_off = _run(tmp_path / "off", "off")
     out_auto, files_auto = _run(tmp_path / "auto", "auto")
@@ -139,12 +149,7 @@ def test_the_worker_reads_the_snapshots_it_is_told_of(tmp_path):
     """)
     lines = out.split()
     assert int(lines[0]) >= 1 and lines[1:] == ["True", "True"]
-    a, b = tmp_path / "by-worker", tmp_path / "in-process"
-    for f in sorted(b.rglob("*")):
-        if f.is_file():
-            rel = f.relative_to(b)
-            assert _normalised((a / rel).read_bytes()).replace(b"by-worker", b"X") == \
-                _normalised(f.read_bytes()).replace(b"in-process", b"X"), rel
+    _same_reports(tmp_path / "by-worker", tmp_path / "in-process")
 
 
 @pytest.mark.parametrize("changed", [False, True])
@@ -183,13 +188,8 @@ def test_the_report_made_at_the_close_is_the_closed_files(tmp_path, changed):
         print(sorted(p.name for p in got.files) == sorted(p.name for p in ref.files))
     """)
     assert out.split() == [str(not changed), "True"]
-    a, b = tmp_path / "by-worker", tmp_path / "in-process"
-    for f in sorted(b.rglob("*")):
-        if f.is_file():
-            rel = f.relative_to(b)
-            assert _normalised((a / rel).read_bytes()).replace(b"by-worker", b"X") == \
-                _normalised(f.read_bytes()).replace(b"in-process", b"X"), rel
-    assert (b"changed after the close" in (a / "index.html").read_bytes()) == changed
+    _same_reports(tmp_path / "by-worker", tmp_path / "in-process")
+    assert (b"changed after the close" in (tmp_path / "by-worker" / "index.html").read_bytes()) == changed
 
 
 @pytest.mark.parametrize("protocol", ["short", "aashto_t307_base"])

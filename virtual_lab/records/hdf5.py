@@ -633,18 +633,7 @@ class RecordWriter:
             return
         if self._mem is None:  # a failed publish could not reload the published snapshot
             self._mem = _memory_file(self.path, self.path)
-        try:
-            _append(self._mem, self._n_published, self._cycles, self._truth, self._readings, self._events,
-                    self.compression, self._open_tables)
-            if stop is not None:
-                _write_stop(self._mem, stop)
-            self._publish_image(final=stop is not None)
-        except BaseException:
-            # the copy in memory may hold part of this publish: start again from the published file
-            self._drop_memory()
-            with suppress(Exception):
-                self._mem = _memory_file(self.path, self.path)
-            raise
+        self._append_and_publish(self._n_published, self._cycles, self._truth, self._readings, self._events, stop)
         self._n_published += len(self._cycles)
         self._cycles, self._truth, self._readings, self._events = [], {}, [], []
         if self.on_publish is not None:
@@ -686,17 +675,8 @@ class RecordWriter:
         if self._mem is None:  # a failed snapshot could not reload the published one
             self._mem = _memory_file(self.path, self.path)
         cycles, truth, readings, events = self._held
-        try:
-            _append(self._mem, self._n_snapshot, cycles, truth, readings, events, self.compression, self._open_tables)
-            if stop is not None:
-                _write_stop(self._mem, stop)
-            self._publish_image(final=stop is not None)
-        except BaseException:
-            # the journal still holds all of it; the copy in memory starts again from the snapshot
-            self._drop_memory()
-            with suppress(Exception):
-                self._mem = _memory_file(self.path, self.path)
-            raise
+        # (a failed snapshot: the journal still holds all of it)
+        self._append_and_publish(self._n_snapshot, cycles, truth, readings, events, stop)
         self._n_snapshot += len(cycles)
         self._held = ([], {}, [], [])
         self._last_snapshot = time.monotonic()
@@ -705,6 +685,20 @@ class RecordWriter:
             self._journal = None
             if self.fsync:
                 _fsync_path(self.path.parent, directory=True)
+
+    def _append_and_publish(self, first: int, cycles, truth, readings, events, stop: Stop | None) -> None:
+        """Append to the copy in memory (and ``stop``) and publish its image; if anything fails,
+        the copy, which may hold part of it, is read again from the published file."""
+        try:
+            _append(self._mem, first, cycles, truth, readings, events, self.compression, self._open_tables)
+            if stop is not None:
+                _write_stop(self._mem, stop)
+            self._publish_image(final=stop is not None)
+        except BaseException:
+            self._drop_memory()
+            with suppress(Exception):
+                self._mem = _memory_file(self.path, self.path)
+            raise
 
     def _publish_image(self, final: bool = False) -> None:
         """Write the copy in memory, whole, as the published file (temporary file, fsync when due,
