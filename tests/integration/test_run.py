@@ -215,9 +215,21 @@ KILLED = ('seat sigma3="3 psi"\n'
 
 
 def cycles_in(path):
+    """The cycles a run has published so far, cheaply enough to be asked in a tight loop: from
+    the run file's journal (read_journal, no HDF5 read), else the file."""
+    from virtual_lab.records.hdf5 import JOURNAL_ATTR
+    from virtual_lab.records.journal import journal_path, read_journal
+
     try:
+        import h5py
+
+        with h5py.File(path, "r") as f:
+            jid = f.attrs.get(JOURNAL_ATTR)
+        found = read_journal(journal_path(path), jid) if jid is not None else None
+        if found is not None:
+            return sum(len(b.cycles) for b in found.batches)
         return len(read_record(path).cycles)
-    except (VirtualLabError, OSError):  # not written yet
+    except (VirtualLabError, OSError, ValueError):  # not written yet, or being replaced
         return 0
 
 
@@ -241,8 +253,9 @@ def test_sigkill_then_resume(killed_reference, tmp_path, capsys):
                             cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 60
+        # the 12 recorded cycles take about 50 ms: ask without pausing, kill at once
         while cycles_in(out) < 2 and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.02)
+            time.sleep(0.0005)
         proc.send_signal(signal.SIGKILL)
     finally:
         proc.wait()
